@@ -1,0 +1,35 @@
+# Entry points: make (release binary build/shadowlayers), make demo, make test, make deps.
+PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+
+.PHONY: all build deps demo test test-release test-sanitize clean format
+
+all: build
+
+build:
+	@cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+	@cmake --build build -j $(JOBS)
+
+deps:
+	@sh tools/deps.sh $(PACKAGES)
+
+demo: deps build
+	@mkdir -p out
+	./build/shadowlayers render scenes/demo.pbrt -o out/demo.exr
+
+# The whole suite in release, then the unit tests again under ASan and UBSan.
+test: deps test-release test-sanitize
+
+test-release: build
+	cd build && ctest --output-on-failure -j $(JOBS)
+
+test-sanitize:
+	@cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSL_SANITIZE=ON >/dev/null
+	@cmake --build build-sanitize -j $(JOBS)
+	cd build-sanitize && SL_TEST_QUICK=1 ctest --output-on-failure -j $(JOBS)
+
+format:
+	clang-format -i src/*.c src/*.h tests/*.c tests/*.h bench/*.c
+
+clean:
+	rm -rf build build-sanitize out
