@@ -1,0 +1,37 @@
+/* lights: sampling incident light at a point and evaluating emission.
+ * pdfs are per unit solid angle at the receiving point and do not include
+ * the probability of choosing the light. */
+#ifndef SL_LIGHTS_H
+#define SL_LIGHTS_H
+
+#include "scene.h"
+#include "surface.h"
+
+typedef struct light_sample {
+    vec3 wi;    /* unit direction towards the light */
+    vec3 L;     /* incident radiance (or intensity / dist^2 for delta lights) */
+    float pdf;  /* solid angle; 1 for delta lights */
+    bool delta; /* point, spot, distant: no MIS with BSDF sampling */
+    ray shadow; /* the visibility ray to test */
+} light_sample;
+
+/* Samples light l as seen from sf with u. Returns false if it gives nothing. */
+bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out);
+
+/* Radiance emitted by area light l from a point with outside normal n towards w. */
+vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w);
+
+/* Radiance arriving along a ray that escapes the scene in direction d. */
+vec3 lights_escaped(const scene *s, vec3 d);
+
+/* Solid-angle pdf with which lights_sample picks the point `on` (normal n) of
+ * area light l from p; and for the infinite light, the direction d. */
+float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n);
+float lights_infinite_pdf(const scene *s, vec3 d);
+
+/* Probability of choosing light l (by power). */
+float lights_select_pdf(const scene *s, int l);
+/* Chooses a light with u; returns its index and its probability, or -1. */
+int lights_select(const scene *s, float u, float *pdf);
+
+#endif

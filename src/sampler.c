@@ -1,0 +1,305 @@
+/* sampler: random, stratified, Halton and padded Sobol samplers computed on
+ * the fly from hashes (see sampler.h). */
+#include "sampler.h"
+
+#include <math.h>
+
+#define GOLDEN64 0x9e3779b97f4a7c15ull
+
+/* Bases for the Halton dimensions: the first SAMPLER_HALTON_MAX_DIM primes. */
+static const uint16_t halton_primes[SAMPLER_HALTON_MAX_DIM] = {
+    2,   3,   5,   7,   11,  13,  17,  19,  23,  29,  31,  37,  41,  43,  47,  53,  59,  61,  67,
+    71,  73,  79,  83,  89,  97,  101, 103, 107, 109, 113, 127, 131, 137, 139, 149, 151, 157, 163,
+    167, 173, 179, 181, 191, 193, 197, 199, 211, 223, 227, 229, 233, 239, 241, 251, 257, 263, 269,
+    271, 277, 281, 283, 293, 307, 311, 313, 317, 331, 337, 347, 349, 353, 359, 367, 373, 379, 383,
+    389, 397, 401, 409, 419, 421, 431, 433, 439, 443, 449, 457, 461, 463, 467, 479, 487, 491, 499,
+    503, 509, 521, 523, 541, 547, 557, 563, 569, 571, 577, 587, 593, 599, 601, 607, 613, 617, 619,
+    631, 641, 643, 647, 653, 659, 661, 673, 677, 683, 691, 701, 709, 719};
+
+sampler_desc sampler_desc_default(sampler_kind kind)
+{
+    sampler_desc d = {.kind = kind, .spp = 16, .xsamples = 4, .ysamples = 4, .jitter = true};
+    if (kind == SAMPLER_RANDOM)
+        d.spp = 4;
+    return d;
+}
+
+void sampler_desc_set_spp(sampler_desc *d, uint32_t spp)
+{
+    if (spp == 0)
+        spp = 1;
+    d->spp = spp;
+    if (d->kind != SAMPLER_STRATIFIED)
+        return;
+    /* The largest divisor not above sqrt(spp) gives the most square grid. */
+    uint32_t y = 1;
+    for (uint32_t k = 1; (uint64_t)k * k <= spp; k++)
+        if (spp % k == 0)
+            y = k;
+    uint32_t x = spp / y;
+    /* Keep the grid within int range; such counts are absurd anyway. */
+    d->xsamples = x > 65535u ? 65535 : (int)x;
+    d->ysamples = y > 65535u ? 65535 : (int)y;
+}
+
+void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
+{
+    s->desc = desc;
+    s->px = px;
+    s->py = py;
+    s->index = index;
+    s->dim = 0;
+    s->pixel_hash = rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull);
+    if (desc->kind == SAMPLER_RANDOM) {
+        uint64_t h = rng_hash64(s->pixel_hash ^ rng_hash64(index));
+        rng_seed(&s->r, h, rng_hash64(h));
+    } else {
+        s->r = (rng){0, 1};
+    }
+}
+
+/* The seed of dimension `dim` of this pixel (dimension-specific, so that
+ * dimensions decorrelate). */
+static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
+{
+    return rng_hash64(s->pixel_hash + (uint64_t)(dim + 1u) * GOLDEN64);
+}
+
+static inline float clamp_unit(float v)
+{
+    return v < SL_ONE_MINUS_EPSILON ? v : SL_ONE_MINUS_EPSILON;
+}
+
+/* (cell + u) / n for u in [0, 1) as a float inside cell: rounding to float
+ * could otherwise land on the next cell's lower bound. */
+static inline float cell_value(uint64_t cell, float u, uint64_t n)
+{
+    float v = (float)(((double)cell + (double)u) / (double)n);
+    if ((double)v * (double)n >= (double)(cell + 1u))
+        v = nextafterf(v, 0.0f);
+    return clamp_unit(v);
+}
+
+/* A 32-bit integer finaliser (C. Wellons' "lowbias32" search). */
+static inline uint32_t mix32(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x21f0aaadu;
+    x ^= x >> 15;
+    x *= 0x735a2d97u;
+    return x ^ (x >> 15);
+}
+
+/* Round keys: the high half of a 64-bit LCG stream started at the seed. */
+static inline uint32_t next_key(uint64_t *k)
+{
+    *k = *k * SL_RNG_MULT + 1442695040888963407ull;
+    return (uint32_t)(*k >> 32);
+}
+
+/* Element i of a pseudo-random permutation of [0, n) chosen by seed h,
+ * computed without tables (the role of Kensler's permute() in "Correlated
+ * multi-jittered sampling", 2013, with other bijections):
+ * - n <= 8: 12 rounds of swap-or-not (Hoang, Morris, Rogaway 2012), which
+ *   works on [0, n) directly; each round swaps x with K - x mod n when a
+ *   hash of the pair says so, an involution, so the whole is a bijection.
+ * - larger n: an 8-round unbalanced Feistel network on the smallest
+ *   power-of-two domain holding n (each round adds a hash of one half to
+ *   the other, a bijection), cycle-walked until the value falls below n.
+ * Both measured close to uniform on pairs (and on whole permutations for
+ * n <= 6) where simpler xor-multiply bijections are far from it. */
+static uint32_t permute(uint32_t i, uint32_t n, uint64_t h)
+{
+    if (n <= 1)
+        return 0;
+    if (n <= 8) {
+        uint64_t k = h;
+        for (int r = 0; r < 12; r++) {
+            uint32_t key = next_key(&k);
+            uint32_t kk = (uint32_t)(((uint64_t)key * n) >> 32);
+            uint32_t partner = kk >= i ? kk - i : kk + n - i;
+            uint32_t m = partner > i ? partner : i;
+            if (mix32(m ^ (uint32_t)k) & 1u)
+                i = partner;
+        }
+        return i;
+    }
+    uint32_t bits = 32u - (uint32_t)__builtin_clz(n - 1u);
+    uint32_t lo_bits = (bits + 1u) >> 1;
+    uint32_t lo_mask = (1u << lo_bits) - 1u, hi_mask = (1u << (bits - lo_bits)) - 1u;
+    do {
+        uint32_t lo = i & lo_mask, hi = i >> lo_bits;
+        uint64_t k = h;
+        for (int r = 0; r < 8; r += 2) {
+            lo = (lo + mix32(hi ^ next_key(&k))) & lo_mask;
+            hi = (hi + mix32(lo ^ next_key(&k))) & hi_mask;
+        }
+        i = (hi << lo_bits) | lo;
+    } while (i >= n);
+    return i;
+}
+
+static inline uint32_t reverse_bits32(uint32_t v)
+{
+    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
+    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
+    return (v >> 16) | (v << 16);
+}
+
+/* Seeded hash of a bit-reversed value in which every output bit k is input
+ * bit k flipped by a function of the bits below k and the seed only (xor with
+ * an even multiple, add, odd multiply). On the reversed digits of a binary
+ * fraction this is a nested uniform (Owen) scramble: Laine and Karras 2011,
+ * Burley 2020, with the constants of N. Vegdahl's improved variant. */
+static inline uint32_t owen_hash(uint32_t x, uint32_t seed)
+{
+    x ^= x * 0x3d20adeau;
+    x += seed;
+    x *= (seed >> 16) | 1u;
+    x ^= x * 0x05526c56u;
+    x ^= x * 0x53a22864u;
+    return x;
+}
+
+/* Owen scramble of a 32-bit binary fraction (most significant bit first). */
+static inline uint32_t owen_scramble(uint32_t v, uint32_t seed)
+{
+    return reverse_bits32(owen_hash(reverse_bits32(v), seed));
+}
+
+static inline float u32_to_unit(uint32_t v)
+{
+    return (float)(v >> 8) * 0x1p-24f;
+}
+
+/* Sobol dimension 1 (primitive polynomial x + 1): the direction numbers
+ * m_k = 2 m_{k-1} xor m_{k-1}, m_1 = 1, are the rows of Pascal's triangle
+ * mod 2, so fraction bit p of the result is the xor of the index bits j with
+ * C(j, p) odd, i.e. (Lucas) with p a bit-subset of j. That superset xor is
+ * five masked shift-xor steps. Returned bit-reversed (bit p = fraction bit
+ * p), the form owen_hash() takes. */
+static inline uint32_t sobol_dim1_reversed(uint32_t i)
+{
+    i ^= (i >> 1) & 0x55555555u;
+    i ^= (i >> 2) & 0x33333333u;
+    i ^= (i >> 4) & 0x0f0f0f0fu;
+    i ^= (i >> 8) & 0x00ff00ffu;
+    return i ^ (i >> 16);
+}
+
+/* Owen-scrambled radical inverse of i in a prime base > 2. Digit j (from the
+ * most significant) is permuted by a permutation seeded by the digits above
+ * it, i.e. by its node in the scrambling tree. The permutations are random
+ * affine maps d -> a d + c mod base (a != 0): for a prime base they are
+ * sharply 2-transitive, so pairs of digits map to uniformly random distinct
+ * pairs, which is all the variance of nested scrambling depends on (Owen
+ * 2003, "Variance with alternative scramblings of digital nets"). Once the
+ * prefix identifies the point among the first spp (and all of i's digits are
+ * used), the rest of the scrambled expansion is i.i.d. uniform digits, i.e.
+ * one uniform value in the remaining interval. */
+static float halton_owen(uint32_t i, uint32_t base, uint32_t spp, uint64_t seed)
+{
+    uint32_t kmin = 0;
+    for (uint64_t p = 1; p < spp; p *= base)
+        kmin++;
+    uint64_t r = 0, bk = 1, prefix = 0;
+    uint32_t rest = i;
+    for (uint32_t j = 0; j < kmin || rest != 0; j++) {
+        uint32_t digit = rest % base;
+        rest /= base;
+        /* bk + prefix names the tree node uniquely: prefix < bk = base^j. */
+        uint64_t h = rng_hash64(seed ^ (bk + prefix));
+        uint64_t a = 1u + ((h & 0xffffffffu) * (base - 1u) >> 32);
+        uint64_t c = (h >> 32) * base >> 32;
+        r = r * base + (a * digit + c) % base;
+        prefix += digit * bk;
+        bk *= base;
+    }
+    float u = rng_hash_to_float(rng_hash64(seed ^ (bk + prefix)));
+    return cell_value(r, u, bk);
+}
+
+static float halton_dim(const sampler *s, uint32_t dim)
+{
+    uint64_t h = dim_hash(s, dim);
+    if (dim >= SAMPLER_HALTON_MAX_DIM)
+        return rng_hash_to_float(rng_hash64(h ^ s->index));
+    if (dim == 0) /* base 2: the bit-reversal and a hash-based Owen scramble */
+        return u32_to_unit(owen_scramble(reverse_bits32(s->index), (uint32_t)h));
+    uint32_t spp = s->desc->spp ? s->desc->spp : 1u;
+    return halton_owen(s->index, halton_primes[dim], spp, h);
+}
+
+static inline uint32_t strat_count(int n)
+{
+    return n < 1 ? 1u : n > 65535 ? 65535u : (uint32_t)n;
+}
+
+float sampler_1d(sampler *s)
+{
+    const sampler_desc *d = s->desc;
+    uint32_t dim = s->dim++;
+    switch (d->kind) {
+    case SAMPLER_STRATIFIED: {
+        uint32_t n = d->spp ? d->spp : 1u;
+        uint32_t k = s->index % n, block = s->index / n;
+        uint64_t h = rng_hash64(dim_hash(s, dim) ^ block);
+        uint32_t stratum = permute(k, n, h);
+        float j = d->jitter ? rng_hash_to_float(rng_hash64(h ^ k)) : 0.5f;
+        return cell_value(stratum, j, n);
+    }
+    case SAMPLER_HALTON:
+        return halton_dim(s, dim);
+    case SAMPLER_SOBOL: {
+        uint64_t h = dim_hash(s, dim);
+        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        /* x = owen(reverse(idx)) = reverse(owen_hash(idx)) */
+        return u32_to_unit(reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32))));
+    }
+    case SAMPLER_RANDOM:
+    default:
+        return rng_float(&s->r);
+    }
+}
+
+vec2 sampler_2d(sampler *s)
+{
+    const sampler_desc *d = s->desc;
+    uint32_t dim = s->dim;
+    s->dim += 2;
+    switch (d->kind) {
+    case SAMPLER_STRATIFIED: {
+        uint32_t nx = strat_count(d->xsamples), ny = strat_count(d->ysamples);
+        uint32_t n = nx * ny;
+        uint32_t k = s->index % n, block = s->index / n;
+        uint64_t h = rng_hash64(dim_hash(s, dim) ^ block);
+        uint32_t stratum = permute(k, n, h);
+        float jx = 0.5f, jy = 0.5f;
+        if (d->jitter) {
+            uint64_t hj = rng_hash64(h ^ k);
+            jx = rng_hash_to_float(hj);
+            jy = (float)((hj >> 16) & 0xffffffu) * 0x1p-24f;
+        }
+        return v2(cell_value(stratum % nx, jx, nx), cell_value(stratum / nx, jy, ny));
+    }
+    case SAMPLER_HALTON:
+        return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
+    case SAMPLER_SOBOL: {
+        uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
+        /* The index shuffle permutes within every aligned block of 2^k
+         * indices, so the first 2^k points remain a (0,k,2)-net. */
+        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        uint32_t x = reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32)));
+        uint32_t y = reverse_bits32(owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2));
+        return v2(u32_to_unit(x), u32_to_unit(y));
+    }
+    case SAMPLER_RANDOM:
+    default: {
+        float x = rng_float(&s->r);
+        float y = rng_float(&s->r);
+        return v2(x, y);
+    }
+    }
+}

@@ -1,0 +1,195 @@
+/* scene: the immutable scene the renderer reads, as plain records.
+ *
+ * The builder fills it from a pbrt-v3 file; after scene_finish nothing in it
+ * changes, so every rendering thread reads it without locks. Records refer to
+ * each other by index (-1 = none). */
+#ifndef SL_SCENE_H
+#define SL_SCENE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "error.h"
+#include "sampler.h"
+#include "sampling.h"
+#include "transform.h"
+#include "vecmath.h"
+
+/* ---- textures: every material input is a texture (constants included) ---- */
+
+typedef enum texture_kind {
+    TEX_CONSTANT,
+    TEX_CHECKERBOARD, /* 2D: tex1 where (floor(s)+floor(t)) is even, else tex2 */
+    TEX_SCALE,        /* tex1 * tex2 */
+    TEX_MIX,          /* lerp(amount, tex1, tex2) */
+} texture_kind;
+
+typedef struct texture {
+    texture_kind kind;
+    src_loc loc;
+    vec3 value;             /* TEX_CONSTANT; float textures keep the value in all three */
+    int tex1, tex2, amount; /* sub-textures */
+    float su, sv, du, dv;   /* uv mapping: s = su * u + du, t = sv * v + dv */
+} texture;
+
+/* Where a texture is looked up. */
+typedef struct texture_ctx {
+    vec2 uv;
+    vec3 p; /* world-space point */
+} texture_ctx;
+
+/* ---- materials ---- */
+
+typedef enum material_kind {
+    MAT_NONE, /* no surface: rays pass through (area-light holders, media boundaries) */
+    MAT_MATTE,
+    MAT_PLASTIC,
+    MAT_GLASS,
+    MAT_MIRROR,
+    MAT_METAL,
+} material_kind;
+
+typedef struct material {
+    material_kind kind;
+    src_loc loc;
+    /* Texture indices of the inputs the kind uses (-1 where unused). */
+    int Kd, Ks, Kr, Kt, sigma, roughness, uroughness, vroughness, eta, k;
+    bool remap_roughness;
+} material;
+
+/* ---- shapes ---- */
+
+typedef enum shape_kind { SHAPE_MESH, SHAPE_SPHERE, SHAPE_DISK } shape_kind;
+
+typedef struct shape {
+    shape_kind kind;
+    src_loc loc;
+    int material;
+    int object;      /* object id (see scene.objects), -1 if unnamed */
+    int light;       /* area light emitted by this shape, -1 if none */
+    bool flip;       /* ReverseOrientation xor a handedness-swapping transform */
+    int prototype;   /* -1: in the world; else the ObjectBegin prototype it belongs to */
+    /* SHAPE_MESH: positions and normals in world space (prototype space for prototypes). */
+    size_t nverts, ntris;
+    float *P, *N, *uv; /* N and uv may be NULL */
+    uint32_t *indices;
+    /* SHAPE_SPHERE, SHAPE_DISK: object-to-world (prototype) transform */
+    transform xf;
+    float radius, inner_radius, height;
+    float area; /* world-space surface area (top-level shapes) */
+} shape;
+
+typedef struct prototype {
+    const char *name;
+    int object; /* object id given by the ObjectBegin name */
+    int *shapes;
+    int nshapes;
+} prototype;
+
+typedef struct instance {
+    int prototype;
+    transform xf; /* instance-to-world */
+    src_loc loc;
+} instance;
+
+/* ---- lights ---- */
+
+typedef enum light_kind {
+    LIGHT_POINT,
+    LIGHT_SPOT,
+    LIGHT_DISTANT,
+    LIGHT_INFINITE,
+    LIGHT_AREA,
+} light_kind;
+
+typedef struct light {
+    light_kind kind;
+    src_loc loc;
+    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied */
+    vec3 pos;        /* point, spot */
+    vec3 dir;        /* spot axis; distant: direction the light travels */
+    float cos_total, cos_falloff; /* spot */
+    int shape;       /* area */
+    bool twosided;   /* area */
+    distrib1d tris;  /* area meshes: triangles by area */
+    float power;     /* for light selection */
+    int index;       /* declaration order, without gaps: the Light<i> of split layers */
+} light;
+
+/* ---- camera, film, sampler, filter, integrator ---- */
+
+typedef enum filter_kind { FILTER_BOX, FILTER_TRIANGLE, FILTER_GAUSSIAN } filter_kind;
+
+typedef struct camera_desc {
+    transform camera_to_world;
+    float fov;          /* degrees, on the shorter image axis */
+    float lens_radius, focal_distance;
+    float screen[4];    /* xmin xmax ymin ymax */
+    bool screen_given;
+    float frame_aspect; /* 0 if not given */
+} camera_desc;
+
+typedef struct film_desc {
+    int xres, yres;
+    float crop[4]; /* xmin xmax ymin ymax in [0,1] */
+    const char *filename;
+} film_desc;
+
+typedef struct filter_desc {
+    filter_kind kind;
+    float xwidth, ywidth; /* radii */
+    float alpha;          /* gaussian */
+} filter_desc;
+
+typedef enum integrator_kind { INTEGRATOR_PATH, INTEGRATOR_DIRECT, INTEGRATOR_SHADOW } integrator_kind;
+
+typedef struct integrator_desc {
+    integrator_kind kind;
+    src_loc loc;
+    int maxdepth;
+    float rrthreshold;
+} integrator_desc;
+
+/* ---- the scene ---- */
+
+typedef struct scene {
+    const char *path;
+
+    texture *textures;
+    int ntextures;
+    material *materials;
+    int nmaterials;
+    shape *shapes;
+    int nshapes;
+    prototype *prototypes;
+    int nprototypes;
+    instance *instances;
+    int ninstances;
+    light *lights;
+    int nlights;
+    distrib1d light_select; /* lights by power */
+    int infinite_light;     /* the (first) infinite light, -1 if none */
+
+    /* Object names: shapes that share a name form one object. */
+    char **objects;
+    int nobjects;
+
+    camera_desc camera;
+    film_desc film;
+    filter_desc filter;
+    sampler_desc sampler;
+    integrator_desc integrator;
+    /* The Integrator directive's parameters, kept for the shadow-layer module
+     * (casters, catchers...); a param_list, opaque here. */
+    void *integrator_params;
+
+    vec3 bounds_min, bounds_max; /* world bounds of all geometry */
+} scene;
+
+/* Releases everything the scene owns. */
+void scene_free(scene *s);
+
+/* Index of the object with this name, -1 if none. */
+int scene_find_object(const scene *s, const char *name);
+
+#endif

@@ -1,0 +1,467 @@
+/* Tests of the samplers: range and determinism, uniformity across pixels,
+ * the stratification each kind promises (strata, Halton intervals, Sobol
+ * (0,m,2)-nets), integration error against random sampling, and
+ * decorrelation between pixels and between dimensions. */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "sampler.h"
+
+static const sampler_kind all_kinds[4] = {SAMPLER_RANDOM, SAMPLER_STRATIFIED, SAMPLER_HALTON,
+                                          SAMPLER_SOBOL};
+static const char *kind_names[4] = {"random", "stratified", "halton", "sobol"};
+
+static sampler_desc make_desc(sampler_kind kind, uint32_t spp, uint64_t seed)
+{
+    sampler_desc d = sampler_desc_default(kind);
+    sampler_desc_set_spp(&d, spp);
+    d.seed = seed;
+    return d;
+}
+
+/* Starts a sample and skips to dimension `dim` by 1D draws. */
+static void start_at(sampler *s, const sampler_desc *d, int px, int py, uint32_t idx, uint32_t dim)
+{
+    sampler_start(s, d, px, py, idx);
+    while (s->dim < dim)
+        (void)sampler_1d(s);
+}
+
+static float draw1(const sampler_desc *d, int px, int py, uint32_t idx, uint32_t dim)
+{
+    sampler s;
+    start_at(&s, d, px, py, idx, dim);
+    return sampler_1d(&s);
+}
+
+static vec2 draw2(const sampler_desc *d, int px, int py, uint32_t idx, uint32_t dim)
+{
+    sampler s;
+    start_at(&s, d, px, py, idx, dim);
+    return sampler_2d(&s);
+}
+
+static bool in_unit(float v)
+{
+    return v >= 0.0f && v < 1.0f;
+}
+
+static void test_desc(void)
+{
+    sampler_desc d = sampler_desc_default(SAMPLER_STRATIFIED);
+    CHECK(d.spp == 16 && d.xsamples == 4 && d.ysamples == 4 && d.jitter);
+    static const uint32_t spp[] = {16, 12, 7, 36, 18, 1, 0, 1000};
+    static const int xs[] = {4, 4, 7, 6, 6, 1, 1, 40};
+    static const int ys[] = {4, 3, 1, 6, 3, 1, 1, 25};
+    for (int i = 0; i < 8; i++) {
+        sampler_desc_set_spp(&d, spp[i]);
+        CHECK(d.xsamples == xs[i] && d.ysamples == ys[i]);
+        CHECK(d.spp == (spp[i] ? spp[i] : 1u));
+    }
+    sampler_desc h = sampler_desc_default(SAMPLER_HALTON);
+    sampler_desc_set_spp(&h, 32);
+    CHECK(h.spp == 32 && h.kind == SAMPLER_HALTON);
+}
+
+/* One pixel sample's values over a mixed 1D/2D dimension pattern. */
+enum { SEQ_LEN = 64 };
+static void sample_sequence(const sampler_desc *d, int px, int py, uint32_t idx, float *out)
+{
+    sampler s;
+    sampler_start(&s, d, px, py, idx);
+    int n = 0;
+    while (n < SEQ_LEN - 1) {
+        if (n % 3 == 0 && n + 2 < SEQ_LEN) {
+            vec2 u = sampler_2d(&s);
+            out[n++] = u.x;
+            out[n++] = u.y;
+        } else {
+            out[n++] = sampler_1d(&s);
+        }
+    }
+    /* Past the Halton primes, too. */
+    s.dim = 200;
+    out[SEQ_LEN - 1] = sampler_1d(&s);
+}
+
+static void test_range_determinism(void)
+{
+    for (int k = 0; k < 4; k++) {
+        sampler_desc d = make_desc(all_kinds[k], 16, 42);
+        static float a[40][SEQ_LEN], b[40][SEQ_LEN];
+        int bad_range = 0, mismatch = 0;
+        /* Pixel A's samples, then pixel B's ... */
+        for (uint32_t i = 0; i < 40; i++) {
+            sample_sequence(&d, 3, 7, i * 3u, a[i]);
+            for (int j = 0; j < SEQ_LEN; j++)
+                bad_range += !in_unit(a[i][j]);
+        }
+        /* ... must not depend on what other pixels drew in between. */
+        float other[SEQ_LEN];
+        for (int i = 39; i >= 0; i--) {
+            sample_sequence(&d, -5, 100000, (uint32_t)i, other);
+            sample_sequence(&d, 3, 7, (uint32_t)i * 3u, b[i]);
+            for (int j = 0; j < SEQ_LEN; j++)
+                bad_range += !in_unit(other[j]);
+        }
+        mismatch = memcmp(a, b, sizeof a) != 0;
+        CHECK(bad_range == 0);
+        CHECK(mismatch == 0);
+        /* A huge sample index and odd pixel coordinates still work. */
+        vec2 u = draw2(&d, -1, 1 << 30, 0xfffffff0u, 5);
+        CHECK(in_unit(u.x) && in_unit(u.y));
+        if (bad_range || mismatch)
+            fprintf(stderr, "  kind %s\n", kind_names[k]);
+    }
+}
+
+static double chi2_upper(int bins)
+{
+    /* mean + 5 sd of a chi-square with bins - 1 degrees of freedom */
+    return (bins - 1) + 5.0 * sqrt(2.0 * (bins - 1));
+}
+
+static void test_uniformity(void)
+{
+    enum { NPIX = 32, B1 = 64, B2 = 16 };
+    static const uint32_t spps[4] = {16, 12, 10, 64};
+    for (int k = 0; k < 4; k++) {
+        for (int q = 0; q < 4; q++) {
+            uint32_t spp = spps[q];
+            if (q == 3 && all_kinds[k] == SAMPLER_RANDOM)
+                continue;
+            sampler_desc d = make_desc(all_kinds[k], spp, 7 + (uint64_t)q);
+            uint32_t npix = NPIX * NPIX * 16u / spp; /* about 16384 samples */
+            static const uint32_t dims1[] = {0, 1, 3, 9, 150};
+            static const uint32_t dims2[] = {0, 4, 11};
+            for (int t = 0; t < 5; t++) {
+                int bins[B1] = {0}, n = 0;
+                for (uint32_t p = 0; p < npix; p++)
+                    for (uint32_t i = 0; i < spp; i++, n++)
+                        bins[(int)(draw1(&d, (int)(p % 97u), (int)(p / 97u), i, dims1[t]) * B1)]++;
+                double chi2 = 0.0, e = (double)n / B1;
+                for (int b = 0; b < B1; b++)
+                    chi2 += (bins[b] - e) * (bins[b] - e) / e;
+                CHECK(chi2 < chi2_upper(B1));
+                if (!(chi2 < chi2_upper(B1)))
+                    fprintf(stderr, "  %s spp %u 1D dim %u chi2 %g\n", kind_names[k], spp,
+                            dims1[t], chi2);
+            }
+            for (int t = 0; t < 3; t++) {
+                static int bins[B2 * B2];
+                memset(bins, 0, sizeof bins);
+                int n = 0;
+                for (uint32_t p = 0; p < npix; p++) {
+                    for (uint32_t i = 0; i < spp; i++, n++) {
+                        vec2 u = draw2(&d, (int)(p % 97u), (int)(p / 97u), i, dims2[t]);
+                        bins[(int)(u.y * B2) * B2 + (int)(u.x * B2)]++;
+                    }
+                }
+                double chi2 = 0.0, e = (double)n / (B2 * B2);
+                for (int b = 0; b < B2 * B2; b++)
+                    chi2 += (bins[b] - e) * (bins[b] - e) / e;
+                CHECK(chi2 < chi2_upper(B2 * B2));
+                if (!(chi2 < chi2_upper(B2 * B2)))
+                    fprintf(stderr, "  %s spp %u 2D dim %u chi2 %g\n", kind_names[k], spp,
+                            dims2[t], chi2);
+            }
+        }
+    }
+}
+
+/* True if every cell of a gx x gy grid holds exactly one of the n points. */
+static bool one_per_cell(const vec2 *pts, int n, int gx, int gy)
+{
+    if (gx * gy != n)
+        return false;
+    static unsigned char seen[1 << 12];
+    memset(seen, 0, (size_t)n);
+    for (int i = 0; i < n; i++) {
+        /* In double: a float product can round up onto the next cell. */
+        int cx = (int)((double)pts[i].x * gx), cy = (int)((double)pts[i].y * gy);
+        if (cx < 0 || cx >= gx || cy < 0 || cy >= gy || seen[cy * gx + cx])
+            return false;
+        seen[cy * gx + cx] = 1;
+    }
+    return true;
+}
+
+static void test_sobol_nets(void)
+{
+    static vec2 pts[1 << 12];
+    static const int ks[] = {1, 2, 4, 5, 6, 8, 10};
+    static const uint32_t dims[] = {0, 2, 6, 21};
+    for (int t = 0; t < 7; t++) {
+        int k = ks[t], n = 1 << k;
+        sampler_desc d = make_desc(SAMPLER_SOBOL, (uint32_t)n, 1234);
+        int failures = 0;
+        for (int p = 0; p < 4; p++) {
+            for (int q = 0; q < 4; q++) {
+                /* The second block of spp indices (progressive rendering) too. */
+                uint32_t base = p == 3 ? (uint32_t)n : 0u;
+                for (int i = 0; i < n; i++)
+                    pts[i] = draw2(&d, p * 17, p + 3, base + (uint32_t)i, dims[q]);
+                for (int a = 0; a <= k; a++)
+                    failures += !one_per_cell(pts, n, 1 << a, 1 << (k - a));
+                /* 1D draws stratify into spp intervals. */
+                for (int i = 0; i < n; i++)
+                    pts[i] = v2(draw1(&d, p * 17, p + 3, base + (uint32_t)i, dims[q] + 1), 0.5f);
+                failures += !one_per_cell(pts, n, n, 1);
+            }
+        }
+        CHECK(failures == 0);
+        if (failures)
+            fprintf(stderr, "  sobol 2^%d: %d failed nets\n", k, failures);
+    }
+}
+
+static void test_stratified(void)
+{
+    static vec2 pts[1 << 12];
+    static const int xs[] = {4, 5, 1, 8, 3};
+    static const int ys[] = {4, 3, 7, 8, 1};
+    for (int t = 0; t < 5; t++) {
+        sampler_desc d = sampler_desc_default(SAMPLER_STRATIFIED);
+        d.xsamples = xs[t];
+        d.ysamples = ys[t];
+        d.spp = (uint32_t)(xs[t] * ys[t]);
+        d.seed = 99;
+        int n = xs[t] * ys[t], failures = 0;
+        for (int p = 0; p < 6; p++) {
+            uint32_t base = p == 5 ? (uint32_t)(2 * n) : 0u; /* a later block */
+            for (uint32_t dim = 0; dim < 12; dim += 3) {
+                for (int i = 0; i < n; i++)
+                    pts[i] = draw2(&d, p, 2 * p, base + (uint32_t)i, dim);
+                failures += !one_per_cell(pts, n, xs[t], ys[t]);
+                for (int i = 0; i < n; i++)
+                    pts[i] = v2(draw1(&d, p, 2 * p, base + (uint32_t)i, dim), 0.5f);
+                failures += !one_per_cell(pts, n, n, 1);
+            }
+        }
+        CHECK(failures == 0);
+        if (failures)
+            fprintf(stderr, "  stratified %dx%d: %d failed\n", xs[t], ys[t], failures);
+    }
+    /* Without jitter, samples sit at stratum centres. */
+    sampler_desc d = make_desc(SAMPLER_STRATIFIED, 16, 5);
+    d.jitter = false;
+    int off_centre = 0;
+    for (uint32_t i = 0; i < 16; i++) {
+        vec2 u = draw2(&d, 1, 2, i, 0);
+        float v = draw1(&d, 1, 2, i, 2);
+        off_centre += fabsf(u.x * 4.0f - floorf(u.x * 4.0f) - 0.5f) > 1e-5f;
+        off_centre += fabsf(u.y * 4.0f - floorf(u.y * 4.0f) - 0.5f) > 1e-5f;
+        off_centre += fabsf(v * 16.0f - floorf(v * 16.0f) - 0.5f) > 1e-4f;
+    }
+    CHECK(off_centre == 0);
+
+    /* The strata permutation is well mixed: over many pixels the strata of
+     * samples 0 and 1 are jointly uniform over the 16*15 ordered pairs. */
+    sampler_desc e = make_desc(SAMPLER_STRATIFIED, 16, 6);
+    enum { PAIRS = 16 * 16, NP = 24000 };
+    static int joint[PAIRS];
+    memset(joint, 0, sizeof joint);
+    int same = 0;
+    for (int p = 0; p < NP; p++) {
+        int a = (int)(draw1(&e, p % 211, p / 211, 0, 1) * 16.0f);
+        int b = (int)(draw1(&e, p % 211, p / 211, 1, 1) * 16.0f);
+        same += a == b;
+        joint[a * 16 + b]++;
+    }
+    CHECK(same == 0);
+    double chi2 = 0.0, ex = NP / 240.0;
+    for (int c = 0; c < PAIRS; c++)
+        if (c / 16 != c % 16)
+            chi2 += (joint[c] - ex) * (joint[c] - ex) / ex;
+    CHECK(chi2 < chi2_upper(240));
+}
+
+static void test_halton(void)
+{
+    static vec2 pts[1 << 12];
+    static const int bases[] = {2, 3, 5, 7, 11, 13};
+    sampler_desc d = make_desc(SAMPLER_HALTON, 256, 77);
+    int failures = 0, checked = 0;
+    for (int p = 0; p < 4; p++) {
+        for (uint32_t dim = 0; dim < 6; dim++) {
+            int b = bases[dim];
+            for (int n = b; n <= 256; n *= b) {
+                for (int i = 0; i < n; i++)
+                    pts[i] = v2(draw1(&d, p, 5, (uint32_t)i, dim), 0.5f);
+                failures += !one_per_cell(pts, n, n, 1);
+                checked++;
+            }
+        }
+        /* 2D draws in bases 2 and 3: the first 2^a 3^b points fill a
+         * 2^a x 3^b grid. */
+        static const int ga[] = {2, 4, 8, 32, 4, 8, 2, 64};
+        static const int gb[] = {3, 3, 9, 3, 27, 27, 81, 3};
+        for (int t = 0; t < 8; t++) {
+            int n = ga[t] * gb[t];
+            for (int i = 0; i < n; i++)
+                pts[i] = draw2(&d, p, 5, (uint32_t)i, 0);
+            failures += !one_per_cell(pts, n, ga[t], gb[t]);
+            checked++;
+        }
+    }
+    CHECK(checked > 60);
+    CHECK(failures == 0);
+    if (failures)
+        fprintf(stderr, "  halton: %d of %d stratification checks failed\n", failures, checked);
+}
+
+static double integrand(vec2 u)
+{
+    return (double)u.x * (double)u.y * exp((double)u.x); /* integral 1/2 */
+}
+
+/* RMS error of the 64-sample estimate of the integrand over many pixels. */
+static double rms_error(const sampler_desc *d, uint32_t dim, int npix)
+{
+    double se = 0.0;
+    for (int p = 0; p < npix; p++) {
+        double sum = 0.0;
+        for (uint32_t i = 0; i < d->spp; i++)
+            sum += integrand(draw2(d, p % 61, p / 61, i, dim));
+        double err = sum / d->spp - 0.5;
+        se += err * err;
+    }
+    return sqrt(se / npix);
+}
+
+static void test_integration(void)
+{
+    enum { NPIX = 1024 };
+    /* Var f = (e^2 - 1)/12 - 1/4; random RMS is sqrt(Var f / 64) ~ 0.0664.
+     * Its estimate over NPIX pixels has a relative sd of about
+     * sqrt(kurtosis-ish 2 / NPIX) / 2 < 3%: 15% is > 5 sd. */
+    double sigma_rand = sqrt(((exp(2.0) - 1.0) / 12.0 - 0.25) / 64.0);
+    static const uint32_t dims[] = {0, 2, 6};
+    for (int t = 0; t < 3; t++) {
+        sampler_desc r = make_desc(SAMPLER_RANDOM, 64, 3);
+        double rms_r = rms_error(&r, dims[t], NPIX);
+        CHECK_NEAR(rms_r / sigma_rand, 1.0, 0.15);
+        for (int k = 1; k < 4; k++) {
+            sampler_desc d = make_desc(all_kinds[k], 64, 3);
+            double rms = rms_error(&d, dims[t], NPIX);
+            /* Halton's 2D stratification needs 17^a 19^b points at dimension 6,
+             * beyond 64 spp: there it is only expected to beat random. */
+            double factor = all_kinds[k] == SAMPLER_HALTON && dims[t] >= 6 ? 1.5 : 3.0;
+            CHECK(rms * factor < rms_r);
+            if (getenv("SL_VERBOSE") || !(rms * factor < rms_r))
+                fprintf(stderr, "  %s dim %u: rms %g vs random %g\n", kind_names[k], dims[t],
+                        rms, rms_r);
+        }
+    }
+}
+
+/* Squared Pearson correlation of a and b. */
+static double pearson2(const double *a, const double *b, int n)
+{
+    double ma = 0.0, mb = 0.0;
+    for (int i = 0; i < n; i++) {
+        ma += a[i] / n;
+        mb += b[i] / n;
+    }
+    double sab = 0.0, saa = 0.0, sbb = 0.0;
+    for (int i = 0; i < n; i++) {
+        sab += (a[i] - ma) * (b[i] - mb);
+        saa += (a[i] - ma) * (a[i] - ma);
+        sbb += (b[i] - mb) * (b[i] - mb);
+    }
+    return sab * sab / (saa * sbb);
+}
+
+static void test_decorrelation(void)
+{
+    for (int k = 0; k < 4; k++) {
+        sampler_desc d = make_desc(all_kinds[k], 16, 11);
+        sampler_desc d2 = make_desc(all_kinds[k], 16, 12);
+        /* Different pixels, or another seed, give different point sets. */
+        int same_px = 0, same_py = 0, same_seed = 0;
+        for (uint32_t i = 0; i < 16; i++) {
+            vec2 a = draw2(&d, 10, 10, i, 0);
+            vec2 b = draw2(&d, 11, 10, i, 0), c = draw2(&d, 10, 11, i, 0);
+            vec2 e = draw2(&d2, 10, 10, i, 0);
+            same_px += a.x == b.x || a.y == b.y;
+            same_py += a.x == c.x || a.y == c.y;
+            same_seed += a.x == e.x || a.y == e.y;
+        }
+        CHECK(same_px == 0 && same_py == 0 && same_seed == 0);
+
+        /* Dimensions 0 and 2 (1D draws) and the x of the 2D draws at
+         * dimensions 0 and 2 are uncorrelated; sd of r is 1/sqrt(n). */
+        double s02 = 0.0, s2d = 0.0, s01 = 0.0;
+        int n = 0, identical = 0;
+        for (int p = 0; p < 1024; p++) {
+            for (uint32_t i = 0; i < 16; i++, n++) {
+                sampler s;
+                sampler_start(&s, &d, p % 32, p / 32, i);
+                double u0 = (double)sampler_1d(&s) - 0.5, u1 = (double)sampler_1d(&s) - 0.5;
+                double u2 = (double)sampler_1d(&s) - 0.5;
+                identical += u0 == u2;
+                s02 += u0 * u2;
+                s01 += u0 * u1;
+                sampler_start(&s, &d, p % 32, p / 32, i);
+                vec2 a = sampler_2d(&s), b = sampler_2d(&s);
+                s2d += ((double)a.x - 0.5) * ((double)b.x - 0.5);
+            }
+        }
+        double tol = 5.0 / sqrt((double)n);
+        CHECK_NEAR(12.0 * s02 / n, 0.0, tol);
+        CHECK_NEAR(12.0 * s01 / n, 0.0, tol);
+        CHECK_NEAR(12.0 * s2d / n, 0.0, tol);
+        CHECK(identical < 4);
+
+        /* The same within each pixel (an unshuffled padded sequence has
+         * strongly correlated dimensions in every pixel, which pooling over
+         * pixels hides): for independent dimensions E[r^2] = 1/(spp - 1),
+         * and its mean over 256 pixels has a relative sd near 0.09. The
+         * nested index shuffle of sobol keeps sibling indices siblings, so
+         * some local dependence remains: measured 1.3-1.9 over 40 seeds, 36
+         * without the shuffle. */
+        sampler_desc d64 = make_desc(all_kinds[k], 64, 13);
+        double r2_1d = 0.0, r2_2d = 0.0;
+        for (int p = 0; p < 256; p++) {
+            double m[4][64];
+            for (uint32_t i = 0; i < 64; i++) {
+                sampler s;
+                sampler_start(&s, &d64, p % 16, p / 16, i);
+                m[0][i] = (double)sampler_1d(&s);
+                (void)sampler_1d(&s);
+                m[1][i] = (double)sampler_1d(&s);
+                sampler_start(&s, &d64, p % 16, p / 16, i);
+                vec2 a = sampler_2d(&s), b = sampler_2d(&s);
+                m[2][i] = (double)a.x;
+                m[3][i] = (double)b.y;
+            }
+            r2_1d += pearson2(m[0], m[1], 64);
+            r2_2d += pearson2(m[2], m[3], 64);
+        }
+        r2_1d /= 256.0 / 63.0;
+        r2_2d /= 256.0 / 63.0;
+        CHECK(r2_1d < 3.0 && r2_2d < 3.0);
+        if (getenv("SL_VERBOSE") || !(r2_1d < 3.0 && r2_2d < 3.0))
+            fprintf(stderr, "  %s: per-pixel (spp - 1) r^2: %g %g\n", kind_names[k], r2_1d, r2_2d);
+        if (fabs(12.0 * s02 / n) > tol || fabs(12.0 * s2d / n) > tol)
+            fprintf(stderr, "  %s: corr %g %g %g\n", kind_names[k], 12.0 * s02 / n,
+                    12.0 * s01 / n, 12.0 * s2d / n);
+    }
+}
+
+int main(void)
+{
+    test_desc();
+    test_range_determinism();
+    test_uniformity();
+    test_sobol_nets();
+    test_stratified();
+    test_halton();
+    test_integration();
+    test_decorrelation();
+    return check_done("test_sampler");
+}
