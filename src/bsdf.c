@@ -33,11 +33,11 @@ fresnel bsdf_fresnel_conductor(float eta_i, vec3 eta, vec3 k)
 
 /* In double: 1 - F near grazing incidence on a facet would otherwise lose
  * most of its digits, breaking the reciprocity of refraction. */
-static double fr_dielectric_d(float cos_theta_i, float eta_i, float eta_t)
+static double fr_dielectric_d(double cos_theta_i, float eta_i, float eta_t)
 {
-    double ci = (double)sl_clampf(cos_theta_i, -1.0f, 1.0f);
+    double ci = fmin(1.0, fmax(-1.0, cos_theta_i));
     double ei = (double)eta_i, et = (double)eta_t;
-    if (!(ci == ci))
+    if (!(cos_theta_i == cos_theta_i))
         return 1.0;
     if (ci < 0.0) {
         double tmp = ei;
@@ -62,11 +62,11 @@ static double fr_dielectric_d(float cos_theta_i, float eta_i, float eta_t)
 
 float bsdf_fr_dielectric(float cos_theta_i, float eta_i, float eta_t)
 {
-    return (float)fr_dielectric_d(cos_theta_i, eta_i, eta_t);
+    return (float)fr_dielectric_d((double)cos_theta_i, eta_i, eta_t);
 }
 
 /* 1 - F without cancellation. */
-static float tr_dielectric(float cos_theta_i, float eta_i, float eta_t)
+static float tr_dielectric(double cos_theta_i, float eta_i, float eta_t)
 {
     return (float)(1.0 - fr_dielectric_d(cos_theta_i, eta_i, eta_t));
 }
@@ -262,42 +262,56 @@ static vec3 microfacet_reflection_f(const bxdf *x, vec3 wo, vec3 wi)
     return v3_scale(v3_mul(x->R, F), s);
 }
 
-/* The generalised half vector of a refraction pair, turned to +z; false if
- * the pair cannot come from a microfacet refraction. */
-static bool transmission_half(const bxdf *x, vec3 wo, vec3 wi, float *eta, vec3 *h)
+/* The generalised half vector of a refraction pair, turned to +z, with the
+ * cosines the Fresnel term and the Jacobian need. In double: near total
+ * internal reflection 1 - F is ill-conditioned in these cosines, and float
+ * rounding would make f visibly non-reciprocal. */
+typedef struct refr_half {
+    vec3 h;
+    double eta, doh, dih, den; /* den = (wo.h + eta wi.h)^2 */
+} refr_half;
+
+/* False if the pair cannot come from a microfacet refraction. */
+static bool transmission_half(const bxdf *x, vec3 wo, vec3 wi, refr_half *r)
 {
     if (same_hemisphere(wo, wi) || wo.z == 0.0f || wi.z == 0.0f)
         return false;
-    *eta = wo.z > 0.0f ? x->eta_b / x->eta_a : x->eta_a / x->eta_b;
-    vec3 hv = v3_add(wo, v3_scale(wi, *eta));
-    if (!(v3_len2(hv) > 0.0f))
+    double eta = wo.z > 0.0f ? (double)x->eta_b / (double)x->eta_a
+                             : (double)x->eta_a / (double)x->eta_b;
+    double hx = (double)wo.x + eta * (double)wi.x, hy = (double)wo.y + eta * (double)wi.y;
+    double hz = (double)wo.z + eta * (double)wi.z;
+    double len = sqrt(hx * hx + hy * hy + hz * hz);
+    if (!(len > 0.0))
         return false;
-    hv = v3_norm(hv);
-    if (hv.z < 0.0f)
-        hv = v3_neg(hv);
+    double sg = hz < 0.0 ? -1.0 / len : 1.0 / len;
+    hx *= sg;
+    hy *= sg;
+    hz *= sg;
+    r->doh = (double)wo.x * hx + (double)wo.y * hy + (double)wo.z * hz;
+    r->dih = (double)wi.x * hx + (double)wi.y * hy + (double)wi.z * hz;
     /* The facet must face both directions (pbrt-v4's test; pbrt-v3 only
      * asked for opposite sides of it, which admits back-facing facets that
      * sampling never produces and breaks reciprocity). */
-    if (v3_dot(wo, hv) * wo.z <= 0.0f || v3_dot(wi, hv) * wi.z <= 0.0f)
+    if (r->doh * (double)wo.z <= 0.0 || r->dih * (double)wi.z <= 0.0)
         return false;
-    *h = hv;
+    double sd = r->doh + eta * r->dih;
+    r->den = sd * sd;
+    if (!(r->den > 0.0))
+        return false;
+    r->eta = eta;
+    r->h = v3((float)hx, (float)hy, (float)hz);
     return true;
 }
 
 static vec3 microfacet_transmission_f(const bxdf *x, vec3 wo, vec3 wi)
 {
-    float eta;
-    vec3 h;
-    if (!transmission_half(x, wo, wi, &eta, &h))
+    refr_half r;
+    if (!transmission_half(x, wo, wi, &r))
         return v3s(0.0f);
-    float doh = v3_dot(wo, h), dih = v3_dot(wi, h);
-    float sqrt_den = doh + eta * dih;
-    float den = wi.z * wo.z * sqrt_den * sqrt_den;
-    if (den == 0.0f)
-        return v3s(0.0f);
-    float t = tr_dielectric(doh, x->eta_a, x->eta_b);
+    float t = tr_dielectric(r.doh, x->eta_a, x->eta_b);
     /* Radiance mode: the eta^2 of the Jacobian times (1/eta)^2 cancel. */
-    float s = fabsf(tr_d(x, h) * tr_g(x, wo, wi) * fabsf(dih) * fabsf(doh) / den);
+    double geo = fabs(r.dih * r.doh / ((double)wi.z * (double)wo.z * r.den));
+    float s = tr_d(x, r.h) * tr_g(x, wo, wi) * (float)geo;
     return v3_scale(x->T, t * s);
 }
 
@@ -335,16 +349,10 @@ static float lobe_pdf(const bxdf *x, vec3 wo, vec3 wi)
         return d > 0.0f ? tr_pdf(x, wo, h) / (4.0f * d) : 0.0f;
     }
     case BXDF_MICROFACET_TRANSMISSION: {
-        float eta;
-        vec3 h;
-        if (!transmission_half(x, wo, wi, &eta, &h))
+        refr_half r;
+        if (!transmission_half(x, wo, wi, &r))
             return 0.0f;
-        float dih = v3_dot(wi, h);
-        float sqrt_den = v3_dot(wo, h) + eta * dih;
-        float den = sqrt_den * sqrt_den;
-        if (!(den > 0.0f))
-            return 0.0f;
-        return tr_pdf(x, wo, h) * fabsf(eta * eta * dih / den);
+        return tr_pdf(x, wo, r.h) * (float)fabs(r.eta * r.eta * r.dih / r.den);
     }
     default:
         return 0.0f;

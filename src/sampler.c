@@ -288,8 +288,9 @@ vec2 sampler_2d(sampler *s)
         return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
     case SAMPLER_SOBOL: {
         uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
-        /* The index shuffle permutes within every aligned block of 2^k
-         * indices, so the first 2^k points remain a (0,k,2)-net. */
+        /* The index shuffle (a nested scramble from the top bit down, Burley
+         * 2020) maps every aligned block of 2^k indices onto such a block,
+         * and each block of a (0,2)-sequence is a (0,k,2)-net. */
         uint32_t idx = owen_scramble(s->index, (uint32_t)h);
         uint32_t x = reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32)));
         uint32_t y = reverse_bits32(owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2));

@@ -16,9 +16,10 @@
  *               Owen-scrambled (0,2)-sequence (Sobol dimensions 0 and 1),
  *               each 1D draw a shuffled, scrambled van der Corput sequence.
  * Best with spp a power of two (sobol), a product of small powers of 2 and 3
- * (halton), or xsamples*ysamples (stratified). Sample indices >= spp are
- * allowed (progressive rendering); quality may degrade but values stay
- * valid and deterministic. */
+ * (halton), or xsamples*ysamples (stratified). The stratification holds for
+ * the first spp samples of a pixel (and, for sobol and stratified, for each
+ * later block of spp). Sample indices >= spp are allowed (progressive
+ * rendering); quality may degrade but values stay valid and deterministic. */
 #ifndef SL_SAMPLER_H
 #define SL_SAMPLER_H
 

@@ -440,12 +440,19 @@ static void test_reciprocity(void)
             } else {
                 /* Transmission: f(a, c) eta_c^2 = f(c, a) eta_a^2 (radiance mode). */
                 float ea = v3_dot(a, n) > 0.0f ? 1.0f : 1.5f, ec = v3_dot(c, n) > 0.0f ? 1.0f : 1.5f;
-                if (recip[ci] == C_TRANSLUCENT)
+                if (recip[ci] == C_TRANSLUCENT) {
                     ea = ec = 1.0f;
+                } else {
+                    /* Skip facets seen at grazing from outside, i.e. at the
+                     * critical angle from inside, where 1 - F amplifies the
+                     * 1e-7 rounding of the directions' lengths a thousandfold. */
+                    vec3 out = ea == 1.0f ? a : c, in = ea == 1.0f ? c : a;
+                    vec3 h = v3_norm(v3_add(out, v3_scale(in, 1.5f)));
+                    if (v3_absdot(out, h) < 0.02f)
+                        continue;
+                }
                 for (int k = 0; k < 3; k++)
-                    /* abs 1e-5: near total internal reflection 1 - F is
-                     * ill-conditioned in the directions' rounding. */
-                    if (!rel_close(v3_get(f1, k) * ec * ec, v3_get(f2, k) * ea * ea, 1e-3, 1e-5))
+                    if (!rel_close(v3_get(f1, k) * ec * ec, v3_get(f2, k) * ea * ea, 1e-4, 1e-9))
                         bad_t++;
             }
             if (!v3_is_black(f1))

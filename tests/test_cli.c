@@ -1,0 +1,125 @@
+/* The command line as users meet it: help, bad flags, malformed scenes with
+ * file:line:col, unknown casters, outputs written whole. Runs the binary. */
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "check.h"
+
+static char dir[256];
+static const char *binary;
+
+/* Runs the binary with args; returns its exit status and its stderr in err. */
+static int run(const char *args, char *err, size_t n)
+{
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>%s/stderr.txt >%s/stdout.txt", dir, binary, args,
+             dir, dir);
+    int st = system(cmd);
+    char path[512];
+    snprintf(path, sizeof path, "%s/stderr.txt", dir);
+    FILE *f = fopen(path, "rb");
+    size_t len = f ? fread(err, 1, n - 1, f) : 0;
+    err[len] = '\0';
+    if (f)
+        fclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void write_file(const char *name, const char *text)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "wb");
+    fputs(text, f);
+    fclose(f);
+}
+
+static bool exists(const char *name)
+{
+    char path[512];
+    struct stat sb;
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return stat(path, &sb) == 0;
+}
+
+static const char *good_scene =
+    "LookAt 0 0 -3  0 0 0  0 1 0\n"
+    "Camera \"perspective\" \"float fov\" 40\n"
+    "Film \"image\" \"integer xresolution\" 16 \"integer yresolution\" 12\n"
+    "  \"string filename\" \"ball.png\"\n"
+    "Sampler \"random\" \"integer pixelsamples\" 2\n"
+    "WorldBegin\n"
+    "LightSource \"point\" \"rgb I\" [5 5 5] \"point from\" [0 2 -2]\n"
+    "MakeNamedMaterial \"Ball\" \"string type\" \"matte\"\n"
+    "NamedMaterial \"Ball\"\n"
+    "Shape \"sphere\" \"float radius\" 1\n"
+    "WorldEnd\n";
+
+int main(void)
+{
+    binary = getenv("SL_BINARY");
+    if (!binary) {
+        printf("SL_BINARY is not set; skipped\n");
+        return 77;
+    }
+    snprintf(dir, sizeof dir, "/tmp/sl_cli_XXXXXX");
+    if (!mkdtemp(dir))
+        return 1;
+    char err[16384];
+
+    CHECK(run("--help", err, sizeof err) == 0);
+    CHECK(run("render --help", err, sizeof err) == 0);
+    CHECK(run("", err, sizeof err) == 2);
+    CHECK(run("frobnicate", err, sizeof err) == 2 && strstr(err, "unknown command"));
+    CHECK(run("render", err, sizeof err) == 2 && strstr(err, "needs a scene"));
+    CHECK(run("render x.pbrt --spp", err, sizeof err) == 2 && strstr(err, "--spp needs a value"));
+    CHECK(run("render x.pbrt --spp -3", err, sizeof err) == 2 && strstr(err, "--spp"));
+    CHECK(run("render x.pbrt --bogus", err, sizeof err) == 2 && strstr(err, "unknown option"));
+    CHECK(run("render x.pbrt --skip-prob 1.5", err, sizeof err) == 2);
+    CHECK(run("render missing.pbrt", err, sizeof err) == 1);
+
+    /* A good scene: default output name from the Film's filename, a preview beside it. */
+    write_file("good.pbrt", good_scene);
+    CHECK(run("render good.pbrt --quiet", err, sizeof err) == 0);
+    CHECK(exists("ball.exr"));
+    CHECK(exists("ball.png"));
+    CHECK(run("render good.pbrt --quiet -o out.exr --casters Ball", err, sizeof err) == 0);
+    CHECK(exists("out.exr") && exists("out.Shadow.Ball.png"));
+
+    /* An unknown caster names the objects that exist. */
+    CHECK(run("render good.pbrt --quiet --casters Nope", err, sizeof err) == 1);
+    CHECK(strstr(err, "\"Nope\"") && strstr(err, "Ball"));
+
+    /* Malformed scenes: file:line:col and a non-zero exit, nothing written. */
+    write_file("bad1.pbrt", "WorldBegin\n  Shape \"sphere\" \"float radius\" [ 1\n");
+    CHECK(run("render bad1.pbrt -o bad1.exr", err, sizeof err) == 1);
+    CHECK(strstr(err, "bad1.pbrt:2:") != NULL);
+    CHECK(!exists("bad1.exr"));
+    write_file("bad2.pbrt", "WorldBegin\nFrobnicate 3\n");
+    CHECK(run("render bad2.pbrt -o bad2.exr", err, sizeof err) == 1);
+    CHECK(strstr(err, "bad2.pbrt:2:1:") && strstr(err, "Frobnicate"));
+    write_file("bad3.pbrt", "WorldBegin\nNamedMaterial \"nothing\"\n");
+    CHECK(run("render bad3.pbrt", err, sizeof err) == 1 && strstr(err, "bad3.pbrt:2:"));
+
+    /* An unsupported parameter is a warning with its location, and the render goes on. */
+    write_file("warn.pbrt", "Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8\n"
+                            "WorldBegin\nShape \"sphere\" \"float radius\" 1 \"float wobble\" 2\n");
+    CHECK(run("render warn.pbrt -o warn.exr --spp 1", err, sizeof err) == 0);
+    CHECK(strstr(err, "warn.pbrt:3:") && strstr(err, "wobble"));
+    CHECK(exists("warn.exr"));
+
+    /* No temporary files are left behind. */
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "ls %s | grep -q tmp", dir);
+    CHECK(system(cmd) != 0);
+
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", dir);
+    return check_done("test_cli");
+}
