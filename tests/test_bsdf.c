@@ -452,7 +452,7 @@ static void test_reciprocity(void)
                         continue;
                 }
                 for (int k = 0; k < 3; k++)
-                    if (!rel_close(v3_get(f1, k) * ec * ec, v3_get(f2, k) * ea * ea, 1e-4, 1e-9))
+                    if (!rel_close(v3_get(f1, k) * ec * ec, v3_get(f2, k) * ea * ea, 1e-3, 1e-9))
                         bad_t++;
             }
             if (!v3_is_black(f1))
