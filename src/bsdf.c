@@ -255,9 +255,12 @@ static vec3 microfacet_reflection_f(const bxdf *x, vec3 wo, vec3 wi)
     float den = 4.0f * ci * co;
     if (!(den > 0.0f) || v3_len2(h) == 0.0f)
         return v3s(0.0f);
-    h = v3_norm(h);
-    /* Fresnel with h turned to +z so that inside reflections see TIR. */
-    vec3 F = fresnel_eval(&x->fr, v3_dot(wi, h.z < 0.0f ? v3_neg(h) : h));
+    float len = v3_len(h);
+    h = v3_scale(h, 1.0f / len);
+    /* Fresnel at wi.h with h turned to +z, so that inside reflections see
+     * TIR. wi.h = wo.h = |wo + wi| / 2 exactly; this form is symmetric in wo
+     * and wi even in rounding, which matters where F is steep near TIR. */
+    vec3 F = fresnel_eval(&x->fr, h.z < 0.0f ? -0.5f * len : 0.5f * len);
     float s = tr_d(x, h) * tr_g(x, wo, wi) / den;
     return v3_scale(v3_mul(x->R, F), s);
 }

@@ -4,10 +4,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lights.h"
 #include "materials.h"
 #include "params.h"
 #include "parser.h"
 #include "ply.h"
+#include "shapes.h"
 #include "textures.h"
 
 #define MAX_STACK 256
@@ -44,6 +46,7 @@ typedef struct builder {
     int depth;
     bool in_world;
     int current_proto; /* inside ObjectBegin: the prototype being defined, else -1 */
+    bool end_time_only; /* ActiveTransform EndTime: the scene is static at its start time */
     named_table materials, textures, coordsys, protos;
     transform *coordsys_xf;
     int ncoordsys_xf;
@@ -197,11 +200,15 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
 
 static void apply(builder *b, transform t)
 {
+    if (b->end_time_only)
+        return;
     b->gs.ctm = transform_compose(&b->gs.ctm, &t);
 }
 
 static sl_status cb_identity(void *u, src_loc loc)
 {
+    if (((builder *)u)->end_time_only)
+        return SL_OK;
     ((builder *)u)->gs.ctm = transform_identity();
     return SL_OK;
 }
@@ -252,7 +259,8 @@ static sl_status cb_transform(void *u, src_loc loc, const double m[16])
     transform t;
     if (!transform_from_pbrt(m, &t))
         return error_at(loc, "Transform: the matrix is singular");
-    ((builder *)u)->gs.ctm = t;
+    if (!((builder *)u)->end_time_only)
+        ((builder *)u)->gs.ctm = t;
     return SL_OK;
 }
 
@@ -288,10 +296,11 @@ static sl_status cb_coord_sys_transform(void *u, src_loc loc, const char *name)
 
 static sl_status cb_active_transform(void *u, src_loc loc, const char *which)
 {
-    if (strcmp(which, "All") != 0)
-        error_warn_at(loc, "ActiveTransform %s: motion blur is not supported; the scene is "
-                           "rendered at its start time",
-                      which);
+    builder *b = u;
+    b->end_time_only = strcmp(which, "EndTime") == 0;
+    if (b->end_time_only)
+        error_warn_at(loc, "motion blur is not supported; the scene is rendered at its start "
+                           "time");
     return SL_OK;
 }
 
@@ -701,60 +710,26 @@ static sl_status cb_light_source(void *u, src_loc loc, const char *type, param_l
     builder *b = u;
     if (need_world(b, loc, "LightSource") != SL_OK)
         return SL_ERROR;
-    vec3 scale = params_get_rgb(params, "scale", v3s(1));
-    const transform *xf = &b->gs.ctm;
-    light *l;
-    if (strcmp(type, "point") == 0) {
-        vec3 I = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
-        vec3 from = params_get_point3(params, "from", v3s(0));
-        if (!(l = new_light(b, LIGHT_POINT, loc)))
-            return SL_ERROR;
-        l->L = I;
-        l->pos = transform_point(xf, from);
-    } else if (strcmp(type, "spot") == 0) {
-        vec3 I = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
-        vec3 from = params_get_point3(params, "from", v3s(0));
-        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
-        float cone = params_get_float(params, "coneangle", 30.0f);
-        float delta = params_get_float(params, "conedelta", 5.0f);
-        if (!(l = new_light(b, LIGHT_SPOT, loc)))
-            return SL_ERROR;
-        l->L = I;
-        l->pos = transform_point(xf, from);
-        l->dir = v3_norm(transform_vector(xf, v3_sub(to, from)));
-        l->cos_total = cosf(sl_radians(cone));
-        l->cos_falloff = cosf(sl_radians(cone - delta));
-    } else if (strcmp(type, "distant") == 0) {
-        vec3 L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
-        vec3 from = params_get_point3(params, "from", v3s(0));
-        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
-        if (!(l = new_light(b, LIGHT_DISTANT, loc)))
-            return SL_ERROR;
-        l->L = L;
-        l->dir = v3_norm(transform_vector(xf, v3_sub(to, from)));
-    } else if (strcmp(type, "infinite") == 0) {
-        vec3 L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
-        const char *map = params_get_string(params, "mapname", NULL);
-        params_find(params, "samples");
-        if (map)
-            error_warn_at(loc, "environment maps are not supported yet; \"%s\" is replaced by a "
-                               "constant radiance of 0.5 times L",
-                          map);
-        if (!(l = new_light(b, LIGHT_INFINITE, loc)))
-            return SL_ERROR;
-        l->L = map ? v3_scale(L, 0.5f) : L;
+    light made;
+    bool supported;
+    if (lights_create(type, params, &b->gs.ctm, loc, &made, &supported) != SL_OK)
+        return SL_ERROR;
+    if (!supported)
+        return SL_OK;
+    light *l = new_light(b, made.kind, loc);
+    if (!l)
+        return SL_ERROR;
+    int index = l->index;
+    *l = made;
+    l->index = index;
+    l->shape = -1;
+    if (l->kind == LIGHT_INFINITE) {
         if (b->s->infinite_light < 0)
             b->s->infinite_light = b->s->nlights - 1;
         else
             error_warn_at(loc, "more than one infinite light; only the first is seen by rays "
                                "that escape");
-    } else {
-        error_warn_at(loc, "light \"%s\" is not supported; ignored", type);
-        for (size_t i = 0; i < params->count; i++)
-            params->items[i].used = true;
-        return SL_OK;
     }
-    params_report_unused(params, "LightSource");
     return SL_OK;
 }
 
@@ -892,6 +867,27 @@ static const char *dir_of(const char *path, char *buf, size_t n)
     return buf;
 }
 
+/* Takes a mesh in object space and moves it to the shape's space. */
+static void adopt_mesh(shape *sh, ply_mesh *m)
+{
+    sh->nverts = m->nverts;
+    sh->ntris = m->ntris;
+    sh->P = m->P;
+    sh->N = m->N;
+    sh->uv = m->uv;
+    sh->indices = m->indices;
+    for (size_t i = 0; i < m->nverts; i++) {
+        vec3 p = transform_point(&sh->xf, v3(m->P[3 * i], m->P[3 * i + 1], m->P[3 * i + 2]));
+        m->P[3 * i] = p.x, m->P[3 * i + 1] = p.y, m->P[3 * i + 2] = p.z;
+        if (m->N) {
+            vec3 n = v3_norm(
+                transform_normal(&sh->xf, v3(m->N[3 * i], m->N[3 * i + 1], m->N[3 * i + 2])));
+            m->N[3 * i] = n.x, m->N[3 * i + 1] = n.y, m->N[3 * i + 2] = n.z;
+        }
+    }
+    memset(m, 0, sizeof *m);
+}
+
 static sl_status shape_plymesh(builder *b, shape *sh, param_list *params, src_loc loc)
 {
     const char *file = params_get_string(params, "filename", NULL);
@@ -906,21 +902,7 @@ static sl_status shape_plymesh(builder *b, shape *sh, param_list *params, src_lo
     ply_mesh m;
     if (ply_read(path, &m) != SL_OK)
         return error_at(loc, "could not read plymesh \"%s\"", path);
-    sh->nverts = m.nverts;
-    sh->ntris = m.ntris;
-    sh->P = m.P;
-    sh->N = m.N;
-    sh->uv = m.uv;
-    sh->indices = m.indices;
-    for (size_t i = 0; i < m.nverts; i++) {
-        vec3 p = transform_point(&sh->xf, v3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
-        m.P[3 * i] = p.x, m.P[3 * i + 1] = p.y, m.P[3 * i + 2] = p.z;
-        if (m.N) {
-            vec3 n = v3_norm(
-                transform_normal(&sh->xf, v3(m.N[3 * i], m.N[3 * i + 1], m.N[3 * i + 2])));
-            m.N[3 * i] = n.x, m.N[3 * i + 1] = n.y, m.N[3 * i + 2] = n.z;
-        }
-    }
+    adopt_mesh(sh, &m);
     return SL_OK;
 }
 
@@ -932,22 +914,33 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
     if (b->gs.material < 0)
         b->gs.material = b->default_material;
     shape_kind kind;
+    ply_mesh made;
+    bool have_made = false;
     if (strcmp(type, "sphere") == 0) {
         kind = SHAPE_SPHERE;
     } else if (strcmp(type, "disk") == 0) {
         kind = SHAPE_DISK;
-    } else if (strcmp(type, "trianglemesh") == 0 || strcmp(type, "plymesh") == 0 ||
-               strcmp(type, "loopsubdiv") == 0) {
+    } else if (strcmp(type, "trianglemesh") == 0 || strcmp(type, "plymesh") == 0) {
         kind = SHAPE_MESH;
     } else {
-        error_warn_at(loc, "shape \"%s\" is not supported; ignored", type);
-        for (size_t i = 0; i < params->count; i++)
-            params->items[i].used = true;
-        return SL_OK;
+        kind = SHAPE_MESH;
+        bool supported;
+        if (shapes_create_mesh(type, params, loc, &made, &supported) != SL_OK)
+            return SL_ERROR;
+        if (!supported) {
+            error_warn_at(loc, "shape \"%s\" is not supported; ignored", type);
+            for (size_t i = 0; i < params->count; i++)
+                params->items[i].used = true;
+            return SL_OK;
+        }
+        have_made = true;
     }
     shape *sh = new_shape(b, kind, loc);
-    if (!sh)
+    if (!sh) {
+        if (have_made)
+            ply_mesh_free(&made);
         return SL_ERROR;
+    }
     sl_status st = SL_OK;
     if (kind == SHAPE_SPHERE) {
         sh->radius = params_get_float(params, "radius", 1.0f);
@@ -966,14 +959,11 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
             error_warn_at(loc, "partial disks are not supported yet; rendering a full disk");
         if (!(sh->radius > 0) || sh->inner_radius < 0 || sh->inner_radius >= sh->radius)
             st = error_at(loc, "disk radii must satisfy 0 <= innerradius < radius");
+    } else if (have_made) {
+        adopt_mesh(sh, &made);
     } else if (strcmp(type, "plymesh") == 0) {
         st = shape_plymesh(b, sh, params, loc);
     } else {
-        if (strcmp(type, "loopsubdiv") == 0) {
-            error_warn_at(loc, "loopsubdiv is not supported yet; rendering its control mesh");
-            params_find(params, "levels");
-            params_find(params, "nlevels");
-        }
         st = shape_trianglemesh(b, sh, params, loc);
     }
     if (params_find(params, "alpha") || params_find(params, "shadowalpha"))

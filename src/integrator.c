@@ -186,7 +186,7 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
         bsdf b;
         vec3 wo = v3_neg(r.d);
         /* Normals keep the shape's orientation: refraction needs to know the inside. */
-        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv};
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv};
         if (!materials_bsdf(s, sf.material, &sc, &b)) {
             if (++passes > 64)
                 break;

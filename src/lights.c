@@ -1,6 +1,58 @@
 #include "lights.h"
 
+#include <string.h>
+
 #include "sampling.h"
+
+sl_status lights_create(const char *type, param_list *params, const transform *ctm, src_loc loc,
+                        light *l, bool *supported)
+{
+    memset(l, 0, sizeof *l);
+    l->loc = loc;
+    l->shape = -1;
+    *supported = true;
+    vec3 scale = params_get_rgb(params, "scale", v3s(1));
+    if (strcmp(type, "point") == 0) {
+        l->kind = LIGHT_POINT;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        l->pos = transform_point(ctm, params_get_point3(params, "from", v3s(0)));
+    } else if (strcmp(type, "spot") == 0) {
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
+        float cone = params_get_float(params, "coneangle", 30.0f);
+        float delta = params_get_float(params, "conedelta", 5.0f);
+        l->kind = LIGHT_SPOT;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        l->pos = transform_point(ctm, from);
+        l->dir = v3_norm(transform_vector(ctm, v3_sub(to, from)));
+        l->cos_total = cosf(sl_radians(cone));
+        l->cos_falloff = cosf(sl_radians(cone - delta));
+    } else if (strcmp(type, "distant") == 0) {
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
+        l->kind = LIGHT_DISTANT;
+        l->L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
+        l->dir = v3_norm(transform_vector(ctm, v3_sub(to, from)));
+    } else if (strcmp(type, "infinite") == 0) {
+        vec3 L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
+        const char *map = params_get_string(params, "mapname", NULL);
+        params_find(params, "samples");
+        if (map)
+            error_warn_at(loc, "environment maps are not supported yet; \"%s\" is replaced by a "
+                               "constant radiance of 0.5 times L",
+                          map);
+        l->kind = LIGHT_INFINITE;
+        l->L = map ? v3_scale(L, 0.5f) : L;
+    } else {
+        error_warn_at(loc, "light \"%s\" is not supported; ignored", type);
+        for (size_t i = 0; i < params->count; i++)
+            params->items[i].used = true;
+        *supported = false;
+        return SL_OK;
+    }
+    params_report_unused(params, "LightSource");
+    return SL_OK;
+}
 
 float lights_select_pdf(const scene *s, int l)
 {

@@ -4,8 +4,16 @@
 #ifndef SL_LIGHTS_H
 #define SL_LIGHTS_H
 
+#include "params.h"
 #include "scene.h"
 #include "surface.h"
+
+/* Creates a LightSource of pbrt-v3 type from params under transform ctm.
+ * *supported is false (with a warning) for types not handled; the render
+ * goes on without them. Unused parameters are reported. The caller sets
+ * index and shape. */
+sl_status lights_create(const char *type, param_list *params, const transform *ctm, src_loc loc,
+                        light *out, bool *supported);
 
 typedef struct light_sample {
     vec3 wi;    /* unit direction towards the light */

@@ -38,6 +38,7 @@ sl_status materials_create(const char *type, param_list *params, src_loc loc,
 typedef struct surface_ctx {
     vec3 p, ng, ns, dpdu;
     vec2 uv;
+    vec3 dpdv; /* tangent along v (bump mapping) */
 } surface_ctx;
 
 /* Initialises b at sc and adds material m's lobes (colours clamped to >= 0,

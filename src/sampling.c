@@ -280,9 +280,6 @@ float distrib2d_pdf(const distrib2d *d, vec2 p)
     iv = iv < d->nv ? iv : d->nv - 1;
     if (d->marginal.integral == 0.0f)
         return 1.0f;
-    const distrib1d *c = &d->conditional[iv];
-    /* A zero row is never sampled by the marginal, whatever its own fallback. */
-    if (c->integral == 0.0f)
-        return 0.0f;
-    return c->func[iu] / d->marginal.integral;
+    /* A zero row has func 0 here, matching the marginal never picking it. */
+    return d->conditional[iv].func[iu] / d->marginal.integral;
 }

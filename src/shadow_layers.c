@@ -203,11 +203,13 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
             }
             int ci = find_caster(c, items[i]);
             if (ci < 0) {
-                if (scene_find_object(s, items[i]) >= 0)
-                    st = error_msg("no-self-shadow object \"%s\" is not a caster", items[i]);
-                else
-                    st = unknown_object(s, o->noselfshadow ? (src_loc){0} : loc, "no-self-shadow "
-                                        "caster", items[i]);
+                if (scene_find_object(s, items[i]) >= 0) {
+                    /* Casters chosen on the command line may leave the scene's list behind. */
+                    error_warn("no-self-shadow object \"%s\" is not a caster; ignored", items[i]);
+                    continue;
+                }
+                st = unknown_object(s, o->noselfshadow ? (src_loc){0} : loc, "no-self-shadow caster",
+                                    items[i]);
                 break;
             }
             c->noself |= 1ull << ci;

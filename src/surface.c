@@ -48,8 +48,10 @@ static void mesh_surface(const shape *sh, const hit *h, surface *sf)
     if (fabsf(det) > 1e-12f) {
         vec3 dp02 = v3_sub(p0, p2), dp12 = v3_sub(p1, p2);
         sf->dpdu = v3_scale(v3_sub(v3_scale(dp02, dv12), v3_scale(dp12, dv02)), 1.0f / det);
+        sf->dpdv = v3_scale(v3_sub(v3_scale(dp12, du02), v3_scale(dp02, du12)), 1.0f / det);
     } else {
         sf->dpdu = v3_sub(p1, p0);
+        sf->dpdv = v3_sub(p2, p0);
     }
 }
 
@@ -73,6 +75,12 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
         float ct = sl_clampf(po.z / sh->radius, -1, 1);
         sf->uv = v2(phi * SL_INV_2PI, 1.0f - acosf(ct) * SL_INV_PI);
         sf->dpdu = v3(-2 * SL_PI * po.y, 2 * SL_PI * po.x, 0);
+        /* v runs from the south pole (theta = pi) to the north pole. */
+        float rxy = sqrtf(po.x * po.x + po.y * po.y);
+        float sin_t = sqrtf(fmaxf(0.0f, 1 - ct * ct));
+        float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
+        sf->dpdv = v3_scale(v3(-po.z * cphi, -po.z * sphi, sh->radius * sin_t), -SL_PI);
+        sf->dpdv = v3_neg(sf->dpdv);
     } else {
         po.z = sh->height;
         no = v3(0, 0, 1);
@@ -82,14 +90,18 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
             phi += 2 * SL_PI;
         sf->uv = v2(phi * SL_INV_2PI, (sh->radius - dist) / (sh->radius - sh->inner_radius));
         sf->dpdu = v3(-2 * SL_PI * po.y, 2 * SL_PI * po.x, 0);
+        float k = dist > 0 ? (sh->inner_radius - sh->radius) / dist : 0;
+        sf->dpdv = v3(po.x * k, po.y * k, 0);
     }
     sf->p = transform_point(&sh->xf, po);
     sf->ng = v3_norm(transform_normal(&sh->xf, no));
     sf->dpdu = transform_vector(&sh->xf, sf->dpdu);
+    sf->dpdv = transform_vector(&sh->xf, sf->dpdv);
     if (inst) {
         sf->p = transform_point(inst, sf->p);
         sf->ng = v3_norm(transform_normal(inst, sf->ng));
         sf->dpdu = transform_vector(inst, sf->dpdu);
+        sf->dpdv = transform_vector(inst, sf->dpdv);
     }
     if (sh->flip)
         sf->ng = v3_neg(sf->ng);
@@ -107,6 +119,7 @@ void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
             sf->ng = v3_norm(transform_normal(inst, sf->ng));
             sf->ns = v3_norm(transform_normal(inst, sf->ns));
             sf->dpdu = transform_vector(inst, sf->dpdu);
+            sf->dpdv = transform_vector(inst, sf->dpdv);
         }
     } else {
         analytic_surface(sh, r, h, inst, sf);

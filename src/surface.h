@@ -10,6 +10,7 @@ typedef struct surface {
     vec3 ng;   /* unit geometric normal on the shape's outside (its emitting side) */
     vec3 ns;   /* unit shading normal, same side as ng */
     vec3 dpdu; /* tangent along u (not normalised, may be zero) */
+    vec3 dpdv; /* tangent along v (not normalised, may be zero) */
     vec2 uv;
     int shape, material, object, light;
 } surface;

@@ -623,6 +623,44 @@ static void test_structure(void)
     CHECK(bsdf_sample_f(&b, v3(0, 0, -1), 0.0f, v2(0.9f, 0.0f), &s) && s.transmission);
     CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, 2.25, 1e-5);
 
+    /* Plain specular transmission: (1 - F) (eta_i / eta_t)^2 both ways. */
+    bsdf_init(&b, n, v3(1, 0, 0), n);
+    bsdf_add_specular_transmission(&b, v3s(1.0f), 1.0f, 1.5f);
+    vec3 wt = dir_cos_phi(0.6f, 0.4f);
+    CHECK(bsdf_sample_f(&b, wt, 0.5f, v2(0.5f, 0.5f), &s) && s.transmission && s.specular);
+    CHECK_NEAR(s.wi.x, -wt.x / 1.5f, 1e-6);
+    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) / 2.25,
+               1e-6);
+    vec3 wt2 = s.wi; /* the reverse path: from inside back to wt */
+    CHECK(bsdf_sample_f(&b, wt2, 0.5f, v2(0.5f, 0.5f), &s) && s.transmission);
+    CHECK_NEAR(s.wi.x, wt.x, 1e-5);
+    CHECK_NEAR(s.wi.z, wt.z, 1e-5);
+    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) * 2.25,
+               1e-5);
+    /* Beyond the critical angle from inside there is no refraction. */
+    CHECK(!bsdf_sample_f(&b, dir_cos_phi(-0.5f, 0.0f), 0.5f, v2(0.5f, 0.5f), &s));
+
+    /* Rough reflection from inside a dielectric sees total internal
+     * reflection: beyond the critical angle F = 1 on the mirror facet. */
+    bsdf b1, b2;
+    bsdf_init(&b1, n, v3(1, 0, 0), n);
+    bsdf_init(&b2, n, v3(1, 0, 0), n);
+    bsdf_add_microfacet_reflection(&b1, v3s(1.0f), 0.3f, 0.3f, bsdf_fresnel_dielectric(1, 1.5f));
+    bsdf_add_microfacet_reflection(&b2, v3s(1.0f), 0.3f, 0.3f, (fresnel){.kind = FRESNEL_ONE});
+    vec3 wr = dir_cos_phi(-0.5f, 0.3f), wm = v3(-wr.x, -wr.y, wr.z);
+    CHECK_NEAR(bsdf_f(&b1, wr, wm).x / bsdf_f(&b2, wr, wm).x, 1.0, 1e-5);
+    vec3 wr2 = dir_cos_phi(0.9f, 0.3f), wm2 = v3(-wr2.x, -wr2.y, wr2.z);
+    CHECK_NEAR(bsdf_f(&b1, wr2, wm2).x / bsdf_f(&b2, wr2, wm2).x,
+               (double)bsdf_fr_dielectric(0.9f, 1, 1.5f), 1e-5);
+
+    /* The shading frame follows dpdu, so alpha_x is the roughness along it. */
+    bsdf_init(&b, n, v3(0.0f, 2.0f, 0.5f), n);
+    CHECK_NEAR(b.shading.s.y, 1.0, 1e-6);
+    CHECK_NEAR(b.shading.t.x, -1.0, 1e-6); /* t = n x s */
+    bsdf_add_microfacet_reflection(&b, v3s(1.0f), 0.05f, 0.5f, (fresnel){.kind = FRESNEL_ONE});
+    vec3 along = v3_norm(v3(0.0f, 0.3f, 1.0f)), across = v3_norm(v3(0.3f, 0.0f, 1.0f));
+    CHECK(bsdf_f(&b, v3(0, 0, 1), along).x * 10.0f < bsdf_f(&b, v3(0, 0, 1), across).x);
+
     CHECK_NEAR(bsdf_roughness_to_alpha(0.1f), 0.46176, 2e-4);
     CHECK_NEAR(bsdf_roughness_to_alpha(0.5f), 1.13080, 2e-4);
     CHECK(bsdf_roughness_to_alpha(0.0f) == bsdf_roughness_to_alpha(1e-3f));

@@ -4,7 +4,10 @@
  *
  * - White furnace: a convex object under a uniform infinite light never
  *   sees itself, so one bounce is exact: matte radiance is Kd*L, a mirror's
- *   Kr*L, plastic lies between Kd*L and (Kd+Ks)*L, metal below L; the
+ *   Kr*L, plastic lies between Kd*L and (Kd+Ks)*L, metal below L; and for
+ *   rough plastic and metal (remaproughness false, so alpha is given) the
+ *   exact value is the BRDF's directional albedo times L, which this file
+ *   computes by its own quadrature of pbrt-v3's microfacet model. The
  *   background is exactly L.
  * - A matte plane under a point light: L(x) = Kd/pi * I * cos(theta) / d^2,
  *   integrated over each pixel's footprint through the camera mapping that
@@ -70,25 +73,160 @@ static int furnace_class(int x, int y)
     return -1;
 }
 
+/* cos(theta_o) at the sphere point seen through raster (rx, ry), 0 if the ray
+ * misses. The camera looks down -z from (0, 0, FDIST); only |cos| matters, so
+ * the mirror image of pbrt's camera +x = -world x does not. */
+static double furnace_cos(double rx, double ry)
+{
+    double t = tan(FFOV * M_PI / 360.0);
+    double dx = (-1 + 2 * rx / FRES) * t, dy = (1 - 2 * ry / FRES) * t, dz = -1;
+    double l = sqrt(dx * dx + dy * dy + dz * dz);
+    dx /= l, dy /= l, dz /= l;
+    /* |o + s d|^2 = R^2 with o = (0, 0, FDIST) */
+    double b = FDIST * dz, c = FDIST * FDIST - FRADIUS * FRADIUS, disc = b * b - c;
+    if (disc < 0)
+        return 0;
+    double s = -b - sqrt(disc);
+    double nx = s * dx / FRADIUS, ny = s * dy / FRADIUS, nz = (FDIST + s * dz) / FRADIUS;
+    return fmax(0.0, -(nx * dx + ny * dy + nz * dz));
+}
+
+/* A reflectance model whose directional albedo E(cos theta_o) is computed
+ * here by quadrature, independently of the renderer: pbrt-v3's microfacet
+ * reflection with the Trowbridge-Reitz distribution and Smith masking,
+ * f = D G F / (4 cos_o cos_i), F of a conductor (metal) or of pbrt-v3
+ * plastic's dielectric (eta_i 1.5, eta_t 1), plus a Lambertian kd. */
+#define ETAB 129
+typedef struct micro_model {
+    double alpha;
+    bool conductor;
+    double eta[3], k[3]; /* conductor */
+    double kd, ks;       /* plastic: kd + ks * microfacet */
+    double table[ETAB][3]; /* albedo at cos_o = i / (ETAB - 1) */
+} micro_model;
+
+static double fr_conductor(double ci, double eta, double k)
+{
+    /* pbrt-v3 book, eq. 8.3 and the expressions after it (eta_i = 1). */
+    double c2 = ci * ci, s2 = 1 - c2, e2 = eta * eta, k2 = k * k;
+    double t0 = e2 - k2 - s2;
+    double a2b2 = sqrt(t0 * t0 + 4 * e2 * k2);
+    double a = sqrt(fmax(0.0, 0.5 * (a2b2 + t0)));
+    double t1 = a2b2 + c2, t2 = 2 * ci * a;
+    double rs = (t1 - t2) / (t1 + t2);
+    double t3 = c2 * a2b2 + s2 * s2, t4 = t2 * s2;
+    double rp = rs * (t3 - t4) / (t3 + t4);
+    return 0.5 * (rp + rs);
+}
+
+static double fr_dielectric(double ci, double ei, double et)
+{
+    double si = sqrt(fmax(0.0, 1 - ci * ci)), st = ei / et * si;
+    if (st >= 1)
+        return 1;
+    double ct = sqrt(fmax(0.0, 1 - st * st));
+    double rpar = (et * ci - ei * ct) / (et * ci + ei * ct);
+    double rper = (ei * ci - et * ct) / (ei * ci + et * ct);
+    return 0.5 * (rpar * rpar + rper * rper);
+}
+
+static double tr_lambda(double cos_t, double alpha)
+{
+    double tan2 = (1 - cos_t * cos_t) / (cos_t * cos_t);
+    return 0.5 * (-1 + sqrt(1 + alpha * alpha * tan2));
+}
+
+static double tr_d(double cos_h, double alpha)
+{
+    double c2 = cos_h * cos_h, tan2 = (1 - c2) / c2, a2 = alpha * alpha;
+    double e = 1 + tan2 / a2;
+    return 1 / (M_PI * a2 * c2 * c2 * e * e);
+}
+
+/* Albedo for wo = (sin, 0, cos): midpoint rule in (cos theta_i, phi). */
+static void micro_albedo(const micro_model *m, double co, double out[3])
+{
+    enum { NT = 160, NP = 320 };
+    double so = sqrt(fmax(0.0, 1 - co * co));
+    double acc[3] = {0, 0, 0};
+    for (int i = 0; i < NT; i++) {
+        double ci = (i + 0.5) / NT, si = sqrt(1 - ci * ci);
+        for (int j = 0; j < NP; j++) {
+            double phi = 2 * M_PI * (j + 0.5) / NP;
+            double wx = si * cos(phi), wy = si * sin(phi), wz = ci;
+            double hx = wx + so, hy = wy, hz = wz + co;
+            double hl = sqrt(hx * hx + hy * hy + hz * hz);
+            hx /= hl, hy /= hl, hz /= hl;
+            double cih = wx * hx + wy * hy + wz * hz;
+            double g = 1 / (1 + tr_lambda(co, m->alpha) + tr_lambda(ci, m->alpha));
+            double base = tr_d(hz, m->alpha) * g / (4 * co); /* f cos_i */
+            for (int c = 0; c < 3; c++) {
+                double F = m->conductor ? fr_conductor(cih, m->eta[c], m->k[c])
+                                        : fr_dielectric(cih, 1.5, 1.0);
+                acc[c] += base * F;
+            }
+        }
+    }
+    double dw = (1.0 / NT) * (2 * M_PI / NP);
+    for (int c = 0; c < 3; c++)
+        out[c] = m->kd + (m->conductor ? 1.0 : m->ks) * acc[c] * dw;
+}
+
+static void micro_init(micro_model *m)
+{
+    for (int i = 0; i < ETAB; i++)
+        micro_albedo(m, fmax(1e-4, (double)i / (ETAB - 1)), m->table[i]);
+}
+
+/* The expected pixel value over the pixel footprint (8 x 8 sub-positions). */
+static void micro_pixel(const micro_model *m, int x, int y, double L, double out[3])
+{
+    out[0] = out[1] = out[2] = 0;
+    for (int j = 0; j < 8; j++)
+        for (int i = 0; i < 8; i++) {
+            double co = furnace_cos(x + (i + 0.5) / 8, y + (j + 0.5) / 8);
+            double u = co * (ETAB - 1);
+            int k = (int)u;
+            if (k >= ETAB - 1)
+                k = ETAB - 2;
+            double f = u - k;
+            for (int c = 0; c < 3; c++)
+                out[c] += ((1 - f) * m->table[k][c] + f * m->table[k + 1][c]) * L / 64;
+        }
+}
+
 typedef struct stats {
-    double sum[3], var[3];
+    double sum[3], var[3], lo[3], hi[3];
     int n;
 } stats;
 
-static void stats_add(stats *s, vec3 v, vec3 var)
+static void stats_add(stats *s, vec3 v, vec3 var, const double lo[3], const double hi[3])
 {
     s->sum[0] += (double)v.x, s->sum[1] += (double)v.y, s->sum[2] += (double)v.z;
     s->var[0] += (double)var.x, s->var[1] += (double)var.y, s->var[2] += (double)var.z;
+    for (int c = 0; c < 3; c++)
+        s->lo[c] += lo[c], s->hi[c] += hi[c];
     s->n++;
 }
 
-static double stats_mean(const stats *s, int c) { return s->sum[c] / s->n; }
-static double stats_se(const stats *s, int c) { return sqrt(s->var[c]) / s->n; }
+/* Whether the mean of the pixels in s lies within [lo, hi] (their means) up
+ * to 5 standard errors plus eps relative. */
+static bool stats_ok(const stats *s, int c, double eps, double *mean, double *tol)
+{
+    double m = s->sum[c] / s->n, lo = s->lo[c] / s->n, hi = s->hi[c] / s->n;
+    double t = 5 * sqrt(s->var[c]) / s->n + eps * hi;
+    *mean = m, *tol = t;
+    return m >= lo - t && m <= hi + t;
+}
 
-/* Checks every sphere pixel's mean (whole sphere and each 8x8 block) lies in
- * [lo - tol, hi + tol] per channel, tol = 5 standard errors + 1e-4 relative,
- * and every background pixel is exactly L. */
-static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, float L)
+/* Renders the sphere of material `mat` in the furnace of radiance L and
+ * checks the sphere's pixels (all together and per 8x8 block) against
+ * [lo, hi] * L per channel, or, with a model, against its exact pixel values
+ * (eps: the relative slack for the quadrature and float sums); every
+ * background pixel must be exactly L. `noisy`: the material is sampled (not
+ * a perfect mirror, whose sphere pixels have no variance at all). */
+static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, const micro_model *model,
+                    double eps, float L, bool noisy)
 {
     char text[2048];
     snprintf(text, sizeof text,
@@ -124,23 +262,36 @@ static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, float 
                                 label, x, y, (double)v.x, (double)v.y, (double)v.z, (double)L);
                 }
             } else if (k == 1) {
+                double plo[3], phi[3];
+                if (model) {
+                    micro_pixel(model, x, y, (double)L, plo);
+                    memcpy(phi, plo, sizeof phi);
+                } else {
+                    for (int c = 0; c < 3; c++)
+                        plo[c] = (double)v3_get(lo, c), phi[c] = (double)v3_get(hi, c);
+                }
                 vec3 var = film_variance(&r.film, 0, x, y);
-                stats_add(&all, v, var);
-                stats_add(&blocks[y / 8][x / 8], v, var);
+                stats_add(&all, v, var, plo, phi);
+                stats_add(&blocks[y / 8][x / 8], v, var, plo, phi);
             }
         }
     CHECK(nbackground > 1000);
     CHECK(bad_background == 0);
     CHECK(all.n > 1000);
-    const float *plo = &lo.x, *phi = &hi.x;
-    printf("%s: sphere mean %.5f %.5f %.5f (se %.2g), expected [%g, %g]\n", label,
-           stats_mean(&all, 0), stats_mean(&all, 1), stats_mean(&all, 2), stats_se(&all, 1),
-           (double)lo.y, (double)hi.y);
+    printf("%s: sphere mean %.5f %.5f %.5f (se %.2g), expected [%.5f, %.5f] (green)\n", label,
+           all.sum[0] / all.n, all.sum[1] / all.n, all.sum[2] / all.n, sqrt(all.var[1]) / all.n,
+           all.lo[1] / all.n, all.hi[1] / all.n);
     for (int c = 0; c < 3; c++) {
-        double m = stats_mean(&all, c), tol = 5 * stats_se(&all, c) + 1e-4 * (double)phi[c];
-        CHECK(all.var[c] > 0); /* an estimate of zero would make the tolerance meaningless */
-        CHECK(m >= (double)plo[c] - tol);
-        CHECK(m <= (double)phi[c] + tol);
+        double m, tol;
+        /* An estimate of zero where there is noise would make the tolerance
+         * meaningless; without noise only float rounding in the sums remains. */
+        double se = sqrt(all.var[c]) / all.n;
+        CHECK(noisy ? se > 0 : se <= 1e-5 * all.hi[c] / all.n);
+        bool ok = stats_ok(&all, c, eps, &m, &tol);
+        if (!ok)
+            fprintf(stderr, "%s: channel %d: sphere mean %.6f, expected [%.6f, %.6f] +- %.3g\n",
+                    label, c, m, all.lo[c] / all.n, all.hi[c] / all.n, tol);
+        CHECK(ok);
     }
     int nblocks = 0, bad_blocks = 0;
     for (int by = 0; by < FRES / 8; by++)
@@ -150,13 +301,11 @@ static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, float 
                 continue;
             nblocks++;
             for (int c = 0; c < 3; c++) {
-                double m = stats_mean(b, c), tol = 5 * stats_se(b, c) + 1e-4 * (double)phi[c];
-                if (!(m >= (double)plo[c] - tol && m <= (double)phi[c] + tol)) {
-                    if (bad_blocks++ < 5)
-                        fprintf(stderr, "%s: block (%d, %d) channel %d mean %g outside [%g, %g] "
-                                "+- %g\n", label, bx, by, c, m, (double)plo[c], (double)phi[c],
-                                tol);
-                }
+                double m, tol;
+                if (!stats_ok(b, c, eps, &m, &tol) && bad_blocks++ < 5)
+                    fprintf(stderr, "%s: block (%d, %d) channel %d mean %g outside [%g, %g] "
+                            "+- %g\n", label, bx, by, c, m, b->lo[c] / b->n, b->hi[c] / b->n,
+                            tol);
             }
         }
     CHECK(nblocks >= 16);
@@ -209,7 +358,8 @@ static dvec pcam_plane_point(const pcam *c, double rx, double ry)
 {
     double sx = -1 + 2 * rx / PRES, sy = 1 - 2 * ry / PRES; /* square image */
     double cx = sx * c->t, cy = sy * c->t;
-    dvec d = dv(c->right.x * cx + c->up.x * cy + c->dir.x, c->right.y * cx + c->up.y * cy + c->dir.y,
+    dvec d = dv(c->right.x * cx + c->up.x * cy + c->dir.x,
+                c->right.y * cx + c->up.y * cy + c->dir.y,
                 c->right.z * cx + c->up.z * cy + c->dir.z);
     double s = -c->eye.z / d.z;
     return dv(c->eye.x + s * d.x, c->eye.y + s * d.y, 0);
@@ -337,8 +487,9 @@ static void distant_light_plane(void)
             vec3 v = film_value(&r.film, 0, x, y);
             sum += (double)v.y;
             /* No randomness reaches the value: every sample sees the same radiance. */
-            if (!(fabs((double)v.x - want) <= 1e-4 * want && fabs((double)v.y - want) <= 1e-4 * want &&
-                  fabs((double)v.z - want) <= 1e-4 * want) && bad++ < 3)
+            double tol = 1e-4 * want;
+            if (!(fabs((double)v.x - want) <= tol && fabs((double)v.y - want) <= tol &&
+                  fabs((double)v.z - want) <= tol) && bad++ < 3)
                 fprintf(stderr, "distant-plane: pixel (%d, %d) = %g %g %g, want %g\n", x, y,
                         (double)v.x, (double)v.y, (double)v.z, want);
         }
@@ -354,20 +505,31 @@ int main(void)
     quick = q && *q && strcmp(q, "0") != 0;
 
     furnace("furnace-matte-0.5", "Material \"matte\" \"rgb Kd\" [0.5 0.5 0.5]", v3s(0.5f),
-            v3s(0.5f), 1.0f);
+            v3s(0.5f), NULL, 1e-4, 1.0f, true);
     furnace("furnace-matte-0.8", "Material \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", v3s(1.6f),
-            v3s(1.6f), 2.0f);
+            v3s(1.6f), NULL, 1e-4, 2.0f, true);
     furnace("furnace-matte-rgb", "Material \"matte\" \"rgb Kd\" [0.2 0.5 0.9]",
-            v3(0.3f, 0.75f, 1.35f), v3(0.3f, 0.75f, 1.35f), 1.5f);
+            v3(0.3f, 0.75f, 1.35f), v3(0.3f, 0.75f, 1.35f), NULL, 1e-4, 1.5f, true);
     furnace("furnace-mirror", "Material \"mirror\" \"rgb Kr\" [0.7 0.7 0.7]", v3s(0.7f),
-            v3s(0.7f), 1.0f);
+            v3s(0.7f), NULL, 1e-4, 1.0f, false);
     /* pbrt-v3 plastic adds an uncoupled Lambertian lobe to a microfacet lobe
-     * (albedo <= 1) scaled by Ks. */
-    furnace("furnace-plastic", "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
+     * (albedo <= 1) scaled by Ks: bounds, then the exact value. */
+    furnace("furnace-plastic-bounds", "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
             "\"rgb Ks\" [0.4 0.4 0.4] \"float roughness\" 0.1",
-            v3s(0.4f), v3s(0.8f), 1.0f);
-    furnace("furnace-metal", "Material \"metal\" \"float roughness\" 0.2", v3s(0.0f), v3s(1.0f),
-            1.0f);
+            v3s(0.4f), v3s(0.8f), NULL, 1e-4, 1.0f, true);
+    furnace("furnace-metal-bounds", "Material \"metal\" \"float roughness\" 0.2", v3s(0.0f),
+            v3s(1.0f), NULL, 1e-4, 1.0f, true);
+    static micro_model plastic = {.alpha = 0.3, .kd = 0.4, .ks = 0.4};
+    micro_init(&plastic);
+    furnace("furnace-plastic", "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
+            "\"rgb Ks\" [0.4 0.4 0.4] \"float roughness\" 0.3 \"bool remaproughness\" false",
+            v3s(0), v3s(0), &plastic, 2e-3, 1.0f, true);
+    static micro_model metal = {.alpha = 0.5, .conductor = true,
+                                .eta = {0.2, 0.92, 1.1}, .k = {3.9, 2.45, 2.14}};
+    micro_init(&metal);
+    furnace("furnace-metal", "Material \"metal\" \"float roughness\" 0.5 "
+            "\"bool remaproughness\" false \"rgb eta\" [0.2 0.92 1.1] \"rgb k\" [3.9 2.45 2.14]",
+            v3s(0), v3s(0), &metal, 2e-3, 1.0f, true);
     point_light_plane();
     distant_light_plane();
     return check_done("test_render_analytic");
