@@ -11,6 +11,7 @@ typedef struct path {
     bool specular;      /* the last bounce was specular: no MIS for emission */
     float bsdf_pdf;     /* solid-angle pdf of the last bounce, for MIS */
     vec3 prev_p;        /* the last scattering point */
+    float cone;         /* ray-cone width at the last vertex (world units) */
     shadow_path sl;
 } path;
 
@@ -186,7 +187,10 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
         bsdf b;
         vec3 wo = v3_neg(r.d);
         /* Normals keep the shape's orientation: refraction needs to know the inside. */
-        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv};
+        /* A ray cone grows by the pixel's spread along every segment; enough for
+         * texture filtering without full ray differentials. */
+        pa.cone += it->pixel_spread * h.t;
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa.cone};
         if (!materials_bsdf(s, sf.material, &sc, &b)) {
             if (++passes > 64)
                 break;

@@ -18,6 +18,7 @@ typedef struct integrator {
     int maxdepth;
     float rrthreshold;
     bool direct_only;
+    float pixel_spread; /* angle a pixel subtends at the camera: ray-cone texture footprints */
 } integrator;
 
 typedef struct integrator_stats {

@@ -1,206 +1,38 @@
-/* main: the command line; the only place that exits. */
-#include <errno.h>
+/* main: the command line's dispatcher; the only place that exits. */
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
-#include "builder.h"
-#include "render.h"
+#include "cli.h"
 
-static const char usage_text[] =
-    "usage: shadowlayers render SCENE.pbrt [options]\n"
-    "\n"
-    "Renders a pbrt-v3 scene with a path tracer and writes an OpenEXR file with the\n"
-    "image and, for every shadow caster, its global-illumination shadow layer, plus\n"
-    "PNG previews beside it.\n"
-    "\n"
-    "Options (they override the scene file):\n"
-    "  -o, --output FILE.exr  output file (default: the Film's filename with .exr)\n"
-    "  --spp N                samples per pixel\n"
-    "  --seed N               random seed (default 0); same seed, spp and size give\n"
-    "                         the same image whatever the thread count\n"
-    "  --threads N            rendering threads (default: all cores)\n"
-    "  --width W --height H   resolution (keeps the camera's field of view)\n"
-    "  --quiet                no progress bar or summary\n"
-    "  --no-preview           do not write PNG previews\n"
-    "\n"
-    "Shadow layers (Integrator \"shadow\" in the scene sets the same):\n"
-    "  --casters LIST         casters: object names, comma-separated; a group is\n"
-    "                         NAME=OBJ1+OBJ2 (e.g. \"Boxes=TallBox+ShortBox,Glass\")\n"
-    "  --catchers LIST        objects that catch shadows (default: every surface)\n"
-    "  --noselfshadow LIST    casters whose own shadow stays in the image (\"*\": all)\n"
-    "  --skip-prob P          probability of passing a caster, in [0,1] (default 0.5)\n"
-    "  --max-skips N          compatibility limit on skip decisions per path\n"
-    "  --split-lights         also one layer per caster and light: Shadow.C.Light<i>\n"
-    "  --split-direct         also direct and indirect parts: Shadow.C[.Light<i>].Direct\n"
-    "  --scattered            also each caster's scattered layer Scattered.C = I - B_C\n"
-    "  --plain                an ordinary render: no layer bookkeeping at all\n"
-    "  --reference invisible:NAME | blackbody:NAME\n"
-    "                         the altered render T or B of caster NAME (main layer only)\n"
-    "\n"
-    "  -h, --help             this text\n";
+typedef struct command {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} command;
 
-static int usage_error(const char *fmt, const char *arg)
+static const command commands[] = {
+    {"render", cli_render, "render a pbrt-v3 scene to a multi-layer EXR with PNG previews"},
+};
+
+static void help(FILE *f)
 {
-    fputs("shadowlayers: ", stderr);
-    fprintf(stderr, fmt, arg);
-    fputs("\nusage: shadowlayers render SCENE.pbrt [-o OUT.exr] [--spp N] [--seed N] [--threads N] "
-          "[--width W --height H] [--quiet] ...\n(try shadowlayers --help)\n",
-          stderr);
-    return 2;
-}
-
-static bool parse_int(const char *s, long long lo, long long hi, long long *out)
-{
-    char *end;
-    errno = 0;
-    long long v = strtoll(s, &end, 10);
-    if (errno || end == s || *end || v < lo || v > hi)
-        return false;
-    *out = v;
-    return true;
-}
-
-static bool parse_float(const char *s, float *out)
-{
-    char *end;
-    errno = 0;
-    float v = strtof(s, &end);
-    if (errno || end == s || *end)
-        return false;
-    *out = v;
-    return true;
-}
-
-static int cmd_render(int argc, char **argv)
-{
-    render_options o = render_options_default();
-    const char *scene_path = NULL;
-    for (int i = 0; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        long long n;
-#define NEED_VALUE()                                                                               \
-    do {                                                                                           \
-        if (!v)                                                                                    \
-            return usage_error("%s needs a value", a);                                             \
-        i++;                                                                                       \
-    } while (0)
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            fputs(usage_text, stdout);
-            return 0;
-        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            NEED_VALUE();
-            o.output = v;
-        } else if (strcmp(a, "--spp") == 0) {
-            NEED_VALUE();
-            if (!parse_int(v, 1, 1 << 24, &n))
-                return usage_error("--spp takes a positive integer, not \"%s\"", v);
-            o.spp = (int)n;
-        } else if (strcmp(a, "--seed") == 0) {
-            NEED_VALUE();
-            if (!parse_int(v, 0, 2147483647LL, &n))
-                return usage_error("--seed takes an integer from 0 to 2147483647, not \"%s\"", v);
-            o.seed = (unsigned long long)n;
-        } else if (strcmp(a, "--threads") == 0) {
-            NEED_VALUE();
-            if (!parse_int(v, 1, 1024, &n))
-                return usage_error("--threads takes an integer from 1 to 1024, not \"%s\"", v);
-            o.threads = (int)n;
-        } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
-            NEED_VALUE();
-            if (!parse_int(v, 1, 65536, &n))
-                return usage_error("resolution takes an integer from 1 to 65536, not \"%s\"", v);
-            if (a[2] == 'w')
-                o.width = (int)n;
-            else
-                o.height = (int)n;
-        } else if (strcmp(a, "--quiet") == 0) {
-            o.quiet = true;
-        } else if (strcmp(a, "--no-preview") == 0) {
-            o.previews = false;
-        } else if (strcmp(a, "--casters") == 0) {
-            NEED_VALUE();
-            o.shadow.casters = v;
-        } else if (strcmp(a, "--catchers") == 0) {
-            NEED_VALUE();
-            o.shadow.catchers = v;
-        } else if (strcmp(a, "--noselfshadow") == 0) {
-            NEED_VALUE();
-            o.shadow.noselfshadow = v;
-        } else if (strcmp(a, "--skip-prob") == 0) {
-            NEED_VALUE();
-            float p;
-            if (!parse_float(v, &p) || !(p >= 0 && p <= 1))
-                return usage_error("--skip-prob takes a number in [0, 1], not \"%s\"", v);
-            o.shadow.skip_prob = p;
-        } else if (strcmp(a, "--max-skips") == 0) {
-            NEED_VALUE();
-            if (!parse_int(v, 0, 1 << 20, &n))
-                return usage_error("--max-skips takes a non-negative integer, not \"%s\"", v);
-            o.shadow.max_skips = (int)n;
-        } else if (strcmp(a, "--split-lights") == 0) {
-            o.shadow.split_lights = 1;
-        } else if (strcmp(a, "--split-direct") == 0) {
-            o.shadow.split_direct = 1;
-        } else if (strcmp(a, "--scattered") == 0) {
-            o.shadow.scattered = 1;
-        } else if (strcmp(a, "--plain") == 0) {
-            o.plain = true;
-        } else if (strcmp(a, "--reference") == 0) {
-            NEED_VALUE();
-            if (strncmp(v, "invisible:", 10) != 0 && strncmp(v, "blackbody:", 10) != 0)
-                return usage_error("--reference takes invisible:NAME or blackbody:NAME, not "
-                                   "\"%s\"",
-                                   v);
-            o.shadow.reference = v;
-        } else if (a[0] == '-' && a[1]) {
-            return usage_error("unknown option \"%s\"", a);
-        } else if (!scene_path) {
-            scene_path = a;
-        } else {
-            return usage_error("more than one scene given (\"%s\")", a);
-        }
-#undef NEED_VALUE
-    }
-    if (!scene_path)
-        return usage_error("%s", "render needs a scene file");
-    if (o.plain && o.shadow.reference)
-        return usage_error("%s", "--plain and --reference exclude each other");
-
-    scene s;
-    if (builder_load_file(scene_path, &s) != SL_OK)
-        return 1;
-    char out_path[4096];
-    if (o.output)
-        snprintf(out_path, sizeof out_path, "%s", o.output);
-    else
-        render_default_output(&s, out_path, sizeof out_path);
-    render_result r;
-    int rc = 0;
-    if (render_scene(&s, &o, &r) != SL_OK) {
-        rc = 1;
-    } else {
-        if (render_write(&s, &o, &r, out_path) != SL_OK)
-            rc = 1;
-        else if (!o.quiet)
-            fprintf(stderr, "wrote %s\n", out_path);
-        render_result_free(&r);
-    }
-    scene_free(&s);
-    return rc;
+    fputs("usage: shadowlayers COMMAND [options]\n\ncommands:\n", f);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
+    fputs("\n'shadowlayers COMMAND --help' describes each.\n\n", f);
+    fputs(cli_render_usage, f);
 }
 
 int main(int argc, char **argv)
 {
     if (argc < 2)
-        return usage_error("%s", "no command given");
+        return cli_usage_error("%s", "no command given");
     if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        fputs(usage_text, stdout);
+        help(stdout);
         return 0;
     }
-    if (strcmp(argv[1], "render") == 0)
-        return cmd_render(argc - 2, argv + 2);
-    return usage_error("unknown command \"%s\"", argv[1]);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(argv[1], commands[i].name) == 0)
+            return commands[i].run(argc - 2, argv + 2);
+    return cli_usage_error("unknown command \"%s\"", argv[1]);
 }

@@ -180,7 +180,7 @@ bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
     if (!mat_valid(s, m))
         return false;
     const material *mt = &s->materials[m];
-    texture_ctx tc = {.uv = sc->uv, .p = sc->p};
+    texture_ctx tc = {.uv = sc->uv, .p = sc->p, .dpdu = sc->dpdu, .dpdv = sc->dpdv, .footprint = sc->footprint};
 
     switch (mt->kind) {
     case MAT_NONE:

@@ -39,6 +39,7 @@ typedef struct surface_ctx {
     vec3 p, ng, ns, dpdu;
     vec2 uv;
     vec3 dpdv; /* tangent along v (bump mapping) */
+    float footprint; /* world-space width of the pixel's ray cone here (texture filtering) */
 } surface_ctx;
 
 /* Initialises b at sc and adds material m's lobes (colours clamped to >= 0,

@@ -208,6 +208,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     jb->it.maxdepth = s->integrator.maxdepth;
     jb->it.rrthreshold = s->integrator.rrthreshold;
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
+    jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
     jb->tiles_x = (out->film.width + TILE - 1) / TILE;
     jb->ntiles = jb->tiles_x * ((out->film.height + TILE - 1) / TILE);
     jb->status = SL_OK;

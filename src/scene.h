@@ -35,7 +35,9 @@ typedef struct texture {
 /* Where a texture is looked up. */
 typedef struct texture_ctx {
     vec2 uv;
-    vec3 p; /* world-space point */
+    vec3 p;          /* world-space point */
+    vec3 dpdu, dpdv; /* surface tangents (texture footprints) */
+    float footprint; /* world-space width of the pixel's ray cone at p */
 } texture_ctx;
 
 /* ---- materials ---- */

@@ -111,10 +111,12 @@ static const char *scene_catchers = CAMERA
     "WorldBegin\n" AREA_LIGHT("5 5 5")
     "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR WALL MATTE_BALL;
 
-/* Two casters whose shadows overlap. */
+/* Two casters whose shadows overlap: the low point light lines them up, so
+ * some floor points are shadowed by both (a shadow of no layer). */
 static const char *scene_two = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Left\" \"Right\"]\n"
-    "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL
+    "WorldBegin\n" AREA_LIGHT("4 4 4")
+    "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [2.6 0.3 1.0]\n" FLOOR WALL
     SPHERE("Left", "\"string material\" \"matte\" \"rgb Kd\" [0.3 0.6 0.3]", -0.45, 0, 0.4, 0.4)
     SPHERE("Right", "\"string material\" \"plastic\" \"rgb Kd\" [0.3 0.3 0.7] "
                     "\"rgb Ks\" [0.3 0.3 0.3] \"float roughness\" [0.1]", 0.45, 0.25, 0.45, 0.45);
