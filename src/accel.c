@@ -57,6 +57,19 @@ static void analytic_bounds(const struct RTCBoundsFunctionArguments *args)
     b->upper_x = hi.x, b->upper_y = hi.y, b->upper_z = hi.z;
 }
 
+/* Whether an object-space point lies on the partial sphere or disk. */
+static bool in_sweep(const shape *sh, const double p[3])
+{
+    if (sh->kind == SHAPE_SPHERE && (p[2] < (double)sh->zmin || p[2] > (double)sh->zmax))
+        return false;
+    if (sh->phimax >= 2 * SL_PI)
+        return true;
+    double phi = atan2(p[1], p[0]);
+    if (phi < 0)
+        phi += 2 * M_PI;
+    return phi <= (double)sh->phimax;
+}
+
 /* Candidate distances along the ray in the shape's object space, in double
  * precision; returns how many (0..2), nearest first. */
 static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double t[2])
@@ -94,7 +107,13 @@ static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double 
         }
         t[0] = t0;
         t[1] = t1;
-        return 2;
+        int n = 0;
+        for (int k = 0; k < 2; k++) {
+            double p[3] = {o[0] + t[k] * d[0], o[1] + t[k] * d[1], o[2] + t[k] * d[2]};
+            if (in_sweep(sh, p))
+                t[n++] = t[k];
+        }
+        return n;
     }
     if (d[2] == 0)
         return 0;
@@ -103,6 +122,9 @@ static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double 
     double dist2 = x * x + y * y;
     double rad = (double)sh->radius, inner = (double)sh->inner_radius;
     if (dist2 > rad * rad || dist2 < inner * inner)
+        return 0;
+    double p[3] = {x, y, (double)sh->height};
+    if (!in_sweep(sh, p))
         return 0;
     t[0] = th;
     return 1;

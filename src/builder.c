@@ -944,21 +944,24 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
     sl_status st = SL_OK;
     if (kind == SHAPE_SPHERE) {
         sh->radius = params_get_float(params, "radius", 1.0f);
-        float zmin = params_get_float(params, "zmin", -sh->radius);
-        float zmax = params_get_float(params, "zmax", sh->radius);
-        float phimax = params_get_float(params, "phimax", 360.0f);
-        if (zmin > -sh->radius || zmax < sh->radius || phimax < 360.0f)
-            error_warn_at(loc, "partial spheres are not supported yet; rendering a full sphere");
-        if (!(sh->radius > 0))
+        float r = sh->radius;
+        float z0 = params_get_float(params, "zmin", -r), z1 = params_get_float(params, "zmax", r);
+        sh->zmin = sl_clampf(fminf(z0, z1), -r, r);
+        sh->zmax = sl_clampf(fmaxf(z0, z1), -r, r);
+        sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
+        if (!(r > 0))
             st = error_at(loc, "sphere radius must be positive");
+        else if (!(sh->zmax > sh->zmin) || !(sh->phimax > 0))
+            st = error_at(loc, "the sphere's zmin, zmax and phimax leave no surface");
     } else if (kind == SHAPE_DISK) {
         sh->radius = params_get_float(params, "radius", 1.0f);
         sh->inner_radius = params_get_float(params, "innerradius", 0.0f);
         sh->height = params_get_float(params, "height", 0.0f);
-        if (params_get_float(params, "phimax", 360.0f) < 360.0f)
-            error_warn_at(loc, "partial disks are not supported yet; rendering a full disk");
+        sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
         if (!(sh->radius > 0) || sh->inner_radius < 0 || sh->inner_radius >= sh->radius)
             st = error_at(loc, "disk radii must satisfy 0 <= innerradius < radius");
+        else if (!(sh->phimax > 0))
+            st = error_at(loc, "the disk's phimax leaves no surface");
     } else if (have_made) {
         adopt_mesh(sh, &made);
     } else if (strcmp(type, "plymesh") == 0) {
@@ -1040,8 +1043,9 @@ static float analytic_area(const shape *sh)
     vec3 ay = transform_vector(&sh->xf, v3(0, 1, 0));
     float sx = v3_len(ax), sy = v3_len(ay);
     if (sh->kind == SHAPE_SPHERE)
-        return 4.0f * SL_PI * sh->radius * sh->radius * sx * sy;
-    return SL_PI * (sh->radius * sh->radius - sh->inner_radius * sh->inner_radius) * sx * sy;
+        return sh->phimax * sh->radius * (sh->zmax - sh->zmin) * sx * sy;
+    return 0.5f * sh->phimax * (sh->radius * sh->radius - sh->inner_radius * sh->inner_radius) *
+           sx * sy;
 }
 
 static sl_status finish(builder *b)

@@ -101,16 +101,17 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
         return;
     }
     vec3 po, no;
+    float phi = u.y * sh->phimax;
     if (sh->kind == SHAPE_SPHERE) {
-        no = sampling_uniform_sphere(u);
-        po = v3_scale(no, sh->radius);
+        /* Uniform in z is uniform in area on a sphere (Archimedes). */
+        float z = sh->zmin + u.x * (sh->zmax - sh->zmin);
+        float rxy = sqrtf(fmaxf(0.0f, sh->radius * sh->radius - z * z));
+        po = v3(rxy * cosf(phi), rxy * sinf(phi), z);
+        no = v3_scale(po, 1.0f / sh->radius);
     } else {
-        vec2 d = sampling_concentric_disk(u);
-        /* Uniform on the annulus: radius from the area-preserving map. */
         float r2 = sh->inner_radius * sh->inner_radius;
-        float dr = sqrtf(r2 + (sh->radius * sh->radius - r2) * (d.x * d.x + d.y * d.y));
-        float len = sqrtf(d.x * d.x + d.y * d.y);
-        po = len > 0 ? v3(d.x / len * dr, d.y / len * dr, sh->height) : v3(0, 0, sh->height);
+        float dr = sqrtf(r2 + (sh->radius * sh->radius - r2) * u.x);
+        po = v3(dr * cosf(phi), dr * sinf(phi), sh->height);
         no = v3(0, 0, 1);
     }
     *p = transform_point(&sh->xf, po);

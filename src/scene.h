@@ -78,6 +78,7 @@ typedef struct shape {
     /* SHAPE_SPHERE, SHAPE_DISK: object-to-world (prototype) transform */
     transform xf;
     float radius, inner_radius, height;
+    float zmin, zmax, phimax; /* sphere: z range; sphere and disk: sweep in radians */
     float area; /* world-space surface area (top-level shapes) */
 } shape;
 

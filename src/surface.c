@@ -73,14 +73,15 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
         if (phi < 0)
             phi += 2 * SL_PI;
         float ct = sl_clampf(po.z / sh->radius, -1, 1);
-        sf->uv = v2(phi * SL_INV_2PI, 1.0f - acosf(ct) * SL_INV_PI);
-        sf->dpdu = v3(-2 * SL_PI * po.y, 2 * SL_PI * po.x, 0);
-        /* v runs from the south pole (theta = pi) to the north pole. */
+        /* pbrt's parameterisation: v from theta(zmin) to theta(zmax). */
+        float th0 = acosf(sl_clampf(sh->zmin / sh->radius, -1, 1));
+        float th1 = acosf(sl_clampf(sh->zmax / sh->radius, -1, 1));
+        sf->uv = v2(phi / sh->phimax, (acosf(ct) - th0) / (th1 - th0));
+        sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
         float rxy = sqrtf(po.x * po.x + po.y * po.y);
         float sin_t = sqrtf(fmaxf(0.0f, 1 - ct * ct));
         float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
-        sf->dpdv = v3_scale(v3(-po.z * cphi, -po.z * sphi, sh->radius * sin_t), -SL_PI);
-        sf->dpdv = v3_neg(sf->dpdv);
+        sf->dpdv = v3_scale(v3(po.z * cphi, po.z * sphi, -sh->radius * sin_t), th1 - th0);
     } else {
         po.z = sh->height;
         no = v3(0, 0, 1);
@@ -88,8 +89,8 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
         float phi = atan2f(po.y, po.x);
         if (phi < 0)
             phi += 2 * SL_PI;
-        sf->uv = v2(phi * SL_INV_2PI, (sh->radius - dist) / (sh->radius - sh->inner_radius));
-        sf->dpdu = v3(-2 * SL_PI * po.y, 2 * SL_PI * po.x, 0);
+        sf->uv = v2(phi / sh->phimax, (sh->radius - dist) / (sh->radius - sh->inner_radius));
+        sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
         float k = dist > 0 ? (sh->inner_radius - sh->radius) / dist : 0;
         sf->dpdv = v3(po.x * k, po.y * k, 0);
     }
