@@ -5,6 +5,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "surface.h"
+#include "textures.h"
+
 struct accel {
     const scene *s;
     RTCDevice device;
@@ -16,7 +19,14 @@ struct accel {
     unsigned nworld_geom;
     /* Prototype p's geomID -> shape index. */
     int **proto_geom;
+    /* Per shape: the user data of its geometry (callbacks and filters). */
+    struct alpha_ctx *alpha;
 };
+
+typedef struct alpha_ctx {
+    const accel *a;
+    int shape;
+} alpha_ctx;
 
 /* The context every query passes; the filter reaches its data through it. */
 typedef struct query_ctx {
@@ -38,7 +48,8 @@ typedef struct analytic {
 
 static void analytic_bounds(const struct RTCBoundsFunctionArguments *args)
 {
-    const shape *sh = args->geometryUserPtr;
+    const alpha_ctx *gc = args->geometryUserPtr;
+    const shape *sh = &gc->a->s->shapes[gc->shape];
     float r = sh->radius;
     float zlo = sh->kind == SHAPE_SPHERE ? -r : sh->height;
     float zhi = sh->kind == SHAPE_SPHERE ? r : sh->height;
@@ -134,7 +145,8 @@ static void analytic_intersect(const struct RTCIntersectFunctionNArguments *args
 {
     if (!args->valid[0])
         return;
-    const shape *sh = args->geometryUserPtr;
+    const alpha_ctx *gc = args->geometryUserPtr;
+    const shape *sh = &gc->a->s->shapes[gc->shape];
     struct RTCRayHit *rh = (struct RTCRayHit *)args->rayhit;
     double t[2];
     int n = analytic_candidates(sh, &rh->ray, t);
@@ -171,7 +183,8 @@ static void analytic_occluded(const struct RTCOccludedFunctionNArguments *args)
 {
     if (!args->valid[0])
         return;
-    const shape *sh = args->geometryUserPtr;
+    const alpha_ctx *gc = args->geometryUserPtr;
+    const shape *sh = &gc->a->s->shapes[gc->shape];
     struct RTCRay *rr = (struct RTCRay *)args->ray;
     double t[2];
     int n = analytic_candidates(sh, rr, t);
@@ -204,10 +217,46 @@ static void analytic_occluded(const struct RTCOccludedFunctionNArguments *args)
     }
 }
 
+/* ---- alpha cut-outs ---- */
+
+/* Rejects candidates where the shape's alpha texture is 0, as pbrt-v3. */
+static void alpha_filter(const struct RTCFilterFunctionNArguments *args, bool shadow)
+{
+    const alpha_ctx *ac = args->geometryUserPtr;
+    const scene *s = ac->a->s;
+    const shape *sh = &s->shapes[ac->shape];
+    int tex = shadow ? sh->shadow_alpha : sh->alpha;
+    if (tex < 0 || args->N != 1 || !args->valid[0])
+        return;
+    const struct RTCHit *hh = (const struct RTCHit *)args->hit;
+    const struct RTCRay *rr = (const struct RTCRay *)args->ray;
+    hit h = {rr->tfar, ac->shape, -1, hh->primID, hh->u, hh->v};
+    if (hh->instID[0] != RTC_INVALID_GEOMETRY_ID)
+        h.instance = -ac->a->world_geom[hh->instID[0]] - 1;
+    ray r = {v3(rr->org_x, rr->org_y, rr->org_z), v3(rr->dir_x, rr->dir_y, rr->dir_z), 0, rr->tfar};
+    surface sf;
+    surface_from_hit(s, &r, &h, &sf);
+    texture_ctx tc = {.uv = sf.uv, .p = sf.p, .dpdu = sf.dpdu, .dpdv = sf.dpdv, .footprint = 0};
+    if (textures_eval_float(s, tex, &tc) == 0.0f)
+        args->valid[0] = 0;
+}
+
+static void alpha_intersect_filter(const struct RTCFilterFunctionNArguments *args)
+{
+    alpha_filter(args, false);
+}
+
+static void alpha_occluded_filter(const struct RTCFilterFunctionNArguments *args)
+{
+    alpha_filter(args, true);
+}
+
 /* ---- building ---- */
 
 static RTCGeometry make_geometry(accel *a, const shape *sh)
 {
+    int index = (int)(sh - a->s->shapes);
+    a->alpha[index] = (alpha_ctx){a, index};
     RTCGeometry g;
     if (sh->kind == SHAPE_MESH) {
         g = rtcNewGeometry(a->device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -218,10 +267,14 @@ static RTCGeometry make_geometry(accel *a, const shape *sh)
     } else {
         g = rtcNewGeometry(a->device, RTC_GEOMETRY_TYPE_USER);
         rtcSetGeometryUserPrimitiveCount(g, 1);
-        rtcSetGeometryUserData(g, (void *)sh);
         rtcSetGeometryBoundsFunction(g, analytic_bounds, NULL);
         rtcSetGeometryIntersectFunction(g, analytic_intersect);
         rtcSetGeometryOccludedFunction(g, analytic_occluded);
+    }
+    rtcSetGeometryUserData(g, &a->alpha[index]);
+    if (sh->alpha >= 0 || sh->shadow_alpha >= 0) {
+        rtcSetGeometryIntersectFilterFunction(g, alpha_intersect_filter);
+        rtcSetGeometryOccludedFilterFunction(g, alpha_occluded_filter);
     }
     rtcCommitGeometry(g);
     return g;
@@ -273,7 +326,8 @@ sl_status accel_build(const scene *s, accel **out)
     a->protos = calloc((size_t)(s->nprototypes + 1), sizeof *a->protos);
     a->proto_geom = calloc((size_t)(s->nprototypes + 1), sizeof *a->proto_geom);
     a->world_geom = calloc((size_t)(s->nshapes + s->ninstances + 1), sizeof *a->world_geom);
-    if (!a->protos || !a->proto_geom || !a->world_geom) {
+    a->alpha = calloc((size_t)s->nshapes + 1, sizeof *a->alpha);
+    if (!a->protos || !a->proto_geom || !a->world_geom || !a->alpha) {
         accel_free(a);
         return error_msg("out of memory");
     }
@@ -346,6 +400,7 @@ void accel_free(accel *a)
     free(a->protos);
     free(a->proto_geom);
     free(a->world_geom);
+    free(a->alpha);
     if (a->device)
         rtcReleaseDevice(a->device);
     free(a);

@@ -506,7 +506,9 @@ static sl_status cb_sampler(void *u, src_loc loc, const char *type, param_list *
     } else if (strcmp(type, "halton") == 0) {
         d->kind = SAMPLER_HALTON;
     } else if (strcmp(type, "sobol") == 0 || strcmp(type, "zsobol") == 0 ||
-               strcmp(type, "paddedsobol") == 0) {
+               strcmp(type, "paddedsobol") == 0 || strcmp(type, "02sequence") == 0 ||
+               strcmp(type, "lowdiscrepancy") == 0) {
+        /* pbrt-v3's (0,2)-sequence sampler is what "sobol" gives here. */
         d->kind = SAMPLER_SOBOL;
     } else {
         error_warn_at(loc, "sampler \"%s\" is not supported; using \"sobol\"", type);
@@ -773,6 +775,7 @@ static shape *new_shape(builder *b, shape_kind kind, src_loc loc)
     sh->material = b->gs.material;
     sh->object = shape_object(b);
     sh->light = -1;
+    sh->alpha = sh->shadow_alpha = -1;
     sh->prototype = b->current_proto;
     sh->xf = b->gs.ctm;
     sh->flip = b->gs.reverse != transform_swaps_handedness(&b->gs.ctm);
@@ -969,10 +972,22 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
     } else {
         st = shape_trianglemesh(b, sh, params, loc);
     }
-    if (params_find(params, "alpha") || params_find(params, "shadowalpha"))
-        error_warn_at(loc, "alpha textures are not supported yet; the shape is opaque");
     if (st != SL_OK)
         return SL_ERROR;
+    /* Cut-outs: a constant 1 is the same as none. */
+    for (int k = 0; k < 2; k++) {
+        const char *name = k ? "shadowalpha" : "alpha";
+        int *slot = k ? &sh->shadow_alpha : &sh->alpha;
+        if (!params_get_texture(params, name) && params_get_float(params, name, 1.0f) == 1.0f)
+            continue;
+        int t = resolve_input(b, params, name, v3s(1), true);
+        if (t < 0)
+            return SL_ERROR;
+        sh = &b->s->shapes[b->s->nshapes - 1];
+        *slot = t;
+    }
+    if (sh->alpha >= 0 && sh->shadow_alpha < 0)
+        sh->shadow_alpha = sh->alpha;
     if (b->gs.area) {
         if (b->current_proto >= 0) {
             error_warn_at(loc, "area lights inside ObjectBegin are not supported; the shape does "
