@@ -22,14 +22,6 @@ typedef enum texture_kind {
     TEX_CHECKERBOARD, /* 2D: tex1 where (floor(s)+floor(t)) is even, else tex2 */
     TEX_SCALE,        /* tex1 * tex2 */
     TEX_MIX,          /* lerp(amount, tex1, tex2) */
-    TEX_IMAGEMAP,     /* mip (filtered), times scale, optionally inverted */
-    TEX_BILERP,       /* bilinear in (s, t) between v00 v01 v10 v11 */
-    TEX_UV,           /* (s - floor(s), t - floor(t), 0) */
-    TEX_DOTS,         /* tex1 inside the dots, tex2 outside */
-    TEX_FBM,          /* 3D: fractional Brownian motion of Perlin noise */
-    TEX_WRINKLED,     /* 3D: turbulence (sum of |noise|) */
-    TEX_WINDY,        /* 3D: |fbm(0.1 p)| * fbm(p) */
-    TEX_MARBLE,       /* 3D: sin(p.y + variation * fbm) through a colour spline */
 } texture_kind;
 
 typedef struct texture {
@@ -37,24 +29,7 @@ typedef struct texture {
     src_loc loc;
     vec3 value;             /* TEX_CONSTANT; float textures keep the value in all three */
     int tex1, tex2, amount; /* sub-textures */
-    /* 2D mapping to (s, t) of checkerboard, imagemap, bilerp, uv, dots. */
-    enum texture_mapping {
-        TEXMAP_UV,          /* s = su * u + du, t = sv * v + dv */
-        TEXMAP_SPHERICAL,   /* angles of the point in texture space (xf inverse) */
-        TEXMAP_CYLINDRICAL, /* angle about z and z of the unit direction in texture space */
-        TEXMAP_PLANAR,      /* s = du + p.v1, t = dv + p.v2 (world p, as pbrt-v3) */
-    } mapping;
-    float su, sv, du, dv;
-    vec3 v1, v2;  /* planar axes */
-    transform xf; /* the CTM at the Texture directive (texture space to world) */
-    vec3 v00, v01, v10, v11; /* bilerp corners */
-    int octaves;             /* fbm, wrinkled, marble */
-    float omega;             /* "roughness" */
-    float scale;             /* imagemap value scale; marble point scale */
-    float variation;         /* marble */
-    const struct image_mip *mip; /* imagemap: shared through the image cache */
-    bool invert;                 /* imagemap: max(0, 1 - value) */
-    enum texture_filter { TEXFILTER_TRILINEAR, TEXFILTER_BILINEAR, TEXFILTER_POINT } filter;
+    float su, sv, du, dv;   /* uv mapping: s = su * u + du, t = sv * v + dv */
 } texture;
 
 /* Where a texture is looked up. */
@@ -74,33 +49,14 @@ typedef enum material_kind {
     MAT_GLASS,
     MAT_MIRROR,
     MAT_METAL,
-    MAT_UBER,
-    MAT_SUBSTRATE,
-    MAT_TRANSLUCENT,
-    MAT_DISNEY,
-    MAT_MIX,
-    MAT_KDSUBSURFACE, /* approximated: Kd is the diffuse reflectance */
-    MAT_SUBSURFACE,   /* approximated: reflectance from sigma_a, sigma_s, g */
 } material_kind;
 
 typedef struct material {
     material_kind kind;
     src_loc loc;
-    /* Texture indices of the inputs the kind uses (-1 where unused). Disney's
-     * "color" is Kd; translucent's reflect/transmit are Kr/Kt. */
+    /* Texture indices of the inputs the kind uses (-1 where unused). */
     int Kd, Ks, Kr, Kt, sigma, roughness, uroughness, vroughness, eta, k;
     bool remap_roughness;
-    int bump;    /* float displacement texture ("bumpmap"), -1: none */
-    int opacity; /* uber */
-    /* disney */
-    int metallic, speculartint, anisotropic, sheen, sheentint, clearcoat, clearcoatgloss,
-        spectrans, flatness, difftrans;
-    bool thin;
-    /* mix: material indices (lower than this one's), "amount" texture */
-    int mix1, mix2, amount;
-    /* subsurface: sigma_a, sigma_s textures; g; index (a float, as pbrt-v3) */
-    int sigma_a, sigma_s;
-    float g, sss_eta, sss_norm; /* sss_norm: bsdf_fresnel_diffuse_norm(sss_eta) */
 } material;
 
 /* ---- shapes ---- */
@@ -154,27 +110,15 @@ typedef enum light_kind {
 typedef struct light {
     light_kind kind;
     src_loc loc;
-    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied.
-                        With a map: times the map's mean (the map is stored divided by it), so
-                        that L is the mean emission that the light's power needs */
+    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied */
     vec3 pos;        /* point, spot */
     vec3 dir;        /* spot axis; distant: direction the light travels */
-    float cos_total, cos_falloff; /* spot; projection: the cone around the frustum (power) */
+    float cos_total, cos_falloff; /* spot */
     int shape;       /* area */
     bool twosided;   /* area */
     distrib1d tris;  /* area meshes: triangles by area */
     float power;     /* for light selection */
     int index;       /* declaration order, without gaps: the Light<i> of split layers */
-    /* pbrt-v3 lights with a light space (spot, infinite, and the point lights
-     * "goniometric" (kind LIGHT_POINT) and "projection" (kind LIGHT_SPOT)). */
-    bool goniometric, projection;
-    transform xf;          /* light space to world */
-    float *map;            /* "mapname": linear RGB, map_w * map_h * 3, row 0 at the top; NULL:
-                              none (constant 1) */
-    int map_w, map_h;
-    distrib2d map_distrib; /* infinite with a map: texel cells by luminance * sin(theta) */
-    float screen_x, screen_y; /* projection: screen window half-extents at tan(fov/2) = 1 */
-    float tan_half_fov;       /* projection */
 } light;
 
 /* ---- camera, film, sampler, filter, integrator ---- */
