@@ -966,6 +966,10 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
         else if (!(sh->phimax > 0))
             st = error_at(loc, "the disk's phimax leaves no surface");
     } else if (have_made) {
+        /* Meshes with normals ignore ReverseOrientation; pbrt's analytic shapes do not. */
+        if (made.N && b->gs.reverse && shapes_reverse_flips_normals(type))
+            for (size_t i = 0; i < 3 * made.nverts; i++)
+                made.N[i] = -made.N[i];
         adopt_mesh(sh, &made);
     } else if (strcmp(type, "plymesh") == 0) {
         st = shape_plymesh(b, sh, params, loc);
