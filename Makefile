@@ -2,7 +2,7 @@
 PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build deps demo test test-release test-sanitize clean format
+.PHONY: all build deps deps-browser demo test test-release test-sanitize bench clean format
 
 all: build
 
@@ -13,12 +13,15 @@ build:
 deps:
 	@sh tools/deps.sh $(PACKAGES)
 
+deps-browser:
+	@sh tools/deps-browser.sh
+
 demo: deps build
 	@mkdir -p out
 	./build/shadowlayers render scenes/demo.pbrt -o out/demo.exr
 
 # The whole suite in release, then the unit tests again under ASan and UBSan.
-test: deps test-release test-sanitize
+test: deps deps-browser test-release test-sanitize
 
 test-release: build
 	cd build && ctest --output-on-failure -j $(JOBS)
@@ -27,6 +30,10 @@ test-sanitize:
 	@cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSL_SANITIZE=ON >/dev/null
 	@cmake --build build-sanitize -j $(JOBS)
 	cd build-sanitize && SL_TEST_QUICK=1 ctest --output-on-failure -j $(JOBS)
+
+# Benchmarks: tables and plots in docs/BENCHMARKS.md; never part of the tests.
+bench: deps build
+	@bash bench/run.sh
 
 format:
 	clang-format -i src/*.c src/*.h tests/*.c tests/*.h bench/*.c

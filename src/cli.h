@@ -9,4 +9,8 @@ int cli_usage_error(const char *fmt, const char *arg);
 extern const char cli_render_usage[];
 int cli_render(int argc, char **argv);
 
+int cli_info(int argc, char **argv);
+int cli_composite(int argc, char **argv);
+int cli_view(int argc, char **argv);
+
 #endif

@@ -12,6 +12,9 @@ typedef struct command {
 
 static const command commands[] = {
     {"render", cli_render, "render a pbrt-v3 scene to a multi-layer EXR with PNG previews"},
+    {"info", cli_info, "layers, statistics and settings of an EXR; a contact sheet of its layers"},
+    {"composite", cli_composite, "edit shadows (strength, tint, blur, offset, matte) to EXR/PNG"},
+    {"view", cli_view, "a self-contained HTML page that recomposites the shadows live"},
 };
 
 static void help(FILE *f)
