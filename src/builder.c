@@ -685,7 +685,8 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
         return error_at(loc, "texture type must be \"float\" or \"color\", not \"%s\"", type);
     texture t;
     texture_resolver res = {b, resolve_input};
-    if (textures_create(name, tex_class, is_float, params, loc, &res, &t) != SL_OK)
+    if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) !=
+        SL_OK)
         return SL_ERROR;
     texture *slot = PUSH(b->s->textures, b->s->ntextures, cap_textures);
     if (!slot)

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "params.h"
+#include "textures.h"
 
 void scene_free(scene *s)
 {
@@ -13,6 +14,8 @@ void scene_free(scene *s)
         free(s->shapes[i].uv);
         free(s->shapes[i].indices);
     }
+    for (int i = 0; i < s->ntextures; i++)
+        textures_release(&s->textures[i]);
     for (int i = 0; i < s->nlights; i++)
         distrib1d_free(&s->lights[i].tris);
     for (int i = 0; i < s->nprototypes; i++)

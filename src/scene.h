@@ -22,6 +22,14 @@ typedef enum texture_kind {
     TEX_CHECKERBOARD, /* 2D: tex1 where (floor(s)+floor(t)) is even, else tex2 */
     TEX_SCALE,        /* tex1 * tex2 */
     TEX_MIX,          /* lerp(amount, tex1, tex2) */
+    TEX_IMAGEMAP,     /* mip (filtered), times scale, optionally inverted */
+    TEX_BILERP,       /* bilinear in (s, t) between v00 v01 v10 v11 */
+    TEX_UV,           /* (s - floor(s), t - floor(t), 0) */
+    TEX_DOTS,         /* tex1 inside the dots, tex2 outside */
+    TEX_FBM,          /* 3D: fractional Brownian motion of Perlin noise */
+    TEX_WRINKLED,     /* 3D: turbulence (sum of |noise|) */
+    TEX_WINDY,        /* 3D: |fbm(0.1 p)| * fbm(p) */
+    TEX_MARBLE,       /* 3D: sin(p.y + variation * fbm) through a colour spline */
 } texture_kind;
 
 typedef struct texture {
@@ -29,7 +37,24 @@ typedef struct texture {
     src_loc loc;
     vec3 value;             /* TEX_CONSTANT; float textures keep the value in all three */
     int tex1, tex2, amount; /* sub-textures */
-    float su, sv, du, dv;   /* uv mapping: s = su * u + du, t = sv * v + dv */
+    /* 2D mapping to (s, t) of checkerboard, imagemap, bilerp, uv, dots. */
+    enum texture_mapping {
+        TEXMAP_UV,          /* s = su * u + du, t = sv * v + dv */
+        TEXMAP_SPHERICAL,   /* angles of the point in texture space (xf inverse) */
+        TEXMAP_CYLINDRICAL, /* angle about z and z of the unit direction in texture space */
+        TEXMAP_PLANAR,      /* s = du + p.v1, t = dv + p.v2 (world p, as pbrt-v3) */
+    } mapping;
+    float su, sv, du, dv;
+    vec3 v1, v2;  /* planar axes */
+    transform xf; /* the CTM at the Texture directive (texture space to world) */
+    vec3 v00, v01, v10, v11; /* bilerp corners */
+    int octaves;             /* fbm, wrinkled, marble */
+    float omega;             /* "roughness" */
+    float scale;             /* imagemap value scale; marble point scale */
+    float variation;         /* marble */
+    const struct image_mip *mip; /* imagemap: shared through the image cache */
+    bool invert;                 /* imagemap: max(0, 1 - value) */
+    enum texture_filter { TEXFILTER_TRILINEAR, TEXFILTER_BILINEAR, TEXFILTER_POINT } filter;
 } texture;
 
 /* Where a texture is looked up. */

@@ -211,7 +211,7 @@ static void test_checkerboard(void)
     CHECK_V3(at(cd, 0.5f, 0.1f), 0.0f, 0.0f, 0.0f, 0.0); /* t = 1.4: odd */
     CHECK_V3(at(cd, 0.5f, 0.3f), 1.0f, 1.0f, 1.0f, 0.0); /* t = 2.2: even */
 
-    /* dimension 3 and other mappings: one warning each, still a 2D uv checkerboard */
+    /* dimension 3 and unknown mappings: one warning each, still a 2D uv checkerboard */
     params_init(&l);
     add_int(&l, "dimension", 3);
     before = error_warning_count();
@@ -221,7 +221,7 @@ static void test_checkerboard(void)
     CHECK_V3(at(c3, 1.5f, 0.5f), 0.0f, 0.0f, 0.0f, 0.0);
 
     params_init(&l);
-    add_strs(&l, PARAM_STRING, "mapping", "spherical");
+    add_strs(&l, PARAM_STRING, "mapping", "bogus");
     before = error_warning_count();
     int cm = make("cm", "checkerboard", false, &l);
     CHECK(cm >= 0);
