@@ -21,6 +21,31 @@ fresnel bsdf_fresnel_dielectric(float eta_i, float eta_t)
     return f;
 }
 
+fresnel bsdf_fresnel_disney(vec3 r0, float metallic, float eta)
+{
+    fresnel f = {0};
+    f.kind = FRESNEL_DISNEY;
+    f.eta_i = 1.0f;
+    f.eta_t = eta;
+    f.r0 = r0;
+    f.metallic = metallic;
+    return f;
+}
+
+float bsdf_schlick_weight(float cos_theta)
+{
+    float m = sl_clampf(1.0f - cos_theta, 0.0f, 1.0f);
+    if (!(m == m))
+        m = 1.0f;
+    return (m * m) * (m * m) * m;
+}
+
+static vec3 schlick(vec3 r0, float cos_theta)
+{
+    float w = bsdf_schlick_weight(cos_theta);
+    return v3_add(v3_scale(r0, 1.0f - w), v3s(w));
+}
+
 fresnel bsdf_fresnel_conductor(float eta_i, vec3 eta, vec3 k)
 {
     fresnel f = {0};
@@ -109,6 +134,13 @@ static vec3 fresnel_eval(const fresnel *fr, float cos_i)
         return v3s(bsdf_fr_dielectric(cos_i, fr->eta_i, fr->eta_t));
     case FRESNEL_CONDUCTOR:
         return bsdf_fr_conductor(cos_i, v3s(fr->eta_i), fr->eta, fr->k);
+    case FRESNEL_DISNEY: {
+        /* The dielectric part sees total internal reflection from inside
+         * (cos_i < 0); Schlick's form has no inside, so it takes |cos|. */
+        float m = fr->metallic;
+        vec3 d = v3s((1.0f - m) * bsdf_fr_dielectric(cos_i, 1.0f, fr->eta_t));
+        return v3_add(d, v3_scale(schlick(fr->r0, fabsf(cos_i)), m));
+    }
     case FRESNEL_ONE:
     default:
         return v3s(1.0f);
@@ -217,7 +249,18 @@ static bool kind_specular(bxdf_kind k)
 static bool kind_reflects(bxdf_kind k)
 {
     return k == BXDF_LAMBERT || k == BXDF_OREN_NAYAR || k == BXDF_SPECULAR_REFLECTION ||
-           k == BXDF_FRESNEL_SPECULAR || k == BXDF_MICROFACET_REFLECTION;
+           k == BXDF_FRESNEL_SPECULAR || k == BXDF_MICROFACET_REFLECTION ||
+           k == BXDF_FRESNEL_BLEND || k == BXDF_FRESNEL_DIFFUSE || k == BXDF_DISNEY_DIFFUSE ||
+           k == BXDF_DISNEY_FAKE_SS || k == BXDF_DISNEY_RETRO || k == BXDF_DISNEY_SHEEN ||
+           k == BXDF_DISNEY_CLEARCOAT;
+}
+
+/* Lobes sampled with the cosine-weighted hemisphere on wo's side. */
+static bool kind_cosine_reflection(bxdf_kind k)
+{
+    return k == BXDF_LAMBERT || k == BXDF_OREN_NAYAR || k == BXDF_FRESNEL_DIFFUSE ||
+           k == BXDF_DISNEY_DIFFUSE || k == BXDF_DISNEY_FAKE_SS || k == BXDF_DISNEY_RETRO ||
+           k == BXDF_DISNEY_SHEEN;
 }
 
 static bool kind_transmits(bxdf_kind k)
@@ -248,6 +291,11 @@ static vec3 oren_nayar_f(const bxdf *x, vec3 wo, vec3 wi)
     return v3_scale(x->R, SL_INV_PI * (x->A + x->B * max_cos * sin_alpha * tan_beta));
 }
 
+static float lobe_g(const bxdf *x, vec3 wo, vec3 wi)
+{
+    return x->separable_g ? tr_g1(x, wo) * tr_g1(x, wi) : tr_g(x, wo, wi);
+}
+
 static vec3 microfacet_reflection_f(const bxdf *x, vec3 wo, vec3 wi)
 {
     float co = fabsf(wo.z), ci = fabsf(wi.z);
@@ -261,7 +309,7 @@ static vec3 microfacet_reflection_f(const bxdf *x, vec3 wo, vec3 wi)
      * TIR. wi.h = wo.h = |wo + wi| / 2 exactly; this form is symmetric in wo
      * and wi even in rounding, which matters where F is steep near TIR. */
     vec3 F = fresnel_eval(&x->fr, h.z < 0.0f ? -0.5f * len : 0.5f * len);
-    float s = tr_d(x, h) * tr_g(x, wo, wi) / den;
+    float s = tr_d(x, h) * lobe_g(x, wo, wi) / den;
     return v3_scale(v3_mul(x->R, F), s);
 }
 
@@ -314,13 +362,112 @@ static vec3 microfacet_transmission_f(const bxdf *x, vec3 wo, vec3 wi)
     float t = tr_dielectric(r.doh, x->eta_a, x->eta_b);
     /* Radiance mode: the eta^2 of the Jacobian times (1/eta)^2 cancel. */
     double geo = fabs(r.dih * r.doh / ((double)wi.z * (double)wo.z * r.den));
-    float s = tr_d(x, r.h) * tr_g(x, wo, wi) * (float)geo;
+    float s = tr_d(x, r.h) * lobe_g(x, wo, wi) * (float)geo;
     return v3_scale(x->T, t * s);
 }
 
-static vec3 lobe_f(const bxdf *x, vec3 wo, vec3 wi)
+static float pow5(float x) { return (x * x) * (x * x) * x; }
+
+/* Unit half vector of a reflection pair; false if wo = -wi. */
+static bool half_vector(vec3 wo, vec3 wi, vec3 *h)
+{
+    vec3 s = v3_add(wo, wi);
+    float l = v3_len(s);
+    if (!(l > 0.0f))
+        return false;
+    *h = v3_scale(s, 1.0f / l);
+    return true;
+}
+
+static vec3 fresnel_blend_f(const bxdf *x, vec3 wo, vec3 wi)
+{
+    float ci = fabsf(wi.z), co = fabsf(wo.z);
+    vec3 h;
+    if (!half_vector(wo, wi, &h))
+        return v3s(0.0f);
+    float kd = 28.0f / (23.0f * SL_PI) * (1.0f - pow5(1.0f - 0.5f * ci)) *
+               (1.0f - pow5(1.0f - 0.5f * co));
+    vec3 diffuse = v3_scale(v3_mul(x->R, v3_sub(v3s(1.0f), x->T)), kd);
+    float dih = v3_absdot(wi, h), den = 4.0f * dih * fmaxf(ci, co);
+    if (!(den > 0.0f))
+        return diffuse;
+    vec3 spec = v3_scale(schlick(x->T, dih), tr_d(x, h) / den);
+    return v3_add(diffuse, spec);
+}
+
+/* GTR1 (Berry) distribution of the Disney clearcoat, normalised so that
+ * the integral of D cos over the hemisphere is 1. */
+static float gtr1(float cos_h, float alpha)
+{
+    float a2 = alpha * alpha;
+    return (a2 - 1.0f) / (SL_PI * logf(a2) * (1.0f + (a2 - 1.0f) * cos_h * cos_h));
+}
+
+/* Smith G1 for GGX with alpha, divided by 2 cos (Disney's smithG_GGX). */
+static float smith_g_ggx(float c, float alpha)
+{
+    float a2 = alpha * alpha, c2 = c * c;
+    float d = c + sqrtf(fmaxf(0.0f, a2 + c2 - a2 * c2));
+    return d > 0.0f ? 1.0f / d : 0.0f;
+}
+
+static vec3 disney_f(const bxdf *x, vec3 wo, vec3 wi)
+{
+    float fo = bsdf_schlick_weight(fabsf(wo.z)), fi = bsdf_schlick_weight(fabsf(wi.z));
+    if (x->kind == BXDF_DISNEY_DIFFUSE)
+        return v3_scale(x->R, SL_INV_PI * (1.0f - 0.5f * fo) * (1.0f - 0.5f * fi));
+    vec3 h;
+    if (!half_vector(wo, wi, &h))
+        return v3s(0.0f);
+    float cd = v3_dot(wi, h);
+    switch (x->kind) {
+    case BXDF_DISNEY_FAKE_SS: {
+        float fss90 = cd * cd * x->rough;
+        float fss = (1.0f + (fss90 - 1.0f) * fo) * (1.0f + (fss90 - 1.0f) * fi);
+        float sum = fabsf(wo.z) + fabsf(wi.z);
+        if (!(sum > 0.0f))
+            return v3s(0.0f);
+        float ss = 1.25f * (fss * (1.0f / sum - 0.5f) + 0.5f);
+        return v3_scale(x->R, SL_INV_PI * ss);
+    }
+    case BXDF_DISNEY_RETRO: {
+        float rr = 2.0f * x->rough * cd * cd;
+        return v3_scale(x->R, SL_INV_PI * rr * (fo + fi + fo * fi * (rr - 1.0f)));
+    }
+    case BXDF_DISNEY_SHEEN:
+        return v3_scale(x->R, bsdf_schlick_weight(cd));
+    case BXDF_DISNEY_CLEARCOAT: {
+        float d = gtr1(fabsf(h.z), x->alpha_x);
+        float fr = 0.04f + 0.96f * bsdf_schlick_weight(v3_dot(wo, h));
+        float g = smith_g_ggx(fabsf(wo.z), 0.25f) * smith_g_ggx(fabsf(wi.z), 0.25f);
+        return v3_scale(x->R, 0.25f * g * fr * d);
+    }
+    default:
+        return v3s(0.0f);
+    }
+}
+
+static vec3 fresnel_diffuse_f(const bxdf *x, vec3 wo, vec3 wi)
+{
+    float to = tr_dielectric(fabsf(wo.z), 1.0f, x->eta_b);
+    float ti = tr_dielectric(fabsf(wi.z), 1.0f, x->eta_b);
+    return v3_scale(x->R, to * ti * SL_INV_PI / x->A);
+}
+
+/* f without the lobe's scale. */
+static vec3 lobe_f_raw(const bxdf *x, vec3 wo, vec3 wi)
 {
     switch (x->kind) {
+    case BXDF_FRESNEL_BLEND:
+        return fresnel_blend_f(x, wo, wi);
+    case BXDF_FRESNEL_DIFFUSE:
+        return fresnel_diffuse_f(x, wo, wi);
+    case BXDF_DISNEY_DIFFUSE:
+    case BXDF_DISNEY_FAKE_SS:
+    case BXDF_DISNEY_RETRO:
+    case BXDF_DISNEY_SHEEN:
+    case BXDF_DISNEY_CLEARCOAT:
+        return disney_f(x, wo, wi);
     case BXDF_LAMBERT:
         return v3_scale(x->R, SL_INV_PI);
     case BXDF_LAMBERT_TRANSMISSION:
@@ -336,12 +483,31 @@ static vec3 lobe_f(const bxdf *x, vec3 wo, vec3 wi)
     }
 }
 
+static vec3 lobe_f(const bxdf *x, vec3 wo, vec3 wi)
+{
+    return v3_mul(lobe_f_raw(x, wo, wi), x->scale);
+}
+
 static float lobe_pdf(const bxdf *x, vec3 wo, vec3 wi)
 {
-    switch (x->kind) {
-    case BXDF_LAMBERT:
-    case BXDF_OREN_NAYAR:
+    if (kind_cosine_reflection(x->kind))
         return same_hemisphere(wo, wi) ? fabsf(wi.z) * SL_INV_PI : 0.0f;
+    switch (x->kind) {
+    case BXDF_FRESNEL_BLEND: {
+        vec3 h;
+        if (!same_hemisphere(wo, wi) || !half_vector(wo, wi, &h))
+            return 0.0f;
+        float d = v3_absdot(wo, h);
+        float spec = d > 0.0f ? tr_pdf(x, wo, h) / (4.0f * d) : 0.0f;
+        return 0.5f * (fabsf(wi.z) * SL_INV_PI + spec);
+    }
+    case BXDF_DISNEY_CLEARCOAT: {
+        vec3 h;
+        if (!same_hemisphere(wo, wi) || !half_vector(wo, wi, &h))
+            return 0.0f;
+        float d = v3_absdot(wo, h);
+        return d > 0.0f ? gtr1(fabsf(h.z), x->alpha_x) * fabsf(h.z) / (4.0f * d) : 0.0f;
+    }
     case BXDF_LAMBERT_TRANSMISSION:
         return !same_hemisphere(wo, wi) ? fabsf(wi.z) * SL_INV_PI : 0.0f;
     case BXDF_MICROFACET_REFLECTION: {
@@ -362,23 +528,56 @@ static float lobe_pdf(const bxdf *x, vec3 wo, vec3 wi)
     }
 }
 
-/* Samples wi for one lobe; returns f (for deltas the weight over |cos wi|)
- * and sets *pdf (0: no sample). */
-static vec3 lobe_sample(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
+/* Samples wi for one lobe; returns f (for deltas the weight over |cos wi|,
+ * without the lobe's scale) and sets *pdf (0: no sample). */
+static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
 {
     *pdf = 0.0f;
     *wi = v3(0.0f, 0.0f, 1.0f);
-    switch (x->kind) {
-    case BXDF_LAMBERT:
-    case BXDF_OREN_NAYAR:
-    case BXDF_LAMBERT_TRANSMISSION: {
+    if (kind_cosine_reflection(x->kind) || x->kind == BXDF_LAMBERT_TRANSMISSION) {
         vec3 w = sampling_cosine_hemisphere(u);
         bool below = x->kind == BXDF_LAMBERT_TRANSMISSION ? wo.z > 0.0f : wo.z < 0.0f;
         if (below)
             w.z = -w.z;
         *wi = w;
         *pdf = lobe_pdf(x, wo, w);
-        return lobe_f(x, wo, w);
+        return lobe_f_raw(x, wo, w);
+    }
+    switch (x->kind) {
+    case BXDF_FRESNEL_BLEND: {
+        vec3 w;
+        if (u.x < 0.5f) {
+            w = sampling_cosine_hemisphere(v2(fminf(2.0f * u.x, 0x1.fffffep-1f), u.y));
+            if (wo.z < 0.0f)
+                w.z = -w.z;
+        } else {
+            if (wo.z == 0.0f)
+                return v3s(0.0f);
+            vec3 h = tr_sample_wh(x, wo, v2(fminf(2.0f * (u.x - 0.5f), 0x1.fffffep-1f), u.y));
+            w = reflect(wo, h);
+            if (!same_hemisphere(wo, w))
+                return v3s(0.0f);
+        }
+        *wi = w;
+        *pdf = lobe_pdf(x, wo, w);
+        return lobe_f_raw(x, wo, w);
+    }
+    case BXDF_DISNEY_CLEARCOAT: {
+        if (wo.z == 0.0f)
+            return v3s(0.0f);
+        float a2 = x->alpha_x * x->alpha_x;
+        float c2 = (1.0f - powf(a2, 1.0f - u.x)) / (1.0f - a2);
+        float ct = sqrtf(sl_clampf(c2, 0.0f, 1.0f)), st = sqrtf(fmaxf(0.0f, 1.0f - ct * ct));
+        float phi = 2.0f * SL_PI * u.y;
+        vec3 h = v3(st * cosf(phi), st * sinf(phi), ct);
+        if (wo.z < 0.0f)
+            h = v3_neg(h);
+        vec3 w = reflect(wo, h);
+        if (!same_hemisphere(wo, w))
+            return v3s(0.0f);
+        *wi = w;
+        *pdf = lobe_pdf(x, wo, w);
+        return lobe_f_raw(x, wo, w);
     }
     case BXDF_SPECULAR_REFLECTION: {
         vec3 w = v3(-wo.x, -wo.y, wo.z);
@@ -439,7 +638,7 @@ static vec3 lobe_sample(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
             return v3s(0.0f);
         *wi = w;
         *pdf = tr_pdf(x, wo, h) / (4.0f * doh);
-        return lobe_f(x, wo, w);
+        return lobe_f_raw(x, wo, w);
     }
     case BXDF_MICROFACET_TRANSMISSION: {
         if (wo.z == 0.0f)
@@ -453,10 +652,17 @@ static vec3 lobe_sample(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
             return v3s(0.0f);
         *wi = w;
         *pdf = lobe_pdf(x, wo, w);
-        return lobe_f(x, wo, w);
+        return lobe_f_raw(x, wo, w);
     }
+    default:
+        break;
     }
     return v3s(0.0f);
+}
+
+static vec3 lobe_sample(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
+{
+    return v3_mul(lobe_sample_raw(x, wo, u, wi, pdf), x->scale);
 }
 
 /* ---- Building a BSDF ---- */
@@ -475,6 +681,7 @@ static bxdf *add_lobe(bsdf *b, bxdf_kind kind)
     bxdf *x = &b->b[b->n++];
     memset(x, 0, sizeof *x);
     x->kind = kind;
+    x->scale = v3s(1.0f);
     return x;
 }
 
@@ -590,6 +797,114 @@ void bsdf_add_microfacet_transmission(bsdf *b, vec3 T, float alpha_x, float alph
     }
 }
 
+void bsdf_add_fresnel_blend(bsdf *b, vec3 Rd, vec3 Rs, float alpha_x, float alpha_y)
+{
+    if (!v3_is_finite(Rd) || !v3_is_finite(Rs) || (v3_is_black(Rd) && v3_is_black(Rs)))
+        return;
+    bxdf *x = add_lobe(b, BXDF_FRESNEL_BLEND);
+    if (!x)
+        return;
+    x->R = v3_max(Rd, v3s(0.0f));
+    x->T = v3_min(v3_max(Rs, v3s(0.0f)), v3s(1.0f));
+    x->alpha_x = fmaxf(sane_alpha(alpha_x), MIN_ALPHA);
+    x->alpha_y = fmaxf(sane_alpha(alpha_y), MIN_ALPHA);
+}
+
+float bsdf_fresnel_diffuse_norm(float eta)
+{
+    /* Midpoint rule in mu^2 (the integrand is smooth in it): c = the
+     * integral over t = mu^2 in [0, 1] of 1 - Fr(sqrt t). */
+    enum { N = 256 };
+    double sum = 0.0;
+    for (int i = 0; i < N; i++) {
+        double t = (i + 0.5) / N;
+        sum += 1.0 - fr_dielectric_d(sqrt(t), 1.0f, eta);
+    }
+    return (float)(sum / N);
+}
+
+void bsdf_add_fresnel_diffuse(bsdf *b, vec3 R, float eta, float norm)
+{
+    bxdf *x;
+    if (usable_color(R) && finite_pos(eta) && finite_pos(norm) &&
+        (x = add_lobe(b, BXDF_FRESNEL_DIFFUSE))) {
+        x->R = R;
+        x->eta_a = 1.0f;
+        x->eta_b = eta;
+        x->A = norm;
+    }
+}
+
+static void add_disney_lobe(bsdf *b, bxdf_kind kind, vec3 R, float roughness)
+{
+    bxdf *x;
+    if (usable_color(R) && (x = add_lobe(b, kind))) {
+        x->R = R;
+        x->rough = isfinite(roughness) ? roughness : 0.0f;
+    }
+}
+
+void bsdf_add_disney_diffuse(bsdf *b, vec3 R) { add_disney_lobe(b, BXDF_DISNEY_DIFFUSE, R, 0.0f); }
+
+void bsdf_add_disney_fake_ss(bsdf *b, vec3 R, float roughness)
+{
+    add_disney_lobe(b, BXDF_DISNEY_FAKE_SS, R, roughness);
+}
+
+void bsdf_add_disney_retro(bsdf *b, vec3 R, float roughness)
+{
+    add_disney_lobe(b, BXDF_DISNEY_RETRO, R, roughness);
+}
+
+void bsdf_add_disney_sheen(bsdf *b, vec3 R) { add_disney_lobe(b, BXDF_DISNEY_SHEEN, R, 0.0f); }
+
+void bsdf_add_disney_clearcoat(bsdf *b, float weight, float gloss)
+{
+    if (!isfinite(gloss))
+        gloss = 1.0f;
+    gloss = sl_clampf(gloss, 0.0f, 1.0f);
+    add_disney_lobe(b, BXDF_DISNEY_CLEARCOAT, v3s(weight), 0.0f);
+    if (b->n > 0 && b->b[b->n - 1].kind == BXDF_DISNEY_CLEARCOAT)
+        b->b[b->n - 1].alpha_x = b->b[b->n - 1].alpha_y = 0.1f + (0.001f - 0.1f) * gloss;
+}
+
+/* Marks the lobe just added (if any was, of that kind) as using Disney's G. */
+static void mark_separable(bsdf *b, int n_before, bxdf_kind kind)
+{
+    if (b->n > n_before && b->b[b->n - 1].kind == kind)
+        b->b[b->n - 1].separable_g = true;
+}
+
+void bsdf_add_disney_specular(bsdf *b, vec3 R, float alpha_x, float alpha_y, fresnel fr)
+{
+    int n = b->n;
+    bsdf_add_microfacet_reflection(b, R, alpha_x, alpha_y, fr);
+    mark_separable(b, n, BXDF_MICROFACET_REFLECTION);
+}
+
+void bsdf_add_disney_transmission(bsdf *b, vec3 T, float alpha_x, float alpha_y, float eta_a,
+                                  float eta_b)
+{
+    int n = b->n;
+    bsdf_add_microfacet_transmission(b, T, alpha_x, alpha_y, eta_a, eta_b);
+    mark_separable(b, n, BXDF_MICROFACET_TRANSMISSION);
+}
+
+void bsdf_scale_lobes(bsdf *b, int first, vec3 s)
+{
+    s = v3_is_finite(s) ? v3_max(s, v3s(0.0f)) : v3s(0.0f);
+    if (first < 0)
+        first = 0;
+    int out = first;
+    for (int i = first; i < b->n; i++) {
+        bxdf x = b->b[i];
+        x.scale = v3_mul(x.scale, s);
+        if (!v3_is_black(x.scale))
+            b->b[out++] = x;
+    }
+    b->n = out;
+}
+
 float bsdf_roughness_to_alpha(float roughness)
 {
     float r = fmaxf(roughness, 1e-3f);
@@ -604,9 +919,9 @@ float bsdf_roughness_to_alpha(float roughness)
 
 static vec3 sanitize3(vec3 c) { return v3_is_finite(c) ? v3_max(c, v3s(0.0f)) : v3s(0.0f); }
 
-static bool lobe_matches(const bxdf *x, bool reflect)
+static bool lobe_matches(const bxdf *x, bool refl)
 {
-    return reflect ? kind_reflects(x->kind) : kind_transmits(x->kind);
+    return refl ? kind_reflects(x->kind) : kind_transmits(x->kind);
 }
 
 vec3 bsdf_f(const bsdf *b, vec3 wo, vec3 wi)
@@ -614,10 +929,10 @@ vec3 bsdf_f(const bsdf *b, vec3 wo, vec3 wi)
     vec3 lo = frame_to_local(&b->shading, wo), li = frame_to_local(&b->shading, wi);
     if (lo.z == 0.0f)
         return v3s(0.0f);
-    bool reflect = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f;
+    bool refl = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f;
     vec3 f = v3s(0.0f);
     for (int i = 0; i < b->n; i++)
-        if (!kind_specular(b->b[i].kind) && lobe_matches(&b->b[i], reflect))
+        if (!kind_specular(b->b[i].kind) && lobe_matches(&b->b[i], refl))
             f = v3_add(f, lobe_f(&b->b[i], lo, li));
     return sanitize3(f);
 }
@@ -662,7 +977,7 @@ bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *ou
          * reflection f is so steep that the rounding of the frame change
          * would otherwise show. */
         li = frame_to_local(&b->shading, wi);
-        bool reflect = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f;
+        bool refl = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f;
         f = v3s(0.0f);
         for (int i = 0; i < b->n; i++) {
             const bxdf *y = &b->b[i];
@@ -670,15 +985,16 @@ bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *ou
                 continue;
             if (i != comp)
                 pdf += lobe_pdf(y, lo, li);
-            if (lobe_matches(y, reflect))
+            if (lobe_matches(y, refl))
                 f = v3_add(f, lobe_f(y, lo, li));
         }
     }
     pdf /= (float)b->n;
+    f = v3_max(f, v3s(0.0f)); /* negative colours from a scene contribute nothing */
     if (!(pdf > 0.0f) || !isfinite(pdf) || !v3_is_finite(f) || v3_is_black(f))
         return false;
     out->wi = wi;
-    out->f = v3_max(f, v3s(0.0f));
+    out->f = f;
     out->pdf = pdf;
     out->specular = specular;
     out->transmission = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) <= 0.0f;

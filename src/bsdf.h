@@ -13,19 +13,31 @@
 
 #include "vecmath.h"
 
-typedef enum fresnel_kind { FRESNEL_ONE, FRESNEL_DIELECTRIC, FRESNEL_CONDUCTOR } fresnel_kind;
+typedef enum fresnel_kind {
+    FRESNEL_ONE,
+    FRESNEL_DIELECTRIC,
+    FRESNEL_CONDUCTOR,
+    FRESNEL_DISNEY
+} fresnel_kind;
 
 /* Dielectric: eta_i is the index outside (the side the normal points to),
  * eta_t inside. Conductor: eta_i outside, eta + i k the metal's complex index
- * per RGB channel. FRESNEL_ONE reflects everything (a perfect mirror). */
+ * per RGB channel. FRESNEL_ONE reflects everything (a perfect mirror).
+ * Disney (pbrt-v3 DisneyFresnel): lerp(metallic, FrDielectric(cos, 1, eta_t),
+ * Schlick(r0, |cos|)). */
 typedef struct fresnel {
     fresnel_kind kind;
     float eta_i, eta_t;
     vec3 eta, k;
+    vec3 r0;
+    float metallic;
 } fresnel;
 
 fresnel bsdf_fresnel_dielectric(float eta_i, float eta_t);
 fresnel bsdf_fresnel_conductor(float eta_i, vec3 eta, vec3 k);
+fresnel bsdf_fresnel_disney(vec3 r0, float metallic, float eta);
+/* Schlick's (1 - cos)^5, cos clamped to [0, 1]. */
+float bsdf_schlick_weight(float cos_theta);
 /* Unpolarised Fresnel reflectance of a dielectric interface (pbrt's
  * FrDielectric). cos_theta_i > 0: light on the eta_i side; < 0: on the eta_t
  * side (the indices are swapped). Returns 1 under total internal reflection. */
@@ -41,24 +53,39 @@ typedef enum bxdf_kind {
     BXDF_FRESNEL_SPECULAR,
     BXDF_MICROFACET_REFLECTION,
     BXDF_MICROFACET_TRANSMISSION,
-    BXDF_LAMBERT_TRANSMISSION
+    BXDF_LAMBERT_TRANSMISSION,
+    BXDF_FRESNEL_BLEND,    /* Ashikhmin-Shirley (pbrt's FresnelBlend): R diffuse, T specular */
+    BXDF_FRESNEL_DIFFUSE,  /* subsurface stand-in: R (1 - F(wo)) (1 - F(wi)) / (c pi) */
+    BXDF_DISNEY_DIFFUSE,
+    BXDF_DISNEY_FAKE_SS,
+    BXDF_DISNEY_RETRO,
+    BXDF_DISNEY_SHEEN,
+    BXDF_DISNEY_CLEARCOAT  /* GTR1 with alpha_x, weight in R */
 } bxdf_kind;
 
 /* One lobe. R/T: reflection/transmission colour; alpha_x/y: Trowbridge-Reitz
  * roughness along the frame's s and t axes; A, B: Oren-Nayar terms; eta_a:
  * index outside (+z side), eta_b inside; fr: the Fresnel term of reflective
- * lobes (dielectric eta_a/eta_b for transmissive ones). Filled by the
- * bsdf_add_* functions; fields a lobe does not use are zero. */
+ * lobes (dielectric eta_a/eta_b for transmissive ones); rough: Disney
+ * roughness (fake subsurface, retro-reflection); separable_g: Disney's
+ * G1(wo) G1(wi) instead of the height-uncorrelated G; scale: a weight on f
+ * (pbrt's ScaledBxDF, for mix materials), 1 unless bsdf_scale_lobes changed
+ * it. Filled by the bsdf_add_* functions; fields a lobe does not use are zero.
+ * Every lobe's f is linear in scale and its sampling does not depend on it. */
 typedef struct bxdf {
     bxdf_kind kind;
     vec3 R, T;
     float alpha_x, alpha_y;
     float A, B;
     float eta_a, eta_b;
+    float rough;
+    bool separable_g;
+    vec3 scale;
     fresnel fr;
 } bxdf;
 
-#define BSDF_MAX_BXDFS 8
+/* A thin Disney material has 8 lobes; a mix of two such has 16. */
+#define BSDF_MAX_BXDFS 16
 
 typedef struct bsdf {
     frame shading;
@@ -86,15 +113,57 @@ void bsdf_add_specular_transmission(bsdf *b, vec3 T, float eta_a, float eta_b);
 /* Smooth glass: one lobe choosing reflection (probability F) or refraction. */
 void bsdf_add_fresnel_specular(bsdf *b, vec3 R, vec3 T, float eta_a, float eta_b);
 /* Trowbridge-Reitz (GGX) microfacet lobes with the Smith height-uncorrelated
- * G and visible-normal sampling. Alphas are used as given (no remapping, see
+ * G and visible-normal sampling (same density as pbrt-v3 with
+ * sampleVisibleArea). alpha_x is the roughness along dpdu (the frame's s),
+ * alpha_y along t. Alphas are used as given (no remapping, see
  * bsdf_roughness_to_alpha); negative or non-finite alphas count as 0. If both
  * alphas are below 1e-3 the surface is effectively smooth and the matching
  * specular lobe is added instead; otherwise each alpha is raised to at least
- * 1e-4 so that D stays finite. Microfacet transmission with eta_a == eta_b
- * (index-matched: light goes straight through) also becomes specular. */
+ * 1e-4 so that D stays finite. The Fresnel term of reflection sees total
+ * internal reflection when wo is below the surface (pbrt-v3's Faceforward).
+ * Transmission uses the generalised half vector and the radiance scaling of
+ * pbrt-v3, but rejects facets that face away from wo or wi (pbrt-v4's test;
+ * pbrt-v3's weaker test gives such pairs a value that sampling never
+ * produces and that is not reciprocal). eta_a == eta_b (index-matched: light
+ * goes straight through) adds a specular transmission instead. */
 void bsdf_add_microfacet_reflection(bsdf *b, vec3 R, float alpha_x, float alpha_y, fresnel fr);
 void bsdf_add_microfacet_transmission(bsdf *b, vec3 T, float alpha_x, float alpha_y, float eta_a,
                                       float eta_b);
+/* pbrt-v3 FresnelBlend (Ashikhmin-Shirley): diffuse Rd under a glossy coat of
+ * normal-incidence reflectance Rs (Schlick), Trowbridge-Reitz alphas (clamped
+ * to at least 1e-4; never made specular). Sampling: half cosine, half visible
+ * normals. Ignored if both colours are black. */
+void bsdf_add_fresnel_blend(bsdf *b, vec3 Rd, vec3 Rs, float alpha_x, float alpha_y);
+/* The diffuse lobe standing in for subsurface scattering under a smooth
+ * dielectric boundary of index eta (outside 1): f = R (1 - Fr(cos_o))
+ * (1 - Fr(cos_i)) / (c pi), with c = bsdf_fresnel_diffuse_norm(eta), so that
+ * its albedo is R (1 - Fr(cos_o)) and, with the boundary's specular
+ * reflection, the total is Fr + (1 - Fr) R <= 1 (pbrt-v3's SeparableBSSRDF
+ * directional terms, collapsed to one point). Cosine sampling. */
+void bsdf_add_fresnel_diffuse(bsdf *b, vec3 R, float eta, float norm);
+/* c = 2 * integral over mu in [0, 1] of (1 - Fr(mu; 1, eta)) mu (numerical). */
+float bsdf_fresnel_diffuse_norm(float eta);
+
+/* pbrt-v3 DisneyMaterial lobes (Burley 2012/2015). All reflect only and are
+ * cosine-sampled except the clearcoat (GTR1 half-vector sampling with the
+ * same alpha as its D, which pbrt-v3 gets wrong: its f is kept, so images
+ * match in expectation). */
+void bsdf_add_disney_diffuse(bsdf *b, vec3 R);
+void bsdf_add_disney_fake_ss(bsdf *b, vec3 R, float roughness);
+void bsdf_add_disney_retro(bsdf *b, vec3 R, float roughness);
+void bsdf_add_disney_sheen(bsdf *b, vec3 R);
+/* weight: the clearcoat parameter; gloss in [0, 1] (alpha = lerp(gloss, 0.1, 0.001)). */
+void bsdf_add_disney_clearcoat(bsdf *b, float weight, float gloss);
+/* Microfacet reflection / transmission with Disney's separable G (pbrt-v3's
+ * DisneyMicrofacetDistribution); otherwise as the plain ones. */
+void bsdf_add_disney_specular(bsdf *b, vec3 R, float alpha_x, float alpha_y, fresnel fr);
+void bsdf_add_disney_transmission(bsdf *b, vec3 T, float alpha_x, float alpha_y, float eta_a,
+                                  float eta_b);
+
+/* Multiplies the scale of lobes first..n-1 by s (negative or non-finite
+ * components count as 0) and drops those whose scale becomes black. */
+void bsdf_scale_lobes(bsdf *b, int first, vec3 s);
+
 /* pbrt-v3 TrowbridgeReitzDistribution::RoughnessToAlpha (roughness clamped to
  * at least 1e-3). */
 float bsdf_roughness_to_alpha(float roughness);

@@ -166,6 +166,12 @@ static int resolve_input(void *user, param_list *params, const char *name, vec3 
     return add_constant(b, v, loc);
 }
 
+static int resolve_named_material(void *user, const char *name)
+{
+    named *n = table_find(&((builder *)user)->materials, name, false);
+    return n ? n->index : -1;
+}
+
 /* Creates a material; "identifier" (the shadow-layers paper's convention)
  * wraps `string material` and names the object. *object gets that name's
  * id, or -1. */
@@ -187,7 +193,8 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
     }
     material m;
     texture_resolver res = {b, resolve_input};
-    if (materials_create(type, params, loc, &res, &m) != SL_OK)
+    material_resolver mres = {b, resolve_named_material};
+    if (materials_create_ex(type, params, loc, &res, &mres, &m) != SL_OK)
         return -1;
     material *slot = PUSH(b->s->materials, b->s->nmaterials, cap_materials);
     if (!slot)

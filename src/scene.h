@@ -74,14 +74,33 @@ typedef enum material_kind {
     MAT_GLASS,
     MAT_MIRROR,
     MAT_METAL,
+    MAT_UBER,
+    MAT_SUBSTRATE,
+    MAT_TRANSLUCENT,
+    MAT_DISNEY,
+    MAT_MIX,
+    MAT_KDSUBSURFACE, /* approximated: Kd is the diffuse reflectance */
+    MAT_SUBSURFACE,   /* approximated: reflectance from sigma_a, sigma_s, g */
 } material_kind;
 
 typedef struct material {
     material_kind kind;
     src_loc loc;
-    /* Texture indices of the inputs the kind uses (-1 where unused). */
+    /* Texture indices of the inputs the kind uses (-1 where unused). Disney's
+     * "color" is Kd; translucent's reflect/transmit are Kr/Kt. */
     int Kd, Ks, Kr, Kt, sigma, roughness, uroughness, vroughness, eta, k;
     bool remap_roughness;
+    int bump;    /* float displacement texture ("bumpmap"), -1: none */
+    int opacity; /* uber */
+    /* disney */
+    int metallic, speculartint, anisotropic, sheen, sheentint, clearcoat, clearcoatgloss,
+        spectrans, flatness, difftrans;
+    bool thin;
+    /* mix: material indices (lower than this one's), "amount" texture */
+    int mix1, mix2, amount;
+    /* subsurface: sigma_a, sigma_s textures; g; index (a float, as pbrt-v3) */
+    int sigma_a, sigma_s;
+    float g, sss_eta, sss_norm; /* sss_norm: bsdf_fresnel_diffuse_norm(sss_eta) */
 } material;
 
 /* ---- shapes ---- */

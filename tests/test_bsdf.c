@@ -53,17 +53,17 @@ static vec3 dir_cos_phi(float c, float phi)
     return v3(s * cosf(phi), s * sinf(phi), c);
 }
 
-/* Pearson chi-square with bins of expectation < 5 pooled; fails on samples in
- * a bin of zero expectation. Critical value: Wilson-Hilferty at z = 4.26. */
-static bool chi2_ok(const char *what, const double *obs, const double *expd, int k)
+/* Pearson chi-square with bins of expectation < 5 pooled. Samples in bins
+ * whose numerically integrated expectation is 0 go to the pool too, but more
+ * than max_stray of them fail: only slivers of support that the integration
+ * grid misses may hold a few. Critical value: Wilson-Hilferty at z = 4.26. */
+static bool chi2_ok(const char *what, const double *obs, const double *expd, int k, double max_stray)
 {
-    double stat = 0.0, pool_o = 0.0, pool_e = 0.0;
+    double stat = 0.0, pool_o = 0.0, pool_e = 0.0, stray = 0.0;
     int dof = -1;
     for (int i = 0; i < k; i++) {
-        if (expd[i] <= 0.0 && obs[i] > 0.0) {
-            fprintf(stderr, "%s: %g samples in bin %d of zero probability\n", what, obs[i], i);
-            return false;
-        }
+        if (expd[i] <= 0.0)
+            stray += obs[i];
         if (expd[i] < 5.0) {
             pool_o += obs[i];
             pool_e += expd[i];
@@ -71,6 +71,10 @@ static bool chi2_ok(const char *what, const double *obs, const double *expd, int
             stat += (obs[i] - expd[i]) * (obs[i] - expd[i]) / expd[i];
             dof++;
         }
+    }
+    if (stray > max_stray) {
+        fprintf(stderr, "%s: %g samples in bins of zero probability\n", what, stray);
+        return false;
     }
     if (pool_e > 0.0) {
         stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
@@ -300,9 +304,13 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
         if (!cf->inside)
             CHECK(mom_mean(&w, k) <= 1.0 + 5.0 * mom_se(&w, k) + 1e-4);
     }
-    if (c == C_LAMBERT)
+    if (c == C_LAMBERT) {
+        /* Every sample weighs exactly R; a sample may be lost only when u
+         * hits the disk's rim (wi on the horizon, pdf 0). */
+        CHECK(N - ok <= 3);
         for (int k = 0; k < 3; k++)
-            CHECK_NEAR(mom_mean(&w, k), 1.0, 1e-5);
+            CHECK_NEAR(mom_mean(&w, k) * N / (double)ok, 1.0, 1e-5);
+    }
     if (c == C_GLASS || c == C_GLASS_INSIDE) {
         float F = bsdf_fr_dielectric(cf->inside ? -cos_o : cos_o, 1.0f, 1.5f);
         double p = (double)refl / N, se = sqrt(fmax((double)F * (1.0 - (double)F), 1e-12) / N);
@@ -346,7 +354,7 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
     CHECK_NEAR(mom_mean(&p, 0), succ, tol);
     if (cf->no_lost_mass) {
         CHECK_NEAR(mom_mean(&p, 0), 1.0, 5.0 * mom_se(&p, 0) + 1e-4);
-        CHECK(ok == N);
+        CHECK(N - ok <= 3);
     }
 
     /* (2) Chi-square of the sampled directions against bsdf_pdf integrated
@@ -369,7 +377,7 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
             }
         }
     }
-    CHECK(chi2_ok(name, obs, expd, NCOS * NPHI));
+    CHECK(chi2_ok(name, obs, expd, NCOS * NPHI, 3.0));
 }
 
 static void test_statistics(void)
@@ -575,7 +583,7 @@ static void test_structure(void)
     CHECK_NEAR(s.wi.z, -wo.z, 1e-6);
     CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, (double)b.n, 1e-5); /* 1 / (pick probability) */
     /* Adds past the maximum are ignored. */
-    for (int i = 0; i < 10; i++)
+    for (int i = 0; i < BSDF_MAX_BXDFS + 2; i++)
         bsdf_add_lambert(&b, v3s(0.1f));
     CHECK(b.n == BSDF_MAX_BXDFS);
 

@@ -490,14 +490,15 @@ static void test_none_and_unsupported(void)
     CHECK(materials_bsdf(&S, u, &SC, &b));
     CHECK_NEAR(bsdf_f(&b, dir_at(10.0f), dir_at(20.0f)).y, 0.5f * SL_INV_PI, 1e-6);
 
-    /* uber: a matte of its Kd, its other parameters not reported one by one */
+    /* fourier (unsupported): a matte of its Kd, its other parameters not
+     * reported one by one */
     param_list l;
     params_init(&l);
     add_rgb(&l, "Kd", 0.1, 0.2, 0.3);
     add_rgb(&l, "Ks", 0.5, 0.5, 0.5);
     add_float(&l, "roughness", 0.3);
     w0 = error_warning_count();
-    int ub = make("uber", &l);
+    int ub = make("fourier", &l);
     CHECK(error_warning_count() == w0 + 1);
     CHECK(MAT[ub].kind == MAT_MATTE);
     CHECK(materials_bsdf(&S, ub, &SC, &b));
@@ -505,20 +506,21 @@ static void test_none_and_unsupported(void)
     CHECK_NEAR(f.x, 0.1f * SL_INV_PI, 1e-6);
     CHECK_NEAR(f.z, 0.3f * SL_INV_PI, 1e-6);
 
-    /* disney: its "color", from a named texture */
+    /* disney: its "color", from a named texture, is kept in Kd */
     int red = add_const(v3(0.9f, 0.1f, 0.1f), "red", false);
     params_init(&l);
     add_texture(&l, "color", "red");
     int dn = make("disney", &l);
-    CHECK(MAT[dn].Kd == red);
+    CHECK(MAT[dn].kind == MAT_DISNEY && MAT[dn].Kd == red);
 
-    /* bumpmap: warning, otherwise a normal matte */
-    add_const(v3s(0.1f), "bumps", true);
+    /* bumpmap: resolved as a float texture, no warning */
+    int bumps = add_const(v3s(0.1f), "bumps", true);
     params_init(&l);
     add_texture(&l, "bumpmap", "bumps");
     w0 = error_warning_count();
     int bm = make("matte", &l);
-    CHECK(bm >= 0 && error_warning_count() == w0 + 1);
+    CHECK(bm >= 0 && error_warning_count() == w0);
+    CHECK(bm >= 0 && MAT[bm].bump == bumps);
 
     /* unused parameters of supported types are reported */
     params_init(&l);
