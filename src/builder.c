@@ -24,6 +24,7 @@ typedef struct gstate {
     vec3 area_L;
     bool area_twosided;
     src_loc area_loc;
+    bool end_time_only; /* ActiveTransform EndTime: the scene is static at its start time */
 } gstate;
 
 typedef struct named {
@@ -46,7 +47,6 @@ typedef struct builder {
     int depth;
     bool in_world;
     int current_proto; /* inside ObjectBegin: the prototype being defined, else -1 */
-    bool end_time_only; /* ActiveTransform EndTime: the scene is static at its start time */
     named_table materials, textures, coordsys, protos;
     transform *coordsys_xf;
     int ncoordsys_xf;
@@ -207,14 +207,14 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
 
 static void apply(builder *b, transform t)
 {
-    if (b->end_time_only)
+    if (b->gs.end_time_only)
         return;
     b->gs.ctm = transform_compose(&b->gs.ctm, &t);
 }
 
 static sl_status cb_identity(void *u, src_loc loc)
 {
-    if (((builder *)u)->end_time_only)
+    if (((builder *)u)->gs.end_time_only)
         return SL_OK;
     ((builder *)u)->gs.ctm = transform_identity();
     return SL_OK;
@@ -266,7 +266,7 @@ static sl_status cb_transform(void *u, src_loc loc, const double m[16])
     transform t;
     if (!transform_from_pbrt(m, &t))
         return error_at(loc, "Transform: the matrix is singular");
-    if (!((builder *)u)->end_time_only)
+    if (!((builder *)u)->gs.end_time_only)
         ((builder *)u)->gs.ctm = t;
     return SL_OK;
 }
@@ -304,8 +304,8 @@ static sl_status cb_coord_sys_transform(void *u, src_loc loc, const char *name)
 static sl_status cb_active_transform(void *u, src_loc loc, const char *which)
 {
     builder *b = u;
-    b->end_time_only = strcmp(which, "EndTime") == 0;
-    if (b->end_time_only)
+    b->gs.end_time_only = strcmp(which, "EndTime") == 0;
+    if (b->gs.end_time_only)
         error_warn_at(loc, "motion blur is not supported; the scene is rendered at its start "
                            "time");
     return SL_OK;
@@ -341,8 +341,8 @@ static sl_status pop(builder *b, src_loc loc, char kind, const char *what)
         return error_at(loc, "%s without a matching begin", what);
     b->depth--;
     if (kind == 't') {
-        transform ctm = b->stack[b->depth].ctm;
-        b->gs.ctm = ctm;
+        b->gs.ctm = b->stack[b->depth].ctm;
+        b->gs.end_time_only = b->stack[b->depth].end_time_only;
     } else {
         b->gs = b->stack[b->depth];
     }
@@ -362,6 +362,7 @@ static sl_status cb_world_begin(void *u, src_loc loc)
     /* The CTM at the Camera directive maps world to camera. */
     b->in_world = true;
     b->gs.ctm = transform_identity();
+    b->gs.end_time_only = false;
     if (cb_coordinate_system(u, loc, "world") != SL_OK)
         return SL_ERROR;
     return SL_OK;
@@ -1121,8 +1122,7 @@ static sl_status finish(builder *b)
             break;
         case LIGHT_DISTANT:
         case LIGHT_INFINITE:
-            l->power = SL_PI * world_radius * world_radius * lum *
-                       (l->kind == LIGHT_INFINITE ? 4 : 1);
+            l->power = SL_PI * world_radius * world_radius * lum;
             break;
         case LIGHT_AREA: {
             shape *sh = &s->shapes[l->shape];

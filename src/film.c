@@ -96,7 +96,7 @@ bool film_commit(film *f, int x, int y, float w, film_sample *s)
             }
         }
     } else {
-        f->dropped++;
+        __atomic_fetch_add(&f->dropped, 1ull, __ATOMIC_RELAXED);
     }
     for (int i = 0; i < s->ntouched; i++)
         s->L[s->touched[i]] = v3s(0);
@@ -130,6 +130,32 @@ vec3 film_variance(const film *f, int layer, int x, int y)
         rv[c] = (float)(var > 0 ? var / n : 0);
     }
     return r;
+}
+
+double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean)
+{
+    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    const float *sum = &px[1 + 3 * (size_t)layer];
+    const float *sq = sum + (size_t)f->nlayers * 3;
+    double dn = (double)n, se2 = 0, mean_abs = 0;
+    for (int c = 0; c < 3; c++) {
+        double m = n ? (double)sum[c] / dn : 0;
+        mean_abs += fabs(m);
+        if (n > 1 && f->squares) {
+            double var = ((double)sq[c] / dn - m * m) * dn / (dn - 1.0);
+            se2 += var > 0 ? var / dn : 0;
+        }
+    }
+    *mean = mean_abs / 3;
+    if (n < 2 || !f->squares)
+        return INFINITY;
+    return sqrt(se2 / 3);
+}
+
+double film_relative_error(const film *f, int layer, int x, int y, unsigned n)
+{
+    double mean, se = film_standard_error(f, layer, x, y, n, &mean);
+    return mean > 0 ? se / mean : -1;
 }
 
 void film_resolve(const film *f, int layer, float *rgb)

@@ -60,8 +60,8 @@ static inline void film_sample_add(film_sample *s, int layer, vec3 L)
     *dst = v3_add(*dst, L);
 }
 /* Adds the sample with filter weight w to pixel (x, y) and clears it. A
- * sample with any non-finite value is dropped whole and counted. Returns
- * false if dropped. */
+ * sample with any non-finite value is dropped whole and counted (atomically:
+ * threads share the count). Returns false if dropped. */
 bool film_commit(film *f, int x, int y, float w, film_sample *s);
 
 /* Weighted sum of the main-layer weights at (x, y). */
@@ -74,6 +74,14 @@ vec3 film_value(const film *f, int layer, int x, int y);
 /* Estimated variance of that value, from the sums of squares (box filter:
  * unit weights); requires squares. */
 vec3 film_variance(const film *f, int layer, int x, int y);
+/* Standard error of the layer's value at (x, y) after n samples (box
+ * filter: unit weights), as the RMS over channels; *mean gets the mean
+ * absolute value of its channels. Infinite with fewer than 2 samples or
+ * without squares. */
+double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean);
+/* The standard error over the mean absolute value; -1 where the layer's
+ * value is zero (the pixel contributes nothing to it). */
+double film_relative_error(const film *f, int layer, int x, int y, unsigned n);
 /* Resolves a layer to interleaved RGB floats, width*height*3. */
 void film_resolve(const film *f, int layer, float *rgb);
 /* Adds another film's sums (same size and layers) into f. */

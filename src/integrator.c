@@ -207,4 +207,5 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
         if (!survive_roulette(it, &pa, smp))
             break;
     }
+    st->length_hist[pa.depth < 31 ? pa.depth : 31]++;
 }

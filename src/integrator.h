@@ -23,6 +23,8 @@ typedef struct integrator {
 
 typedef struct integrator_stats {
     unsigned long long paths, rays, shadow_rays, zero_connections;
+    /* paths by their number of bounces (pa.depth at the end); the last bin holds 31 or more */
+    unsigned long long length_hist[32];
 } integrator_stats;
 
 /* Traces one camera path with camera weight w, adding its contributions to fs.

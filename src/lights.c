@@ -1,8 +1,258 @@
 #include "lights.h"
 
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "image.h"
 #include "sampling.h"
+
+/* ---- image maps ---- */
+
+/* name relative to the directory of the scene file that names it. */
+static char *resolve_path(src_loc loc, const char *name)
+{
+    const char *slash = loc.file ? strrchr(loc.file, '/') : NULL;
+    size_t dn = (name[0] == '/' || !slash) ? 0 : (size_t)(slash - loc.file) + 1;
+    size_t nn = strlen(name);
+    char *p = malloc(dn + nn + 1);
+    if (!p)
+        return NULL;
+    memcpy(p, loc.file ? loc.file : "", dn);
+    memcpy(p + dn, name, nn + 1);
+    return p;
+}
+
+/* Reads "mapname" into l->map through image_read (OpenEXR, PFM, PNG, TGA).
+ * As pbrt-v3's ReadImage, 8-bit values are taken as stored (no sRGB
+ * decoding) and grey images are replicated. A file that cannot be read is an
+ * error. Bad texels (negative, NaN, inf) become 0. */
+static sl_status load_map(light *l, const char *name, src_loc loc)
+{
+    char *path = resolve_path(loc, name);
+    if (!path)
+        return error_at(loc, "out of memory");
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        sl_status st = error_at(loc, "cannot open the image \"%s\"", path);
+        free(path);
+        return st;
+    }
+    fclose(f);
+    image img;
+    if (image_read(path, &img) != SL_OK) {
+        sl_status st = error_at(loc, "cannot read the image \"%s\"", path);
+        free(path);
+        return st;
+    }
+    free(path);
+    size_t n = (size_t)img.width * (size_t)img.height;
+    float *rgb = n ? malloc(n * 3 * sizeof *rgb) : NULL;
+    if (!rgb) {
+        image_free(&img);
+        return error_at(loc, n ? "out of memory for the image \"%s\"" : "the image \"%s\" is empty",
+                        name);
+    }
+    int nc = img.nchannels;
+    bool bad = false;
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            float v = img.data[i * (size_t)nc + (nc >= 3 ? (size_t)k : 0)];
+            if (!(v >= 0) || !isfinite(v)) {
+                bad = true;
+                v = 0;
+            }
+            rgb[3 * i + (size_t)k] = v;
+        }
+    if (bad)
+        error_warn_at(loc, "the image \"%s\" has negative or non-finite values; taken as 0", name);
+    l->map = rgb;
+    l->map_w = img.width;
+    l->map_h = img.height;
+    image_free(&img);
+    return SL_OK;
+}
+
+/* Divides the map by its mean, per channel, and moves the mean into l->L, so
+ * that the builder's power formulas see the light's mean emission. */
+static void normalise_map(light *l)
+{
+    size_t n = (size_t)l->map_w * (size_t)l->map_h;
+    double sum[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            sum[k] += (double)l->map[3 * i + k];
+    float mean[3], inv[3];
+    for (int k = 0; k < 3; k++) {
+        mean[k] = (float)(sum[k] / (double)n);
+        inv[k] = mean[k] > 0 ? 1.0f / mean[k] : 0.0f;
+    }
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            l->map[3 * i + k] *= inv[k];
+    l->L = v3_mul(l->L, v3(mean[0], mean[1], mean[2]));
+}
+
+static vec3 texel(const light *l, int x, int y)
+{
+    const float *t = &l->map[3 * ((size_t)y * (size_t)l->map_w + (size_t)x)];
+    return v3(t[0], t[1], t[2]);
+}
+
+static int wrap_index(int i, int n)
+{
+    i %= n;
+    return i < 0 ? i + n : i;
+}
+
+static int clamp_index(int i, int n) { return i < 0 ? 0 : i >= n ? n - 1 : i; }
+
+/* Bilinear lookup at st in [0,1]^2 (texel centres at (i + 0.5) / n), as
+ * pbrt-v3's MIPMap at level 0. s repeats if wrap_s (the phi of spherical
+ * maps), else clamps; t clamps (pbrt-v3 repeats it too, which mixes the
+ * poles of a spherical map: clamping is what the image means). */
+static vec3 map_lookup(const light *l, vec2 st, bool wrap_s)
+{
+    if (!l->map)
+        return v3s(1);
+    if (!isfinite(st.x) || !isfinite(st.y))
+        return v3s(0);
+    float x = sl_clampf(st.x, -1.0f, 2.0f) * (float)l->map_w - 0.5f;
+    float y = sl_clampf(st.y, -1.0f, 2.0f) * (float)l->map_h - 0.5f;
+    float fx0 = floorf(x), fy0 = floorf(y);
+    float dx = x - fx0, dy = y - fy0;
+    int x0 = (int)fx0, y0 = (int)fy0;
+    int xa = wrap_s ? wrap_index(x0, l->map_w) : clamp_index(x0, l->map_w);
+    int xb = wrap_s ? wrap_index(x0 + 1, l->map_w) : clamp_index(x0 + 1, l->map_w);
+    int ya = clamp_index(y0, l->map_h), yb = clamp_index(y0 + 1, l->map_h);
+    vec3 top = v3_lerp(texel(l, xa, ya), texel(l, xb, ya), dx);
+    vec3 bottom = v3_lerp(texel(l, xa, yb), texel(l, xb, yb), dx);
+    return v3_lerp(top, bottom, dy);
+}
+
+/* pbrt-v3's spherical coordinates of a unit light-space direction, as
+ * (phi / 2pi, theta / pi). theta by atan2: acos loses digits near the poles,
+ * where the pdf divides by sin(theta). */
+static vec2 spherical_st(vec3 w)
+{
+    float theta = atan2f(sqrtf(w.x * w.x + w.y * w.y), w.z);
+    float phi = atan2f(w.y, w.x);
+    if (phi < 0)
+        phi += 2 * SL_PI;
+    return v2(phi * SL_INV_2PI, theta * SL_INV_PI);
+}
+
+/* The sampling density of an environment map: per texel cell, the mean of the
+ * bilinear radiance's luminance over the cell (weights 1/8, 3/4, 1/8 along
+ * each axis), times sin(theta) at the cell's centre. Being the cell mean of a
+ * continuous non-negative function, it is zero only where the radiance is,
+ * so light sampling alone is unbiased. */
+static sl_status build_env_distribution(light *l)
+{
+    int w = l->map_w, h = l->map_h;
+    size_t n = (size_t)w * (size_t)h;
+    float *lum = malloc(n * sizeof *lum);
+    float *f = malloc(n * sizeof *f);
+    if (!lum || !f) {
+        free(lum);
+        free(f);
+        return error_at(l->loc, "out of memory for the environment map");
+    }
+    for (size_t i = 0; i < n; i++)
+        lum[i] = v3_luminance(v3_mul(l->L, v3(l->map[3 * i], l->map[3 * i + 1],
+                                              l->map[3 * i + 2])));
+    static const float wt[3] = {0.125f, 0.75f, 0.125f};
+    for (int y = 0; y < h; y++) {
+        float sin_theta = sinf(SL_PI * ((float)y + 0.5f) / (float)h);
+        for (int x = 0; x < w; x++) {
+            float sum = 0;
+            for (int b = -1; b <= 1; b++) {
+                int yy = clamp_index(y + b, h);
+                for (int a = -1; a <= 1; a++)
+                    sum += wt[a + 1] * wt[b + 1] * lum[(size_t)yy * (size_t)w +
+                                                       (size_t)wrap_index(x + a, w)];
+            }
+            f[(size_t)y * (size_t)w + (size_t)x] = fmaxf(sum, 0.0f) * sin_theta;
+        }
+    }
+    free(lum);
+    sl_status st = distrib2d_init(&l->map_distrib, f, w, h);
+    free(f);
+    if (st != SL_OK)
+        return error_at(l->loc, "cannot build the environment map's sampling distribution");
+    return SL_OK;
+}
+
+/* ---- creation ---- */
+
+/* A rotation taking dir to +z (pbrt-v3's dirToZ for spot lights). */
+static transform dir_to_z(vec3 dir)
+{
+    frame fr = frame_from_normal(dir);
+    transform t = transform_identity();
+    vec3 rows[3] = {fr.s, fr.t, fr.n};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            t.m[i][j] = (double)v3_get(rows[i], j);
+            t.inv[j][i] = t.m[i][j];
+        }
+    }
+    return t;
+}
+
+void lights_free(light *l)
+{
+    distrib1d_free(&l->tris);
+    distrib2d_free(&l->map_distrib);
+    free(l->map);
+    l->map = NULL;
+    l->map_w = l->map_h = 0;
+}
+
+static sl_status create_infinite(param_list *params, const transform *ctm, src_loc loc, vec3 scale,
+                                 light *l)
+{
+    l->kind = LIGHT_INFINITE;
+    l->L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
+    l->xf = *ctm;
+    params_find(params, "samples");
+    params_find(params, "nsamples");
+    const char *name = params_get_string(params, "mapname", NULL);
+    if (!name || !name[0])
+        return SL_OK;
+    if (load_map(l, name, loc) != SL_OK)
+        return SL_ERROR;
+    normalise_map(l);
+    return build_env_distribution(l);
+}
+
+static sl_status create_projection(param_list *params, const transform *ctm, src_loc loc, light *l)
+{
+    l->kind = LIGHT_SPOT;
+    l->projection = true;
+    l->xf = *ctm;
+    l->pos = transform_point(ctm, v3s(0));
+    l->dir = v3_norm(transform_vector(ctm, v3(0, 0, 1)));
+    float fov = params_get_float(params, "fov", 45.0f);
+    if (!(fov > 0 && fov < 180)) {
+        error_warn_at(loc, "projection fov %g is outside (0, 180); using 45", (double)fov);
+        fov = 45;
+    }
+    const char *name = params_get_string(params, "mapname", NULL);
+    if (name && name[0]) {
+        if (load_map(l, name, loc) != SL_OK)
+            return SL_ERROR;
+        normalise_map(l);
+    }
+    float aspect = l->map ? (float)l->map_w / (float)l->map_h : 1.0f;
+    l->screen_x = aspect > 1 ? aspect : 1;
+    l->screen_y = aspect > 1 ? 1 : 1 / aspect;
+    l->tan_half_fov = tanf(sl_radians(fov) * 0.5f);
+    /* pbrt-v3's cone around the frustum, used only for the power. */
+    float tan_diag = l->tan_half_fov * sqrtf(1 + 1 / (aspect * aspect));
+    l->cos_total = l->cos_falloff = cosf(atanf(tan_diag));
+    return SL_OK;
+}
 
 sl_status lights_create(const char *type, param_list *params, const transform *ctm, src_loc loc,
                         light *l, bool *supported)
@@ -10,23 +260,54 @@ sl_status lights_create(const char *type, param_list *params, const transform *c
     memset(l, 0, sizeof *l);
     l->loc = loc;
     l->shape = -1;
+    l->xf = *ctm;
     *supported = true;
     vec3 scale = params_get_rgb(params, "scale", v3s(1));
+    sl_status st = SL_OK;
     if (strcmp(type, "point") == 0) {
+        /* pbrt-v3: Translate(from) * CTM, so "from" is added in world space. */
         l->kind = LIGHT_POINT;
         l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
-        l->pos = transform_point(ctm, params_get_point3(params, "from", v3s(0)));
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        l->pos = v3_add(transform_point(ctm, v3s(0)), from);
     } else if (strcmp(type, "spot") == 0) {
         vec3 from = params_get_point3(params, "from", v3s(0));
         vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
         float cone = params_get_float(params, "coneangle", 30.0f);
-        float delta = params_get_float(params, "conedelta", 5.0f);
+        /* pbrt-v3 reads "conedeltaangle"; "conedelta" is kept for older files of ours. */
+        float delta = params_find(params, "conedeltaangle")
+                          ? params_get_float(params, "conedeltaangle", 5.0f)
+                          : params_get_float(params, "conedelta", 5.0f);
+        vec3 axis = v3_sub(to, from);
+        if (!(v3_len2(axis) > 0)) {
+            error_warn_at(loc, "spot light with \"from\" equal to \"to\"; pointing along +z");
+            axis = v3(0, 0, 1);
+        }
         l->kind = LIGHT_SPOT;
         l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
-        l->pos = transform_point(ctm, from);
-        l->dir = v3_norm(transform_vector(ctm, v3_sub(to, from)));
+        transform tr = transform_translate(from.x, from.y, from.z);
+        transform z = dir_to_z(v3_norm(axis));
+        transform zinv = transform_inverse(&z);
+        transform a = transform_compose(ctm, &tr);
+        l->xf = transform_compose(&a, &zinv);
+        l->pos = transform_point(&l->xf, v3s(0));
+        l->dir = v3_norm(transform_vector(&l->xf, v3(0, 0, 1)));
         l->cos_total = cosf(sl_radians(cone));
         l->cos_falloff = cosf(sl_radians(cone - delta));
+    } else if (strcmp(type, "goniometric") == 0) {
+        l->kind = LIGHT_POINT;
+        l->goniometric = true;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        l->pos = transform_point(ctm, v3s(0));
+        const char *name = params_get_string(params, "mapname", NULL);
+        if (name && name[0]) {
+            st = load_map(l, name, loc);
+            if (st == SL_OK)
+                normalise_map(l);
+        }
+    } else if (strcmp(type, "projection") == 0) {
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        st = create_projection(params, ctm, loc, l);
     } else if (strcmp(type, "distant") == 0) {
         vec3 from = params_get_point3(params, "from", v3s(0));
         vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
@@ -34,15 +315,7 @@ sl_status lights_create(const char *type, param_list *params, const transform *c
         l->L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
         l->dir = v3_norm(transform_vector(ctm, v3_sub(to, from)));
     } else if (strcmp(type, "infinite") == 0) {
-        vec3 L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
-        const char *map = params_get_string(params, "mapname", NULL);
-        params_find(params, "samples");
-        if (map)
-            error_warn_at(loc, "environment maps are not supported yet; \"%s\" is replaced by a "
-                               "constant radiance of 0.5 times L",
-                          map);
-        l->kind = LIGHT_INFINITE;
-        l->L = map ? v3_scale(L, 0.5f) : L;
+        st = create_infinite(params, ctm, loc, scale, l);
     } else {
         error_warn_at(loc, "light \"%s\" is not supported; ignored", type);
         for (size_t i = 0; i < params->count; i++)
@@ -50,9 +323,15 @@ sl_status lights_create(const char *type, param_list *params, const transform *c
         *supported = false;
         return SL_OK;
     }
+    if (st != SL_OK) {
+        lights_free(l);
+        return st;
+    }
     params_report_unused(params, "LightSource");
     return SL_OK;
 }
+
+/* ---- evaluation ---- */
 
 float lights_select_pdf(const scene *s, int l)
 {
@@ -74,14 +353,111 @@ vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w)
     return v3s(0);
 }
 
+/* pbrt-v3's SpotLight::Falloff: smooth (delta^4) between the two cones. */
+static float spot_falloff(const light *l, vec3 w)
+{
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, w));
+    float c = wl.z;
+    if (!(c >= l->cos_total))
+        return 0;
+    if (c > l->cos_falloff || !(l->cos_falloff > l->cos_total))
+        return 1;
+    float delta = (c - l->cos_total) / (l->cos_falloff - l->cos_total);
+    return (delta * delta) * (delta * delta);
+}
+
+/* pbrt-v3's GonioPhotometricLight::Scale: the map's "up" is light-space +y. */
+static vec3 goniometric_scale(const light *l, vec3 w)
+{
+    vec3 wp = v3_norm(transform_vector_inv(&l->xf, w));
+    return map_lookup(l, spherical_st(v3(wp.x, wp.z, wp.y)), true);
+}
+
+/* pbrt-v3's ProjectionLight::Projection: the perspective image plane at z = 1. */
+static vec3 projection_scale(const light *l, vec3 w)
+{
+    vec3 wl = transform_vector_inv(&l->xf, w);
+    if (!(wl.z >= 1e-3f))
+        return v3s(0);
+    float px = wl.x / (wl.z * l->tan_half_fov), py = wl.y / (wl.z * l->tan_half_fov);
+    if (!(fabsf(px) <= l->screen_x && fabsf(py) <= l->screen_y))
+        return v3s(0);
+    vec2 st = v2((px + l->screen_x) / (2 * l->screen_x), (py + l->screen_y) / (2 * l->screen_y));
+    return map_lookup(l, st, false);
+}
+
+vec3 lights_intensity(const light *l, vec3 w)
+{
+    if (l->goniometric)
+        return v3_mul(l->L, goniometric_scale(l, w));
+    if (l->projection)
+        return v3_mul(l->L, projection_scale(l, w));
+    if (l->kind == LIGHT_SPOT)
+        return v3_scale(l->L, spot_falloff(l, w));
+    return l->L;
+}
+
+vec3 lights_infinite_le(const light *l, vec3 d)
+{
+    if (!l->map)
+        return l->L;
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, d));
+    return v3_mul(l->L, map_lookup(l, spherical_st(wl), true));
+}
+
+float lights_infinite_dir_pdf(const light *l, vec3 d)
+{
+    if (!l->map)
+        return SL_INV_4PI;
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, d));
+    vec2 st = spherical_st(wl);
+    float sin_theta = sqrtf(wl.x * wl.x + wl.y * wl.y);
+    if (!(sin_theta > 0))
+        return 0;
+    return distrib2d_pdf(&l->map_distrib, st) / (2 * SL_PI * SL_PI * sin_theta);
+}
+
 vec3 lights_escaped(const scene *s, vec3 d)
 {
     if (s->infinite_light < 0)
         return v3s(0);
-    return s->lights[s->infinite_light].L;
+    return lights_infinite_le(&s->lights[s->infinite_light], d);
 }
 
-float lights_infinite_pdf(const scene *s, vec3 d) { return SL_INV_4PI; }
+float lights_infinite_pdf(const scene *s, vec3 d)
+{
+    if (s->infinite_light < 0)
+        return 0;
+    return lights_infinite_dir_pdf(&s->lights[s->infinite_light], d);
+}
+
+/* A direction towards infinite light l with its solid-angle pdf; false if none. */
+static bool sample_infinite(const light *l, vec2 u, vec3 *wi, float *pdf)
+{
+    if (!l->map) {
+        *wi = sampling_uniform_sphere(u);
+        *pdf = SL_INV_4PI;
+        return true;
+    }
+    float pdf_uv;
+    vec2 st = distrib2d_sample_continuous(&l->map_distrib, u, &pdf_uv);
+    float theta = st.y * SL_PI, phi = st.x * 2 * SL_PI;
+    float sin_theta = sinf(theta);
+    if (!(pdf_uv > 0) || !(sin_theta > 0))
+        return false;
+    vec3 wl = v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cosf(theta));
+    *wi = v3_norm(transform_vector(&l->xf, wl));
+    *pdf = pdf_uv / (2 * SL_PI * SL_PI * sin_theta);
+    return isfinite(*pdf);
+}
+
+bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pdf)
+{
+    if (!sample_infinite(l, u, wi, pdf))
+        return false;
+    *L = lights_infinite_le(l, *wi);
+    return !v3_is_black(*L);
+}
 
 /* A point on an area light, uniform by area, with its outside normal. */
 static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
@@ -101,17 +477,16 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
         return;
     }
     vec3 po, no;
-    float phi = u.y * sh->phimax;
     if (sh->kind == SHAPE_SPHERE) {
-        /* Uniform in z is uniform in area on a sphere (Archimedes). */
-        float z = sh->zmin + u.x * (sh->zmax - sh->zmin);
-        float rxy = sqrtf(fmaxf(0.0f, sh->radius * sh->radius - z * z));
-        po = v3(rxy * cosf(phi), rxy * sinf(phi), z);
-        no = v3_scale(po, 1.0f / sh->radius);
+        no = sampling_uniform_sphere(u);
+        po = v3_scale(no, sh->radius);
     } else {
+        vec2 d = sampling_concentric_disk(u);
+        /* Uniform on the annulus: radius from the area-preserving map. */
         float r2 = sh->inner_radius * sh->inner_radius;
-        float dr = sqrtf(r2 + (sh->radius * sh->radius - r2) * u.x);
-        po = v3(dr * cosf(phi), dr * sinf(phi), sh->height);
+        float dr = sqrtf(r2 + (sh->radius * sh->radius - r2) * (d.x * d.x + d.y * d.y));
+        float len = sqrtf(d.x * d.x + d.y * d.y);
+        po = len > 0 ? v3(d.x / len * dr, d.y / len * dr, sh->height) : v3(0, 0, sh->height);
         no = v3(0, 0, 1);
     }
     *p = transform_point(&sh->xf, po);
@@ -142,22 +517,9 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
         if (!(dist2 > 0))
             return false;
         out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
-        out->L = v3_scale(li->L, 1.0f / dist2);
-        if (li->kind == LIGHT_SPOT) {
-            float c = v3_dot(v3_neg(out->wi), li->dir);
-            float fall;
-            if (c < li->cos_total)
-                fall = 0;
-            else if (c >= li->cos_falloff)
-                fall = 1;
-            else {
-                float delta = (c - li->cos_total) / (li->cos_falloff - li->cos_total);
-                fall = (delta * delta) * (delta * delta);
-            }
-            if (fall == 0)
-                return false;
-            out->L = v3_scale(out->L, fall);
-        }
+        out->L = v3_scale(lights_intensity(li, v3_neg(out->wi)), 1.0f / dist2);
+        if (v3_is_black(out->L))
+            return false;
         out->pdf = 1;
         out->delta = true;
         out->shadow = surface_spawn_to(sf, li->pos, v3s(0));
@@ -172,9 +534,8 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
         return true;
     }
     case LIGHT_INFINITE: {
-        out->wi = sampling_uniform_sphere(u);
-        out->L = li->L;
-        out->pdf = SL_INV_4PI;
+        if (!lights_sample_infinite(li, u, &out->wi, &out->L, &out->pdf))
+            return false;
         out->delta = false;
         out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
         return true;

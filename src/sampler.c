@@ -6,15 +6,32 @@
 
 #define GOLDEN64 0x9e3779b97f4a7c15ull
 
-/* Bases for the Halton dimensions: the first SAMPLER_HALTON_MAX_DIM primes. */
-static const uint16_t halton_primes[SAMPLER_HALTON_MAX_DIM] = {
-    2,   3,   5,   7,   11,  13,  17,  19,  23,  29,  31,  37,  41,  43,  47,  53,  59,  61,  67,
-    71,  73,  79,  83,  89,  97,  101, 103, 107, 109, 113, 127, 131, 137, 139, 149, 151, 157, 163,
-    167, 173, 179, 181, 191, 193, 197, 199, 211, 223, 227, 229, 233, 239, 241, 251, 257, 263, 269,
-    271, 277, 281, 283, 293, 307, 311, 313, 317, 331, 337, 347, 349, 353, 359, 367, 373, 379, 383,
-    389, 397, 401, 409, 419, 421, 431, 433, 439, 443, 449, 457, 461, 463, 467, 479, 487, 491, 499,
-    503, 509, 521, 523, 541, 547, 557, 563, 569, 571, 577, 587, 593, 599, 601, 607, 613, 617, 619,
-    631, 641, 643, 647, 653, 659, 661, 673, 677, 683, 691, 701, 709, 719};
+/* Bases for the Halton dimensions (the first SAMPLER_HALTON_MAX_DIM primes),
+ * each with M = ceil(2^64 / base): for 32-bit n, n / base is the high half of
+ * M n and n % base the high half of (M n mod 2^64) base (Lemire, Kaser and
+ * Kurz 2019, "Faster remainder by direct computation"), so the digit loop
+ * needs no division instruction. */
+typedef struct halton_base {
+    uint32_t base;
+    uint64_t magic;
+    double inv; /* 1 / base */
+} halton_base;
+
+#define H(p) {p, UINT64_MAX / p + 1u, 1.0 / p}
+static const halton_base halton_bases[SAMPLER_HALTON_MAX_DIM] = {
+    H(2), H(3), H(5), H(7), H(11), H(13), H(17), H(19), H(23), H(29), H(31), H(37), H(41), H(43),
+    H(47), H(53), H(59), H(61), H(67), H(71), H(73), H(79), H(83), H(89), H(97), H(101), H(103),
+    H(107), H(109), H(113), H(127), H(131), H(137), H(139), H(149), H(151), H(157), H(163), H(167),
+    H(173), H(179), H(181), H(191), H(193), H(197), H(199), H(211), H(223), H(227), H(229), H(233),
+    H(239), H(241), H(251), H(257), H(263), H(269), H(271), H(277), H(281), H(283), H(293), H(307),
+    H(311), H(313), H(317), H(331), H(337), H(347), H(349), H(353), H(359), H(367), H(373), H(379),
+    H(383), H(389), H(397), H(401), H(409), H(419), H(421), H(431), H(433), H(439), H(443), H(449),
+    H(457), H(461), H(463), H(467), H(479), H(487), H(491), H(499), H(503), H(509), H(521), H(523),
+    H(541), H(547), H(557), H(563), H(569), H(571), H(577), H(587), H(593), H(599), H(601), H(607),
+    H(613), H(617), H(619), H(631), H(641), H(643), H(647), H(653), H(659), H(661), H(673), H(677),
+    H(683), H(691), H(701), H(709), H(719),
+};
+#undef H
 
 sampler_desc sampler_desc_default(sampler_kind kind)
 {
@@ -189,6 +206,12 @@ static inline uint32_t sobol_dim1_reversed(uint32_t i)
     return i ^ (i >> 16);
 }
 
+/* The high 64 bits of a b, as 32 bits (the callers' results fit). */
+static inline uint32_t mulhi64(uint64_t a, uint64_t b)
+{
+    return (uint32_t)(((unsigned __int128)a * b) >> 64);
+}
+
 /* Owen-scrambled radical inverse of i in a prime base > 2. Digit j (from the
  * most significant) is permuted by a permutation seeded by the digits above
  * it, i.e. by its node in the scrambling tree. The permutations are random
@@ -199,26 +222,41 @@ static inline uint32_t sobol_dim1_reversed(uint32_t i)
  * prefix identifies the point among the first spp (and all of i's digits are
  * used), the rest of the scrambled expansion is i.i.d. uniform digits, i.e.
  * one uniform value in the remaining interval. */
-static float halton_owen(uint32_t i, uint32_t base, uint32_t spp, uint64_t seed)
+static inline float halton_owen(uint32_t i, const halton_base *hb, uint32_t spp, uint64_t seed)
 {
-    uint32_t kmin = 0;
-    for (uint64_t p = 1; p < spp; p *= base)
-        kmin++;
+    const uint32_t base = hb->base;
+    const uint64_t magic = hb->magic;
     uint64_t r = 0, bk = 1, prefix = 0;
+    double inv_bk = 1.0;
     uint32_t rest = i;
-    for (uint32_t j = 0; j < kmin || rest != 0; j++) {
-        uint32_t digit = rest % base;
-        rest /= base;
-        /* bk + prefix names the tree node uniquely: prefix < bk = base^j. */
-        uint64_t h = rng_hash64(seed ^ (bk + prefix));
-        uint64_t a = 1u + ((h & 0xffffffffu) * (base - 1u) >> 32);
-        uint64_t c = (h >> 32) * base >> 32;
-        r = r * base + (a * digit + c) % base;
+    /* The root's permutation comes from the dimension's seed itself (already
+     * a hash); deeper nodes hash the seed with their name. */
+    uint64_t h = seed;
+    /* bk = base^j; j < kmin (the digits that stratify the first spp points)
+     * is bk < spp. */
+    while (bk < spp || rest != 0) {
+        uint32_t digit = mulhi64(magic * rest, base);
+        rest = mulhi64(magic, rest);
+        uint32_t a = 1u + (uint32_t)((h & 0xffffffffu) * (base - 1u) >> 32);
+        uint32_t c = (uint32_t)((h >> 32) * base >> 32);
+        /* a digit + c < base^2 < 2^32: the same remainder by multiplication. */
+        r = r * base + mulhi64(magic * (a * digit + c), base);
         prefix += digit * bk;
         bk *= base;
+        inv_bk *= hb->inv;
+        /* bk + prefix names the node below uniquely: prefix < bk = base^j. */
+        h = rng_hash64(seed ^ (bk + prefix));
     }
-    float u = rng_hash_to_float(rng_hash64(seed ^ (bk + prefix)));
-    return cell_value(r, u, bk);
+    /* (r + u) / bk for a uniform u from the leaf's hash, kept inside cell r
+     * (the product by 1/bk can round across either edge). */
+    double lo = (double)r;
+    float v = (float)((lo + (double)rng_hash_to_float(h)) * inv_bk);
+    double scaled = (double)v * (double)bk;
+    if (scaled >= lo + 1.0)
+        v = nextafterf(v, 0.0f);
+    else if (scaled < lo)
+        v = nextafterf(v, 1.0f);
+    return clamp_unit(v);
 }
 
 static float halton_dim(const sampler *s, uint32_t dim)
@@ -229,7 +267,7 @@ static float halton_dim(const sampler *s, uint32_t dim)
     if (dim == 0) /* base 2: the bit-reversal and a hash-based Owen scramble */
         return u32_to_unit(owen_scramble(reverse_bits32(s->index), (uint32_t)h));
     uint32_t spp = s->desc->spp ? s->desc->spp : 1u;
-    return halton_owen(s->index, halton_primes[dim], spp, h);
+    return halton_owen(s->index, &halton_bases[dim], spp, h);
 }
 
 static inline uint32_t strat_count(int n)

@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lights.h"
 #include "params.h"
 #include "textures.h"
 
@@ -17,7 +18,7 @@ void scene_free(scene *s)
     for (int i = 0; i < s->ntextures; i++)
         textures_release(&s->textures[i]);
     for (int i = 0; i < s->nlights; i++)
-        distrib1d_free(&s->lights[i].tris);
+        lights_free(&s->lights[i]);
     for (int i = 0; i < s->nprototypes; i++)
         free(s->prototypes[i].shapes);
     for (int i = 0; i < s->nobjects; i++)

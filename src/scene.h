@@ -154,15 +154,27 @@ typedef enum light_kind {
 typedef struct light {
     light_kind kind;
     src_loc loc;
-    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied */
+    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied.
+                        With a map: times the map's mean (the map is stored divided by it), so
+                        that L is the mean emission that the light's power needs */
     vec3 pos;        /* point, spot */
     vec3 dir;        /* spot axis; distant: direction the light travels */
-    float cos_total, cos_falloff; /* spot */
+    float cos_total, cos_falloff; /* spot; projection: the cone around the frustum (power) */
     int shape;       /* area */
     bool twosided;   /* area */
     distrib1d tris;  /* area meshes: triangles by area */
     float power;     /* for light selection */
     int index;       /* declaration order, without gaps: the Light<i> of split layers */
+    /* pbrt-v3 lights with a light space (spot, infinite, and the point lights
+     * "goniometric" (kind LIGHT_POINT) and "projection" (kind LIGHT_SPOT)). */
+    bool goniometric, projection;
+    transform xf;          /* light space to world */
+    float *map;            /* "mapname": linear RGB, map_w * map_h * 3, row 0 at the top; NULL:
+                              none (constant 1) */
+    int map_w, map_h;
+    distrib2d map_distrib; /* infinite with a map: texel cells by luminance * sin(theta) */
+    float screen_x, screen_y; /* projection: screen window half-extents at tan(fov/2) = 1 */
+    float tan_half_fov;       /* projection */
 } light;
 
 /* ---- camera, film, sampler, filter, integrator ---- */

@@ -9,7 +9,9 @@
  * hold sample by sample (per-light and direct/indirect splits) are checked to
  * float rounding, and a point light over a plane gives an exact direct
  * shadow in closed form. Fixed seeds throughout; SL_TEST_QUICK=1 divides the
- * sample counts by 4. SL_VERBOSE=1 prints every comparison. */
+ * sample counts by 4. SL_VERBOSE=1 prints every comparison; SL_TEST_SEED=k
+ * shifts every seed (to measure how often a correct renderer would fail). */
+#include <float.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -28,6 +30,7 @@
 
 static bool quick, verbose;
 static int spp_scale = 1; /* divides every sample count */
+static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm rate */
 
 /* ---- scenes ---- */
 
@@ -97,12 +100,19 @@ static const char *scene_glass = CAMERA
     SPHERE("Glass", "\"string material\" \"glass\" \"rgb Kt\" [0.95 0.6 0.25] \"rgb Kr\" [1 1 1] "
                     "\"float eta\" [1.5]", 0, 0, 0.6, 0.6);
 
-/* A ball whose own shadow stays in the image, lit from above and the side. */
+/* A caster whose own shadow stays in the image: the object "Ball" is the
+ * ball and a small sphere in its shadow from the point light. */
+#define SMALL_X 0.9
+#define SMALL_Y 0.3
+#define SMALL_Z 0.25
+#define SMALL_R 0.22
 static const char *scene_noself = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
     "  \"string noselfshadow\" [\"Ball\"]\n"
     "WorldBegin\n" AREA_LIGHT("4 4 4")
-    "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [1.8 -1.2 1.0]\n" FLOOR WALL MATTE_BALL;
+    "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [-1.8 -0.6 1.1]\n" FLOOR WALL
+    MATTE_BALL SPHERE("Ball", "\"string material\" \"matte\" \"rgb Kd\" [0.7 0.3 0.3]", 0.9, 0.3,
+                      0.25, 0.22);
 
 /* Only the floor catches shadows: the ball's shadow on the wall stays in I. */
 static const char *scene_catchers = CAMERA
@@ -143,7 +153,7 @@ static spec spec_make(int spp, unsigned long long seed)
 {
     spec s = {0};
     s.spp = spp / spp_scale > 1 ? spp / spp_scale : 2;
-    s.seed = seed;
+    s.seed = seed + seed_offset;
     s.skip = -1;
     s.split_lights = s.split_direct = -1;
     return s;
@@ -241,6 +251,10 @@ static void pixel_stats(const expr *e, int x, int y, int c, double *value, doubl
             done[j] = true;
             double val = (double)v3_get(film_value(e->t[j].f, e->t[j].layer, x, y), c);
             double vv = (double)v3_get(film_variance(e->t[j].f, e->t[j].layer, x, y), c);
+            /* The film's float sums of squares lose the variance of a pixel
+             * whose samples barely differ (it comes out 0): its estimate is
+             * only good to about FLT_EPSILON * mean^2. */
+            vv += (double)FLT_EPSILON * val * val;
             v += e->t[j].k * val;
             a += fabs(e->t[j].k * val);
             sd += fabs(e->t[j].k) * sqrt(vv);
@@ -263,7 +277,7 @@ static double tiny(double scale) { return 1e-6 + 2e-5 * scale; }
 typedef struct zstats {
     double mean[3], sigma[3], scale[3]; /* over the whole (masked) image */
     double max_z;                        /* over blocks and channels */
-    int beyond3, nblocks;                /* block-channel pairs beyond 3 sigma, of all */
+    int beyond3, nblocks;                /* blocks beyond 3 sigma in some channel, of all */
     bool block_fail;                     /* some block beyond 5 sigma */
 } zstats;
 
@@ -292,19 +306,23 @@ static zstats expr_stats(const expr *e)
             if (n == 0)
                 continue;
             tn += n;
+            z.nblocks++;
+            double bz = 0;
             for (int c = 0; c < 3; c++) {
                 tv[c] += bv[c], tvar[c] += bvar[c], ts[c] += bs[c];
                 double m = bv[c] / n, sd = sqrt(bvar[c]) / n, s = bs[c] / n;
                 double d = fabs(m) - tiny(s);
                 double zz = d <= 0 ? 0 : sd > 0 ? d / sd : (double)INFINITY;
-                z.nblocks++;
-                if (zz > z.max_z)
-                    z.max_z = zz;
-                if (zz > 3)
-                    z.beyond3++;
+                if (zz > bz)
+                    bz = zz;
                 if (zz > 5)
                     z.block_fail = true;
             }
+            /* Channels share their paths: count blocks, not channels. */
+            if (bz > 3)
+                z.beyond3++;
+            if (bz > z.max_z)
+                z.max_z = bz;
         }
     for (int c = 0; c < 3; c++) {
         z.mean[c] = tn ? tv[c] / tn : 0;
@@ -314,9 +332,11 @@ static zstats expr_stats(const expr *e)
     return z;
 }
 
-/* The expression is 0 in expectation: no block beyond 5 sigma (a
- * Bonferroni-style bound for the few hundred block-channel pairs of the
- * suite), few beyond 3 sigma, and the image total within 4 sigma. */
+/* The expression is 0 in expectation: no block beyond 5 sigma in any
+ * channel (a Bonferroni-style bound for the thousand-odd block-channel pairs
+ * of the suite), at most 2 + n/25 of the n blocks beyond 3 sigma (a correct
+ * renderer has 0.3 to 0.8% of them there), and the image total within 4
+ * sigma. */
 static void check_zero(const char *label, const expr *e)
 {
     for (int i = 0; i < e->n; i++)
@@ -337,7 +357,7 @@ static void check_zero(const char *label, const expr *e)
         if (zz >= worst)
             worst = zz, wc = c;
     }
-    int allowed = 3 + z.nblocks / 50;
+    int allowed = 2 + z.nblocks / 25;
     bool ok = total_ok && !z.block_fail && z.beyond3 <= allowed;
     if (verbose || !ok)
         fprintf(ok ? stdout : stderr,
@@ -371,11 +391,68 @@ static void check_signal(const char *label, const film *f, int layer, const bool
 
 /* ---- unbiasedness on small scenes ---- */
 
+static bool hits_sphere(vec3 o, vec3 d, double cx, double cy, double cz, double r)
+{
+    double ox = (double)o.x - cx, oy = (double)o.y - cy, oz = (double)o.z - cz;
+    double dx = (double)d.x, dy = (double)d.y, dz = (double)d.z;
+    double b = ox * dx + oy * dy + oz * dz, c = ox * ox + oy * oy + oz * oz - r * r;
+    double a = dx * dx + dy * dy + dz * dz;
+    double disc = b * b - a * c;
+    return disc > 0 && (-b + sqrt(disc)) > 0;
+}
+
+typedef struct sphere_geo {
+    double x, y, z, r;
+} sphere_geo;
+
+static const sphere_geo ball_geo[] = {{BALL_X, BALL_Y, BALL_Z, BALL_R}};
+static const sphere_geo noself_geo[] = {{BALL_X, BALL_Y, BALL_Z, BALL_R},
+                                        {SMALL_X, SMALL_Y, SMALL_Z, SMALL_R}};
+
+/* Pixels all of whose sub-pixel rays hit one of the spheres (shrunk by a
+ * margin); the spheres must lie in front of everything else. */
+static int ball_pixels(const scene *s, int W, int H, const sphere_geo *g, int ng, bool *mask)
+{
+    camera cam;
+    camera_init(&cam, &s->camera, W, H);
+    int n = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            bool all = true;
+            for (int j = 0; j <= 8 && all; j++)
+                for (int i = 0; i <= 8 && all; i++) {
+                    ray r;
+                    camera_ray(&cam, (float)x + (float)i / 8, (float)y + (float)j / 8,
+                               v2(0.5f, 0.5f), &r);
+                    bool any = false;
+                    for (int k = 0; k < ng; k++)
+                        any |= hits_sphere(r.o, r.d, g[k].x, g[k].y, g[k].z, g[k].r - 0.02);
+                    all = any;
+                }
+            mask[y * W + x] = all;
+            n += all;
+        }
+    return n;
+}
+
+
+typedef struct scene_test {
+    const char *name, *text;
+    const char *const *casters;
+    int ncasters;
+    bool scattered; /* also Scattered.c == I - B_c */
+    bool tinted;    /* the scattered light is redder than blue */
+    const bool *focus; /* pixels compared again on their own (small effects there) */
+} scene_test;
+
 /* For each caster: Shadow.c == T_c - B_c; the main layer == a plain render;
  * with scattered, Scattered.c == I - B_c. */
-static void test_scene(const char *name, const char *text, const char *const *casters,
-                       int ncasters, bool scattered, bool tinted, int spp)
+static void test_scene(const scene_test *ts, int spp)
 {
+    const char *name = ts->name, *const *casters = ts->casters;
+    bool scattered = ts->scattered, tinted = ts->tinted;
+    int ncasters = ts->ncasters;
+    const char *text = ts->text;
     scene s;
     if (!load(name, text, &s))
         return;
@@ -410,6 +487,12 @@ static void test_scene(const char *name, const char *text, const char *const *ca
             snprintf(label, sizeof label, "%s: Shadow.%s - (T - B)", name, casters[c]);
             check_zero(label, &e);
             check_signal(label, &L.film, ls, NULL, quick ? 8 : 15);
+            if (ts->focus) {
+                e.mask = ts->focus;
+                snprintf(label, sizeof label, "%s: Shadow.%s - (T - B) on the caster", name,
+                         casters[c]);
+                check_zero(label, &e);
+            }
             if (scattered && okp) {
                 snprintf(layer, sizeof layer, "Scattered.%s", casters[c]);
                 int lc = layer_of(&L, layer);
@@ -501,12 +584,33 @@ static void test_identities(int spp)
                      film_find_layer(&R.film, "Shadow.Ball.Light0.Indirect"), NULL, 5);
         CHECK(film_find_layer(&R.film, "Shadow.Ball.Light2") < 0);
     }
+    /* Per light, statistically: light i's part is the shadow layer of the
+     * scene with light i alone. */
+    static const char *const alone[2] = {
+        CAMERA "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
+               "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL MATTE_BALL,
+        CAMERA "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
+               "WorldBegin\n"
+               "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [1.5 -1 2.5]\n" FLOOR WALL
+               MATTE_BALL,
+    };
+    for (int i = 0; i < 2 && R.film.nlayers > 0; i++) {
+        scene one;
+        render_result O;
+        if (!load("one light", alone[i], &one))
+            continue;
+        if (render_ok(&one, spec_make(spp, 110 + (unsigned long long)i), &O, "one light")) {
+            char label[128], name[32];
+            snprintf(name, sizeof name, "Shadow.Ball.Light%d", i);
+            snprintf(label, sizeof label, "two lights: %s - Shadow of light %d alone", name, i);
+            expr e = {{{&R.film, layer_of(&R, name), 1}, {&O.film, layer_of(&O, "Shadow.Ball"), -1}},
+                      2, NULL, NULL};
+            check_zero(label, &e);
+        }
+        render_result_free(&O);
+        scene_free(&one);
+    }
     render_result_free(&R);
-
-    /* Per light, statistically: the point light's part is the shadow of
-     * the scene without the area light... is too costly here; instead the
-     * split of the layered render must match the split of the references,
-     * which the sums above and the unsplit comparison imply. */
 
     render_result D;
     sp = spec_make(spp, 102);
@@ -586,38 +690,6 @@ static void test_identities(int spp)
 
 /* ---- no-self-shadow: the caster's own surface gets no shadow layer ---- */
 
-static bool hits_sphere(vec3 o, vec3 d, double cx, double cy, double cz, double r)
-{
-    double ox = (double)o.x - cx, oy = (double)o.y - cy, oz = (double)o.z - cz;
-    double dx = (double)d.x, dy = (double)d.y, dz = (double)d.z;
-    double b = ox * dx + oy * dy + oz * dz, c = ox * ox + oy * oy + oz * oz - r * r;
-    double a = dx * dx + dy * dy + dz * dz;
-    double disc = b * b - a * c;
-    return disc > 0 && (-b + sqrt(disc)) > 0;
-}
-
-/* Pixels all of whose sub-pixel rays hit the ball (shrunk by a margin). */
-static int ball_pixels(const scene *s, int W, int H, bool *mask)
-{
-    camera cam;
-    camera_init(&cam, &s->camera, W, H);
-    int n = 0;
-    for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++) {
-            bool all = true;
-            for (int j = 0; j <= 8 && all; j++)
-                for (int i = 0; i <= 8 && all; i++) {
-                    ray r;
-                    camera_ray(&cam, (float)x + (float)i / 8, (float)y + (float)j / 8,
-                               v2(0.5f, 0.5f), &r);
-                    all = hits_sphere(r.o, r.d, BALL_X, BALL_Y, BALL_Z, BALL_R - 0.02);
-                }
-            mask[y * W + x] = all;
-            n += all;
-        }
-    return n;
-}
-
 static void test_noself(int spp)
 {
     scene s;
@@ -625,7 +697,7 @@ static void test_noself(int spp)
         return;
     render_result R, F;
     bool mask[RES * RES];
-    int n = ball_pixels(&s, RES, RES, mask);
+    int n = ball_pixels(&s, RES, RES, noself_geo, 2, mask);
     CHECK(n >= 20);
     spec sp = spec_make(spp, 201);
     spec sf = spec_make(spp, 202);
@@ -645,6 +717,76 @@ static void test_noself(int spp)
     }
     render_result_free(&R);
     render_result_free(&F);
+    scene_free(&s);
+}
+
+/* ---- custom catchers: no shadow layer on what is not a catcher ---- */
+
+/* Whether the ray meets the wall plane y = 2 (z > 0) before the floor, and
+ * misses the ball (grown by a margin). */
+static bool sees_wall(ray r)
+{
+    if (hits_sphere(r.o, r.d, BALL_X, BALL_Y, BALL_Z, BALL_R + 0.02))
+        return false;
+    if (!(r.d.y > 0))
+        return false;
+    double t = (2.0 - (double)r.o.y) / (double)r.d.y;
+    return (double)r.o.z + t * (double)r.d.z > 0.02;
+}
+
+static void test_catcher_rule(int spp)
+{
+    /* Direct lighting only: a camera path that starts on the wall or the
+     * ball never reaches a catcher, so it adds nothing to Shadow.Ball. */
+    static const char *text = CAMERA
+        "Integrator \"shadow\" \"integer maxdepth\" [1] \"string casters\" [\"Ball\"]\n"
+        "  \"string catchers\" [\"Floor\"]\n"
+        "WorldBegin\n" AREA_LIGHT("5 5 5")
+        "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR WALL
+        MATTE_BALL;
+    scene s;
+    if (!load("catcher rule", text, &s))
+        return;
+    bool wall[RES * RES], ball[RES * RES];
+    int nwall = 0;
+    camera cam;
+    camera_init(&cam, &s.camera, RES, RES);
+    for (int y = 0; y < RES; y++)
+        for (int x = 0; x < RES; x++) {
+            bool all = true;
+            for (int j = 0; j <= 8 && all; j++)
+                for (int i = 0; i <= 8 && all; i++) {
+                    ray r;
+                    camera_ray(&cam, (float)x + (float)i / 8, (float)y + (float)j / 8,
+                               v2(0.5f, 0.5f), &r);
+                    all = sees_wall(r);
+                }
+            wall[y * RES + x] = all;
+            nwall += all;
+        }
+    int nball = ball_pixels(&s, RES, RES, ball_geo, 1, ball);
+    CHECK(nwall >= 100 && nball >= 20);
+    render_result R, A;
+    spec sa = spec_make(spp, 401);
+    sa.catchers = ""; /* every surface catches */
+    if (render_ok(&s, spec_make(spp, 400), &R, "catchers Floor") &&
+        render_ok(&s, sa, &A, "all catchers")) {
+        int l = layer_of(&R, "Shadow.Ball"), la = layer_of(&A, "Shadow.Ball");
+        int nonzero = 0;
+        for (int i = 0; i < RES * RES && l >= 0; i++)
+            if ((wall[i] || ball[i]) && !v3_is_black(film_value(&R.film, l, i % RES, i / RES)))
+                nonzero++;
+        if (verbose || nonzero)
+            printf("catchers Floor: %d of %d wall and ball pixels with a non-zero Shadow.Ball\n",
+                   nonzero, nwall + nball);
+        CHECK(nonzero == 0);
+        /* With every surface a catcher the ball's shadow on the wall is there. */
+        check_signal("all catchers: Shadow.Ball on the wall", &A.film, la, wall, 10);
+        /* And the floor keeps its shadow either way. */
+        check_signal("catchers Floor: Shadow.Ball", &R.film, l, NULL, 10);
+    }
+    render_result_free(&R);
+    render_result_free(&A);
     scene_free(&s);
 }
 
@@ -723,21 +865,24 @@ static void test_exact(int spp)
 {
     enum { N = EX_RES * EX_RES };
     static double expected[N * 3], zero[N * 3];
-    static bool visible[N], umbra[N], lit[N];
-    int nvis = 0, numbra = 0, nlit = 0;
+    static bool visible[N], umbra[N], lit[N], sphere[N];
+    int nvis = 0, numbra = 0, nlit = 0, nsphere = 0;
     for (int y = 0; y < EX_RES; y++)
         for (int x = 0; x < EX_RES; x++) {
             int i = y * EX_RES + x;
-            bool sees = false, all_dark = true, any_dark = false;
+            bool sees = false, all_sphere = true, all_dark = true, any_dark = false;
             for (int j = 0; j <= 8; j++)
                 for (int k = 0; k <= 8; k++) {
                     double px, py;
                     ex_plane_point(x + k / 8.0, y + j / 8.0, &px, &py);
                     sees |= ex_sees_sphere(px, py, EX_SR + 0.02);
+                    all_sphere &= ex_sees_sphere(px, py, EX_SR - 0.02);
                     all_dark &= ex_shadowed(px, py, EX_SR - 0.02);
                     any_dark |= ex_shadowed(px, py, EX_SR + 0.02);
                 }
             visible[i] = !sees;
+            sphere[i] = all_sphere;
+            nsphere += all_sphere;
             umbra[i] = !sees && all_dark;
             lit[i] = !sees && !any_dark;
             nvis += visible[i], numbra += umbra[i], nlit += lit[i];
@@ -755,13 +900,15 @@ static void test_exact(int spp)
         }
     if (verbose)
         printf("exact: %d visible plane pixels, %d in umbra, %d lit\n", nvis, numbra, nlit);
-    CHECK(numbra >= 60 && nlit >= 1000);
+    CHECK(numbra >= 60 && nlit >= 1000 && nsphere >= 20);
 
     scene s;
     if (!load("exact", scene_exact, &s))
         return;
     render_result R;
-    if (!render_ok(&s, spec_make(spp, 301), &R, "exact")) {
+    spec sp = spec_make(spp, 301);
+    sp.split_direct = 1;
+    if (!render_ok(&s, sp, &R, "exact")) {
         scene_free(&s);
         return;
     }
@@ -771,8 +918,8 @@ static void test_exact(int spp)
         expr e = {{{&R.film, 0, 1}, {&R.film, ls, 1}}, 2, expected, visible};
         check_zero("exact: I + Shadow == closed form", &e);
         /* Each pixel too, against a looser bound (thousands of pixels). */
-        int bad = 0;
-        double worst = 0;
+        int bad = 0, wi = 0, wc = 0;
+        double worst = 0, wv = 0, wsd = 0;
         for (int i = 0; i < N; i++) {
             if (!visible[i])
                 continue;
@@ -781,13 +928,15 @@ static void test_exact(int spp)
                 pixel_stats(&e, i % EX_RES, i / EX_RES, c, &v, &var, &sc);
                 double z = (fabs(v) - tiny(sc)) / sqrt(var > 0 ? var : 1e-30);
                 if (z > worst)
-                    worst = z;
+                    worst = z, wi = i, wc = c, wv = v, wsd = sqrt(var);
                 if (z > 6)
                     bad++;
             }
         }
         if (verbose || bad)
-            printf("exact: %d pixel-channels of I + S beyond 6 sigma (worst %.2f)\n", bad, worst);
+            printf("exact: %d pixel-channels of I + S beyond 6 sigma (worst %.2f at (%d, %d) "
+                   "ch %d: diff %.3g +- %.3g, expected %.6g)\n",
+                   bad, worst, wi % EX_RES, wi / EX_RES, wc, wv, wsd, expected[wi * 3 + wc]);
         CHECK(bad == 0);
 
         /* Lit: I is the closed form and S is exactly 0; umbra: I is exactly
@@ -796,8 +945,12 @@ static void test_exact(int spp)
         check_zero("exact: lit I == closed form", &el);
         expr eu = {{{&R.film, ls, 1}}, 1, expected, umbra};
         check_zero("exact: umbra Shadow == closed form", &eu);
-        int lit_s = 0, umbra_i = 0;
+        int lit_s = 0, umbra_i = 0, sphere_s = 0;
         for (int i = 0; i < N; i++) {
+            /* The camera ray is never altered: the camera sees the sphere,
+             * whose lit side is unshadowed and whose dark side has f = 0. */
+            if (sphere[i] && !v3_is_black(film_value(&R.film, ls, i % EX_RES, i / EX_RES)))
+                sphere_s++;
             if (lit[i] && !v3_is_black(film_value(&R.film, ls, i % EX_RES, i / EX_RES)))
                 lit_s++;
             if (umbra[i] && !v3_is_black(film_value(&R.film, 0, i % EX_RES, i / EX_RES)))
@@ -806,8 +959,23 @@ static void test_exact(int spp)
         if (verbose || lit_s || umbra_i)
             printf("exact: %d lit pixels with S != 0, %d umbra pixels with I != 0\n", lit_s,
                    umbra_i);
+        if (verbose || sphere_s)
+            printf("exact: %d of %d sphere pixels with S != 0\n", sphere_s, nsphere);
+        CHECK(sphere_s == 0);
         CHECK(lit_s == 0);
         CHECK(umbra_i == 0);
+        /* One bounce: every shadow is direct. */
+        int ld = layer_of(&R, "Shadow.Sphere.Direct"), li = layer_of(&R, "Shadow.Sphere.Indirect");
+        int off = 0;
+        for (int i = 0; i < N && ld >= 0 && li >= 0; i++) {
+            vec3 t = film_value(&R.film, ls, i % EX_RES, i / EX_RES);
+            vec3 d = film_value(&R.film, ld, i % EX_RES, i / EX_RES);
+            vec3 n = film_value(&R.film, li, i % EX_RES, i / EX_RES);
+            off += memcmp(&t, &d, sizeof t) != 0 || !v3_is_black(n);
+        }
+        if (verbose || off)
+            printf("exact: %d pixels where Direct != Shadow or Indirect != 0\n", off);
+        CHECK(off == 0);
         /* The expected image is not 0 where it matters. */
         expr ez = {{{&R.film, ls, 1}}, 1, zero, umbra};
         zstats z = expr_stats(&ez);
@@ -893,26 +1061,42 @@ static void test_errors(void)
 
 int main(void)
 {
+    static bool noself_mask[RES * RES];
     quick = getenv("SL_TEST_QUICK") && atoi(getenv("SL_TEST_QUICK")) != 0;
     verbose = getenv("SL_VERBOSE") && atoi(getenv("SL_VERBOSE")) != 0;
     spp_scale = quick ? 4 : 1;
+    if (getenv("SL_TEST_SEED"))
+        seed_offset = strtoull(getenv("SL_TEST_SEED"), NULL, 10) * 1000;
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
 
     test_errors();
-    test_exact(64);
+    test_exact(quick ? 512 : 128); /* cheap; per-pixel checks need many samples */
     static const char *const ball[] = {"Ball"};
     static const char *const mirror[] = {"Ball", "Chrome"};
     static const char *const glass[] = {"Glass"};
     static const char *const two[] = {"Left", "Right"};
-    test_scene("matte", scene_matte, ball, 1, true, false, 512);
-    test_scene("mirror", scene_mirror, mirror, 2, false, false, 512);
-    test_scene("glass", scene_glass, glass, 1, true, true, 512);
-    test_scene("noself", scene_noself, ball, 1, false, false, 512);
-    test_scene("catchers", scene_catchers, ball, 1, false, false, 512);
-    test_scene("two casters", scene_two, two, 2, false, false, 512);
-    test_identities(256);
+    scene_test tests[] = {
+        {"matte", scene_matte, ball, 1, true, false, NULL},
+        {"mirror", scene_mirror, mirror, 2, false, false, NULL},
+        {"glass", scene_glass, glass, 1, true, true, NULL},
+        {"noself", scene_noself, ball, 1, false, false, noself_mask},
+        {"catchers", scene_catchers, ball, 1, false, false, NULL},
+        {"two casters", scene_two, two, 2, false, false, NULL},
+    };
+    scene s;
+    if (load("noself", scene_noself, &s)) {
+        int n = ball_pixels(&s, RES, RES, noself_geo, 2, noself_mask);
+        if (verbose)
+            printf("noself: %d pixels see the caster only\n", n);
+        CHECK(n >= 40);
+        scene_free(&s);
+    }
+    for (size_t i = 0; i < sizeof tests / sizeof tests[0]; i++)
+        test_scene(&tests[i], 512);
+    test_identities(quick ? 512 : 256); /* rare point-light shadows need the samples */
     test_noself(512);
+    test_catcher_rule(64);
 
     struct timespec t1;
     clock_gettime(CLOCK_MONOTONIC, &t1);
