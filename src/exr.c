@@ -140,6 +140,29 @@ static const wchan *find_wchan(const wchan *ch, int n, const char *name)
 
 /* Writes header and pixels into an already started context. Returns the
  * first failing library result; *what names the failing step. */
+
+/* OpenEXR 3.1's zlib step (Debian 12's) stores the deflated bytes as they are
+ * when they come out exactly as long as the raw chunk, and readers then take
+ * them for raw pixels (openexr issue #2306, fixed in 3.4.7). Store the raw
+ * chunk in that case, as the fixed library does. */
+typedef struct compress_routine {
+    exr_result_t (*fn)(exr_encode_pipeline_t *);
+} compress_routine;
+
+static exr_result_t compress_checked(exr_encode_pipeline_t *enc)
+{
+    const compress_routine *inner = enc->encoding_user_data;
+    exr_result_t rv = inner->fn(enc);
+    if (rv == EXR_ERR_SUCCESS && enc->packed_buffer && enc->compressed_buffer &&
+        enc->compressed_bytes >= enc->packed_bytes &&
+        enc->compressed_alloc_size >= enc->packed_bytes &&
+        enc->compressed_buffer != enc->packed_buffer) {
+        memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+        enc->compressed_bytes = enc->packed_bytes;
+    }
+    return rv;
+}
+
 static exr_result_t write_contents(exr_context_t ctxt, int width, int height, const wchan *ch,
                                    int nch, const exr_attr *attrs, int nattrs, const char **what)
 {
@@ -157,6 +180,7 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
 
     exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
     bool enc_init = false;
+    compress_routine library_compress = {NULL};
 
     TRY("adding the part", exr_add_part(ctxt, NULL, EXR_STORAGE_SCANLINE, &part));
     TRY("setting the header",
@@ -225,8 +249,14 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
             cc->user_data_type = EXR_PIXEL_FLOAT;
             cc->user_bytes_per_element = sizeof(float);
         }
-        if (y == 0)
+        if (y == 0) {
             TRY("writing pixels", exr_encoding_choose_default_routines(ctxt, part, &enc));
+            if (enc.compress_fn) {
+                library_compress.fn = enc.compress_fn;
+                enc.encoding_user_data = &library_compress;
+                enc.compress_fn = compress_checked;
+            }
+        }
         TRY("writing pixels", exr_encoding_run(ctxt, part, &enc));
     }
     *what = NULL;
