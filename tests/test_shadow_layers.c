@@ -69,7 +69,8 @@ static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm
     "Shape \"sphere\" \"float radius\" [" #r "]\n"                                                 \
     "AttributeEnd\n"
 
-#define MATTE_BALL SPHERE("Ball", "\"string material\" \"matte\" \"rgb Kd\" [0.7 0.3 0.3]", 0, 0, 0.6, 0.6)
+#define MATTE_BALL                                                                                 \
+    SPHERE("Ball", "\"string material\" \"matte\" \"rgb Kd\" [0.7 0.3 0.3]", 0, 0, 0.6, 0.6)
 #define BALL_X 0.0
 #define BALL_Y 0.0
 #define BALL_Z 0.6
@@ -603,8 +604,8 @@ static void test_identities(int spp)
             char label[128], name[32];
             snprintf(name, sizeof name, "Shadow.Ball.Light%d", i);
             snprintf(label, sizeof label, "two lights: %s - Shadow of light %d alone", name, i);
-            expr e = {{{&R.film, layer_of(&R, name), 1}, {&O.film, layer_of(&O, "Shadow.Ball"), -1}},
-                      2, NULL, NULL};
+            int lr = layer_of(&R, name), lo = layer_of(&O, "Shadow.Ball");
+            expr e = {{{&R.film, lr, 1}, {&O.film, lo, -1}}, 2, NULL, NULL};
             check_zero(label, &e);
         }
         render_result_free(&O);
@@ -833,10 +834,10 @@ static void ex_plane_point(double x, double y, double *px, double *py)
 
 /* Whether the segment from plane point (px, py, 0) to the light meets the
  * sphere of radius r. */
-static bool ex_shadowed(double px, double py, double r)
+static bool ex_shadowed_by(double px, double py, const sphere_geo *g, double r)
 {
     double dx = EX_LX - px, dy = EX_LY - py, dz = EX_LH;
-    double ox = px, oy = py, oz = -EX_SZ;
+    double ox = px - g->x, oy = py - g->y, oz = -g->z;
     double a = dx * dx + dy * dy + dz * dz, b = ox * dx + oy * dy + oz * dz;
     double c = ox * ox + oy * oy + oz * oz - r * r;
     double disc = b * b - a * c;
@@ -846,12 +847,24 @@ static bool ex_shadowed(double px, double py, double r)
     return t1 > 0 && t0 < 1;
 }
 
-/* Whether the camera ray to plane point (px, py) meets the sphere of radius r. */
-static bool ex_sees_sphere(double px, double py, double r)
+/* Whether the camera ray to plane point (px, py) meets the sphere g, radius r. */
+static bool ex_sees(double px, double py, const sphere_geo *g, double r)
 {
     vec3 o = v3(0, 0, (float)EX_H);
     vec3 d = v3((float)px, (float)py, (float)-EX_H);
-    return hits_sphere(o, d, 0, 0, EX_SZ, r);
+    return hits_sphere(o, d, g->x, g->y, g->z, r);
+}
+
+static const sphere_geo ex_sphere = {0, 0, EX_SZ, EX_SR};
+
+static bool ex_shadowed(double px, double py, double r)
+{
+    return ex_shadowed_by(px, py, &ex_sphere, r);
+}
+
+static bool ex_sees_sphere(double px, double py, double r)
+{
+    return ex_sees(px, py, &ex_sphere, r);
 }
 
 static double ex_radiance(double px, double py, int c)
@@ -985,7 +998,100 @@ static void test_exact(int spp)
     scene_free(&s);
 }
 
+/* Two spheres between the point light and the plane, their shadows
+ * overlapping: where both block the light, no layer holds it (I, S1 and S2
+ * are exactly 0); elsewhere I + S1 + S2 is the closed form. */
+static const char *scene_exact_two =
+    "LookAt 0 0 10  0 0 0  0 1 0\n"
+    "Camera \"perspective\" \"float fov\" [40]\n"
+    "Film \"image\" \"integer xresolution\" [48] \"integer yresolution\" [48]\n"
+    "Sampler \"random\" \"integer pixelsamples\" [16]\n"
+    "Integrator \"shadow\" \"integer maxdepth\" [1] \"string casters\" [\"Sphere\" \"Top\"]\n"
+    "WorldBegin\n"
+    "LightSource \"point\" \"rgb I\" [10 10 10] \"point from\" [0.8 0.5 4]\n"
+    "AttributeBegin\n"
+    "Material \"identifier\" \"string identifier\" \"Plane\" \"string material\" \"matte\" "
+    "\"rgb Kd\" [0.5 0.3 0.2]\n" QUAD(-100, -100, 0, 100, -100, 0, 100, 100, 0, -100, 100, 0)
+    "AttributeEnd\n"
+    SPHERE("Sphere", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0, 0, 2, 0.5)
+    SPHERE("Top", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0.52, 0.25, 3, 0.25);
+
+static void test_exact_two(int spp)
+{
+    enum { N = EX_RES * EX_RES };
+    static const sphere_geo g[2] = {{0, 0, EX_SZ, EX_SR}, {0.52, 0.25, 3, 0.25}};
+    static double expected[N * 3];
+    static bool joint[N], single[N];
+    int njoint = 0, nsingle = 0;
+    for (int y = 0; y < EX_RES; y++)
+        for (int x = 0; x < EX_RES; x++) {
+            int i = y * EX_RES + x;
+            bool sees = false, all_joint = true, any_joint = false;
+            for (int j = 0; j <= 8; j++)
+                for (int k = 0; k <= 8; k++) {
+                    double px, py;
+                    ex_plane_point(x + k / 8.0, y + j / 8.0, &px, &py);
+                    for (int q = 0; q < 2; q++)
+                        sees |= ex_sees(px, py, &g[q], g[q].r + 0.02);
+                    all_joint &= ex_shadowed_by(px, py, &g[0], g[0].r - 0.02) &&
+                                 ex_shadowed_by(px, py, &g[1], g[1].r - 0.02);
+                    any_joint |= ex_shadowed_by(px, py, &g[0], g[0].r + 0.02) &&
+                                 ex_shadowed_by(px, py, &g[1], g[1].r + 0.02);
+                }
+            joint[i] = !sees && all_joint;
+            single[i] = !sees && !any_joint;
+            njoint += joint[i], nsingle += single[i];
+            double sum[3] = {0};
+            for (int j = 0; j < 16; j++)
+                for (int k = 0; k < 16; k++) {
+                    double px, py;
+                    ex_plane_point(x + (k + 0.5) / 16, y + (j + 0.5) / 16, &px, &py);
+                    for (int c = 0; c < 3; c++)
+                        sum[c] += ex_radiance(px, py, c);
+                }
+            for (int c = 0; c < 3; c++)
+                expected[i * 3 + c] = sum[c] / 256;
+        }
+    if (verbose)
+        printf("exact two: %d pixels in the joint umbra, %d outside the joint shadow\n", njoint,
+               nsingle);
+    CHECK(njoint >= 20 && nsingle >= 1000);
+    scene s;
+    if (!load("exact two", scene_exact_two, &s))
+        return;
+    render_result R;
+    if (render_ok(&s, spec_make(spp, 311), &R, "exact two")) {
+        int l1 = layer_of(&R, "Shadow.Sphere"), l2 = layer_of(&R, "Shadow.Top");
+        if (l1 >= 0 && l2 >= 0) {
+            int lit = 0;
+            for (int i = 0; i < N; i++)
+                if (joint[i])
+                    for (int l = 0; l < 3; l++)
+                        lit += !v3_is_black(film_value(&R.film, l == 0 ? 0 : l == 1 ? l1 : l2,
+                                                       i % EX_RES, i / EX_RES));
+            if (verbose || lit)
+                printf("exact two: %d non-zero layer values in the joint umbra\n", lit);
+            CHECK(lit == 0);
+            expr e = {{{&R.film, 0, 1}, {&R.film, l1, 1}, {&R.film, l2, 1}}, 3, expected, single};
+            check_zero("exact two: I + S1 + S2 == closed form", &e);
+            check_signal("exact two: Shadow.Top", &R.film, l2, single, 20);
+        }
+    }
+    render_result_free(&R);
+    scene_free(&s);
+}
+
 /* ---- errors ---- */
+
+/* The render must fail (and leave nothing to free). */
+static bool render_fails(const scene *s, spec sp)
+{
+    render_result r;
+    if (render(s, sp, &r) != SL_OK)
+        return true;
+    render_result_free(&r);
+    return false;
+}
 
 static void test_errors(void)
 {
@@ -994,25 +1100,25 @@ static void test_errors(void)
     if (load("matte", scene_matte, &s)) {
         spec sp = spec_make(4, 1);
         sp.casters = "Nope";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.casters = "Ball,Nope";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.reference = "invisible:Nope";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.reference = "transparent:Ball";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.skip = 1.5f;
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.noself = "Nope";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
         sp.catchers = "Nope";
-        CHECK(render(&s, sp, &r) != SL_OK);
+        CHECK(render_fails(&s, sp));
         /* The valid counterpart renders. */
         sp = spec_make(4, 1);
         sp.casters = "Ball,Wall";
@@ -1028,18 +1134,17 @@ static void test_errors(void)
                "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
         CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"] \"float skipprob\" [-0.25]\n"
                "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
-        CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"] \"string catchers\" [\"Nope\"]\n"
+        CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"]\n"
+               "  \"string catchers\" [\"Nope\"]\n"
                "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         /* Failing at load time or at render time are both fine. */
         if (builder_load_string("bad", bad[i], &s) != SL_OK)
             continue;
-        bool failed = render(&s, spec_make(4, 1), &r) != SL_OK;
-        if (!failed) {
+        bool failed = render_fails(&s, spec_make(4, 1));
+        if (!failed)
             fprintf(stderr, "bad scene %zu rendered\n", i);
-            render_result_free(&r);
-        }
         CHECK(failed);
         scene_free(&s);
     }
@@ -1072,6 +1177,7 @@ int main(void)
 
     test_errors();
     test_exact(quick ? 512 : 128); /* cheap; per-pixel checks need many samples */
+    test_exact_two(quick ? 256 : 64);
     static const char *const ball[] = {"Ball"};
     static const char *const mirror[] = {"Ball", "Chrome"};
     static const char *const glass[] = {"Glass"};
