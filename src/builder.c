@@ -501,7 +501,7 @@ static sl_status cb_sampler(void *u, src_loc loc, const char *type, param_list *
         return SL_ERROR;
     sampler_desc *d = &b->s->sampler;
     int spp = params_get_int(params, "pixelsamples", 16);
-    if (strcmp(type, "random") == 0) {
+    if (strcmp(type, "random") == 0 || strcmp(type, "independent") == 0) {
         d->kind = SAMPLER_RANDOM;
     } else if (strcmp(type, "stratified") == 0) {
         d->kind = SAMPLER_STRATIFIED;
@@ -550,8 +550,9 @@ static sl_status cb_pixel_filter(void *u, src_loc loc, const char *type, param_l
         params_find(params, "C");
         params_find(params, "tau");
     }
-    f->xwidth = params_get_float(params, "xwidth", def);
-    f->ywidth = params_get_float(params, "ywidth", def);
+    /* pbrt-v4 calls the radii xradius and yradius. */
+    f->xwidth = params_get_float(params, "xwidth", params_get_float(params, "xradius", def));
+    f->ywidth = params_get_float(params, "ywidth", params_get_float(params, "yradius", def));
     f->alpha = params_get_float(params, "alpha", 2.0f);
     if (!(f->xwidth > 0 && f->ywidth > 0))
         return error_at(loc, "filter widths must be positive");

@@ -86,8 +86,8 @@ static bool inputs(const texture_resolver *res, param_list *params, const input_
 /* pbrt-v3 materials (and pbrt-v4 spellings of them) that are not implemented;
  * they render as a matte of their main colour. */
 static const char *const unsupported_types[] = {
-    "fourier", "hair", "coateddiffuse", "coatedconductor", "conductor", "dielectric",
-    "thindielectric", "diffuse", "diffusetransmission", "measured",
+    "fourier", "hair", "coateddiffuse", "coatedconductor", "thindielectric",
+    "diffusetransmission", "measured",
 };
 
 static sl_status substitute(const char *type, param_list *params, src_loc loc,
@@ -255,6 +255,31 @@ sl_status materials_create_ex(const char *type, param_list *params, src_loc loc,
             !input_f(res, params, eta_name(params), 1.5f, &out->eta) ||
             !input_f(res, params, "uroughness", 0.0f, &out->uroughness) ||
             !input_f(res, params, "vroughness", 0.0f, &out->vroughness))
+            return SL_ERROR;
+        out->remap_roughness = params_get_bool(params, "remaproughness", true);
+    } else if (strcmp(type, "diffuse") == 0) {
+        /* pbrt-v4's names for pbrt-v3 materials: the same models. */
+        init_material(out, MAT_MATTE, loc);
+        if (!input_c(res, params, "reflectance", v3s(0.5f), &out->Kd) ||
+            !input_f(res, params, "sigma", 0.0f, &out->sigma))
+            return SL_ERROR;
+    } else if (strcmp(type, "dielectric") == 0) {
+        init_material(out, MAT_GLASS, loc);
+        float rough = params_get_float(params, "roughness", 0.0f);
+        if (!input_c(res, params, "Kr", v3s(1.0f), &out->Kr) ||
+            !input_c(res, params, "Kt", v3s(1.0f), &out->Kt) ||
+            !input_f(res, params, eta_name(params), 1.5f, &out->eta) ||
+            !input_f(res, params, "uroughness", rough, &out->uroughness) ||
+            !input_f(res, params, "vroughness", rough, &out->vroughness))
+            return SL_ERROR;
+        out->remap_roughness = params_get_bool(params, "remaproughness", true);
+    } else if (strcmp(type, "conductor") == 0) {
+        init_material(out, MAT_METAL, loc);
+        if (!input_c(res, params, "eta", COPPER_ETA, &out->eta) ||
+            !input_c(res, params, "k", COPPER_K, &out->k) ||
+            !input_f(res, params, "roughness", 0.0f, &out->roughness) ||
+            !input_f_opt(res, params, "uroughness", &out->uroughness) ||
+            !input_f_opt(res, params, "vroughness", &out->vroughness))
             return SL_ERROR;
         out->remap_roughness = params_get_bool(params, "remaproughness", true);
     } else if (strcmp(type, "mirror") == 0) {

@@ -1,0 +1,497 @@
+#!/usr/bin/env bash
+# make bench: the performance tables, side by side, into docs/BENCHMARKS.md (+ PNG plots).
+#
+# Every ratio compares two configurations measured in this run, interleaved
+# (one repeat runs every configuration once, in turn), over REPEATS repeats;
+# a ratio is the median of the per-repeat ratios. Benchmarks are not tests:
+# this script always exits 0.
+#
+#   BENCH_QUICK=1   smaller images, fewer samples and repeats (about 2 minutes)
+#   BENCH_REPEATS=N repeats (default 5; 3 when quick)
+#   BENCH_BUILD=DIR the build directory with shadowlayers and libslcore.a (default build)
+#   BENCH_OUT=FILE  the report (default docs/BENCHMARKS.md)
+#   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory)
+set -u
+cd "$(dirname "$0")/.."
+QUICK=${BENCH_QUICK:-0}
+if [ "$QUICK" = 1 ]; then REPEATS=${BENCH_REPEATS:-3}; else REPEATS=${BENCH_REPEATS:-5}; fi
+BUILD=${BENCH_BUILD:-build}
+BIN=$BUILD/shadowlayers
+REPORT=${BENCH_OUT:-docs/BENCHMARKS.md}
+ONLY=${BENCH_ONLY:-1 2 3 4}
+PLOTDIR=$(dirname "$REPORT")
+mkdir -p "$PLOTDIR"
+SCENES=../shared/scenes
+WORK=$(mktemp -d /tmp/slbench.XXXXXX)
+[ -n "${BENCH_KEEP:-}" ] && echo "bench: keeping $WORK" >&2 || trap 'rm -rf "$WORK"' EXIT
+T0=$(date +%s)
+LOAD0=$(cut -d' ' -f1-3 /proc/loadavg)
+
+say() { printf '%s\n' "$*" >&2; }
+want() { case " $ONLY " in *" $1 "*) return 0 ;; esac; return 1; }
+
+if [ ! -x "$BIN" ]; then
+    say "bench: no $BIN (run make build first); nothing measured"
+    exit 0
+fi
+
+# ---- tools: /usr/bin/time for peak RSS, gnuplot for the plots ----
+apt_install() {
+    [ "$(id -u)" = 0 ] || return 1
+    command -v apt-get >/dev/null || return 1
+    if [ -z "${APT_UPDATED:-}" ]; then
+        apt-get update -qq >/dev/null 2>&1
+        APT_UPDATED=1
+    fi
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" \
+        >/dev/null 2>&1
+}
+[ -x /usr/bin/time ] || apt_install time || say "bench: no /usr/bin/time; peak memory not measured"
+command -v gnuplot >/dev/null || apt_install gnuplot-nox ||
+    say "bench: no gnuplot (install gnuplot-nox as root); plots skipped"
+HAVE_TIME=0
+[ -x /usr/bin/time ] && HAVE_TIME=1
+
+# ---- the helper programs in bench/, against the built core library ----
+CFLAGS="-std=c17 -O2 -march=x86-64-v2 -Isrc"
+LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lpthread -lm"
+for t in embree_raw exrmse; do
+    gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
+        say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
+done
+
+# ---- one render, its figures appended to $WORK/results ----
+# run_render TAG REPEAT ARGS...: TAG names the configuration; the line holds
+# tag repeat seconds(render) samples/s rays/s rays shadow_rays layers rss_kb wall
+RESULTS=$WORK/results
+: >"$RESULTS"
+jnum() { sed -n "s/^ *\"$1\": *\([-0-9.eE+]*\).*/\1/p" "$2" | head -1; }
+run_render() {
+    local tag=$1 rep=$2
+    shift 2
+    local st=$WORK/stats.json tf=$WORK/time.txt
+    rm -f "$st"
+    if [ "$HAVE_TIME" = 1 ]; then
+        /usr/bin/time -f "%M %e" -o "$tf" "$BIN" render "$@" --no-preview --stats "$st" \
+            >/dev/null 2>"$WORK/render.log"
+    else
+        "$BIN" render "$@" --no-preview --stats "$st" >/dev/null 2>"$WORK/render.log"
+        echo "0 0" >"$tf"
+    fi
+    if [ ! -s "$st" ]; then
+        say "bench: render failed ($tag): $(tail -2 "$WORK/render.log")"
+        return 1
+    fi
+    local layers
+    layers=$(grep -c '{"name":' "$st")
+    printf '%s %s %s %s %s %s %s %s %s %s\n' "$tag" "$rep" "$(jnum seconds "$st")" \
+        "$(jnum samples_per_second "$st")" "$(jnum rays_per_second "$st")" "$(jnum rays "$st")" \
+        "$(jnum shadow_rays "$st")" "$layers" $(cat "$tf") >>"$RESULTS"
+}
+# field TAG COLUMN: every value of a column for a tag (columns as above, from 3)
+field() { awk -v t="$1" -v c="$2" '$1 == t { print $c }' "$RESULTS"; }
+median() { sort -g | awk '{ a[NR] = $1 } END { if (NR) print (NR % 2 ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2) }'; }
+med() { field "$1" "$2" | median; }
+# ratio_med A B: median over repeats of seconds(A) / seconds(B)
+ratio_med() {
+    awk -v a="$1" -v b="$2" '$1 == a { x[$2] = $3 } $1 == b { y[$2] = $3 }
+        END { for (r in x) if (r in y && y[r] > 0) print x[r] / y[r] }' "$RESULTS" | median
+}
+# spread A B: min-max of the per-repeat ratios
+spread() {
+    awk -v a="$1" -v b="$2" '$1 == a { x[$2] = $3 } $1 == b { y[$2] = $3 }
+        END { for (r in x) if (r in y && y[r] > 0) print x[r] / y[r] }' "$RESULTS" |
+        sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { if (NR) printf "%.3f-%.3f", lo, hi }'
+}
+fmt() { awk -v v="${1:-}" -v f="$2" 'BEGIN { if (v == "") print "n/a"; else printf f, v }'; }
+goal() { awk -v v="${1:-}" -v g="$2" -v op="$3" 'BEGIN { if (v == "") print "n/a";
+    else if ((op == "<" && v < g) || (op == ">=" && v >= g)) print "met"; else print "**missed**" }'; }
+
+MD=$WORK/report.md
+: >"$MD"
+md() { printf '%s\n' "$*" >>"$MD"; }
+
+SHADOW=$SCENES/shadow-layers/shadow.pbrt
+COFFEE=$SCENES/coffee/scene.pbrt
+if [ "$QUICK" = 1 ]; then
+    SW=360 SH=203 SSPP=16 CW=200 CH=250 CSPP=8
+else
+    SW=720 SH=405 SSPP=16 CW=400 CH=500 CSPP=16
+fi
+
+# ======================= 1. overhead of layers =======================
+section_overhead() {
+    md "## 1. Overhead of shadow layers"
+    md ""
+    md "Render time (the renderer's own, without parsing and BVH build) with N casters over"
+    md "the time of \`--plain\` at equal spp, 2 threads; median of $REPEATS interleaved repeats"
+    md "(min-max of the per-repeat ratios in brackets)."
+    md ""
+    local s_cfg=("--plain" "--casters Glass" "--casters Glass,Mirror" "--casters Glass,Mirror,Plastic")
+    local c_names=(Glass Metal Plastic_Orange Plastic_Black Floor)
+    local c_cfg=("--plain") list="" i
+    for i in 0 1 2 3 4; do
+        list=${list:+$list,}${c_names[$i]}
+        c_cfg+=("--casters $list")
+    done
+    local have_s=0 have_c=0 r
+    [ -f "$SHADOW" ] && have_s=1
+    [ -f "$COFFEE" ] && have_c=1
+    # warm-up (file cache), then the interleaved repeats
+    [ $have_s = 1 ] && run_render warm 0 "$SHADOW" --plain --width $SW --height $SH --spp 1 \
+        --threads 2 -o "$WORK/o.exr"
+    [ $have_c = 1 ] && run_render warm 0 "$COFFEE" --plain --width $CW --height $CH --spp 1 \
+        --threads 2 -o "$WORK/o.exr"
+    for r in $(seq "$REPEATS"); do
+        say "bench 1: repeat $r/$REPEATS"
+        if [ $have_s = 1 ]; then
+            for i in "${!s_cfg[@]}"; do
+                run_render "s$i" "$r" "$SHADOW" ${s_cfg[$i]} --width $SW --height $SH \
+                    --spp $SSPP --threads 2 -o "$WORK/o.exr"
+            done
+        fi
+        if [ $have_c = 1 ]; then
+            for i in "${!c_cfg[@]}"; do
+                run_render "c$i" "$r" "$COFFEE" ${c_cfg[$i]} --width $CW --height $CH \
+                    --spp $CSPP --threads 2 -o "$WORK/o.exr"
+            done
+        fi
+    done
+    local paper=("" 1.13 1.17 1.20 "" 1.37)
+    if [ $have_s = 1 ]; then
+        md "**shadow-layers/shadow.pbrt** (Glass, Mirror, Plastic; ${SW}x${SH}, $SSPP spp, halton):"
+        md ""
+        md "| casters | median s | ratio to --plain | paper (teaser) |"
+        md "|---|---:|---:|---:|"
+        : >"$WORK/plot_s.dat"
+        for i in "${!s_cfg[@]}"; do
+            local m rt
+            m=$(med "s$i" 3)
+            rt=$(ratio_med "s$i" s0)
+            md "| $i (\`${s_cfg[$i]}\`) | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "s$i" s0)) | ${paper[$i]:--} |"
+            echo "$i $rt" >>"$WORK/plot_s.dat"
+        done
+        md ""
+        S3=$(ratio_med s3 s0)
+        md "Goal: under 1.05 at 3 casters: $(fmt "$S3" %.3f), $(goal "$S3" 1.05 "<")."
+        md ""
+        local sp s3p
+        sp=$(med s0 4)
+        s3p=$(med s3 4)
+        SPS_PLAIN=$sp SPS_3=$s3p
+        local m_p m_3
+        m_p=$(awk -v v="${sp:-0}" 'BEGIN { printf "%.3f", v / 1e6 }')
+        m_3=$(awk -v v="${s3p:-0}" 'BEGIN { printf "%.3f", v / 1e6 }')
+        md "Samples per second at ${SW}x${SH}, $SSPP spp, 2 threads: \`--plain\` $m_p M/s, 3 casters"
+        md "$m_3 M/s. The paper's implementation does about 0.83 M/s there; goal twice that"
+        md "(1.66 M/s) with 3 casters: $(goal "$m_3" 1.66 ">=")."
+        [ "$QUICK" = 1 ] && md "(Quick mode: ${SW}x${SH}, not the paper's 720x405.)"
+        md ""
+    fi
+    if [ $have_c = 1 ]; then
+        md "**coffee/scene.pbrt** (about 235k triangles; ${CW}x${CH}, $CSPP spp, its sobol sampler;"
+        md "casters added in the order ${c_names[*]}):"
+        md ""
+        md "| casters | median s | ratio to --plain |"
+        md "|---|---:|---:|"
+        : >"$WORK/plot_c.dat"
+        for i in "${!c_cfg[@]}"; do
+            local m rt
+            m=$(med "c$i" 3)
+            rt=$(ratio_med "c$i" c0)
+            md "| $i | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "c$i" c0)) |"
+            echo "$i $rt" >>"$WORK/plot_c.dat"
+        done
+        md ""
+        local c5
+        c5=$(ratio_med c5 c0)
+        md "Goal: under 1.10 at 5 casters (the paper: up to 1.37): $(fmt "$c5" %.3f), $(goal "$c5" 1.10 "<")."
+        md "Cycles' single shadow catcher costs about 1.5."
+        md ""
+    fi
+    [ $have_s = 0 ] && [ $have_c = 0 ] && md "(The scenes in $SCENES are absent: not measured.)"
+    if command -v gnuplot >/dev/null && { [ -s "$WORK/plot_s.dat" ] || [ -s "$WORK/plot_c.dat" ]; }; then
+        printf '1 1.13\n2 1.17\n3 1.20\n5 1.37\n' >"$WORK/plot_p.dat"
+        local plots="'$WORK/plot_p.dat' w lp pt 4 lc rgb '#999999' t 'paper (its implementation)'"
+        [ -s "$WORK/plot_s.dat" ] && plots="$plots, '$WORK/plot_s.dat' w lp pt 7 lw 2 lc rgb '#d9480f' t 'shadow.pbrt'"
+        [ -s "$WORK/plot_c.dat" ] && plots="$plots, '$WORK/plot_c.dat' w lp pt 5 lw 2 lc rgb '#1c6fb0' t 'coffee'"
+        gnuplot <<EOF 2>"$WORK/gp.log" && md "![overhead](bench-overhead.png)" && md ""
+set terminal pngcairo size 900,450 font ',11'
+set output '$PLOTDIR/bench-overhead.png'
+set title 'Cost of shadow layers: time / time of --plain (equal spp)'
+set xlabel 'casters'; set ylabel 'time ratio'
+set xrange [-0.3:5.3]; set yrange [*<0.95:1.6<*]; set grid; set key outside right
+plot 1.05 dt 2 lc rgb '#2a9d2a' t 'goal at 3 casters', 1.10 dt 3 lc rgb '#2a9d2a' t 'goal at 5', \
+     1.5 dt 4 lc rgb '#cc6666' t 'Cycles shadow catcher', $plots
+EOF
+    fi
+}
+
+# ======================= 2. against the naive method =======================
+section_naive() {
+    md "## 2. Against the naive method (1 + 2N renders)"
+    md ""
+    if [ ! -f "$SHADOW" ] || [ ! -x "$WORK/exrmse" ]; then
+        md "(No $SHADOW or no exrmse: not measured.)"
+        md ""
+        return
+    fi
+    local W=96 H=54 SPP=16 RSPP=512 names=(Glass Mirror Plastic)
+    [ "$QUICK" = 1 ] && W=64 H=36 RSPP=256
+    local C="--width $W --height $H --threads 2"
+    # Reference T_c - B_c: two seeds each, averaged; their disagreement gives the
+    # reference's own noise, subtracted from every error below.
+    local c k sd r n
+    say "bench 2: references ($RSPP spp x 2 seeds x 6)"
+    for c in "${names[@]}"; do
+        for k in invisible blackbody; do
+            for sd in 1001 1002; do
+                run_render "ref" 0 "$SHADOW" --casters "$(IFS=,; echo "${names[*]}")" --reference "$k:$c" \
+                    $C --spp $RSPP --seed $sd -o "$WORK/ref_${c}_${k}_$sd.exr"
+            done
+        done
+    done
+    declare -A refnoise
+    for c in "${names[@]}"; do
+        local d
+        d=$("$WORK/exrmse" "$WORK/ref_${c}_invisible_1001.exr-$WORK/ref_${c}_blackbody_1001.exr" \
+            "$WORK/ref_${c}_invisible_1002.exr-$WORK/ref_${c}_blackbody_1002.exr" | awk '{ print $2 }')
+        refnoise[$c]=$(awk -v d="$d" 'BEGIN { print d / 4 }') # var of the 2-seed mean
+    done
+    refspec() {
+        echo "$WORK/ref_$1_invisible_1001.exr,$WORK/ref_$1_invisible_1002.exr-$WORK/ref_$1_blackbody_1001.exr,$WORK/ref_$1_blackbody_1002.exr"
+    }
+    # Interleaved repeats, a new seed per repeat; errors averaged over repeats.
+    : >"$WORK/mse"
+    for r in $(seq "$REPEATS"); do
+        say "bench 2: repeat $r/$REPEATS"
+        for n in 1 2 3; do
+            local list
+            list=$(echo "${names[@]:0:$n}" | tr ' ' ',')
+            run_render "one$n" "$r" "$SHADOW" --casters "$list" $C --spp $SPP --seed "$r" \
+                -o "$WORK/one$n.exr"
+            for c in "${names[@]:0:$n}"; do
+                echo "one$n $c $("$WORK/exrmse" "$WORK/one$n.exr:Shadow.$c" "$(refspec "$c")" |
+                    awk '{ print $2 }')" >>"$WORK/mse"
+            done
+        done
+        run_render "nmain" "$r" "$SHADOW" --plain $C --spp $SPP --seed "$r" -o "$WORK/nmain.exr"
+        for c in "${names[@]}"; do
+            for k in invisible blackbody; do
+                run_render "n_${c}_$k" "$r" "$SHADOW" --casters "$(IFS=,; echo "${names[*]}")" \
+                    --reference "$k:$c" $C --spp $SPP --seed "$r" -o "$WORK/n_${c}_$k.exr"
+            done
+            echo "naive $c $("$WORK/exrmse" "$WORK/n_${c}_invisible.exr-$WORK/n_${c}_blackbody.exr" \
+                "$(refspec "$c")" | awk '{ print $2, $8 }')" >>"$WORK/mse"
+        done
+    done
+    msemean() { # msemean KIND: mean over its casters and repeats, reference noise removed
+        local kind=$1 cs=$2 tot=0 cc m
+        for cc in $cs; do
+            m=$(awk -v k="$kind" -v c="$cc" '$1 == k && $2 == c { s += $3; n++ } END { if (n) print s / n }' "$WORK/mse")
+            tot=$(awk -v t="$tot" -v m="$m" -v z="${refnoise[$cc]}" 'BEGIN { print t + m - z }')
+        done
+        awk -v t="$tot" -v n="$(echo $cs | wc -w)" 'BEGIN { print t / n }'
+    }
+    md "shadow.pbrt (casters Glass, Mirror, Plastic, its catchers), ${W}x${H}, $SPP spp per render;"
+    md "reference \`T_c - B_c\` from \`--reference invisible|blackbody\` at 2 x $RSPP spp (its own"
+    md "noise, estimated from its two seeds, is subtracted). Errors are means over the N layers"
+    md "and $REPEATS seeds; times are render seconds (medians). Naive time is the sum of its"
+    md "1 + 2N renders (\`--plain\`, then \`T_c\` and \`B_c\` per caster). Efficiency is"
+    md "1 / (MSE x time); equal-time MSE scales the naive error to the single pass's time."
+    md ""
+    md "| N | single pass s | its MSE | naive s | naive MSE | naive MSE at equal time | efficiency ratio |"
+    md "|---|---:|---:|---:|---:|---:|---:|"
+    : >"$WORK/plot_e.dat"
+    for n in 1 2 3; do
+        local cs ts tn ms mn eq eff
+        cs="${names[*]:0:$n}"
+        ts=$(med "one$n" 3)
+        tn=$(awk -v n=$n -v main="$(med nmain 3)" 'BEGIN { print main }')
+        for c in $cs; do
+            tn=$(awk -v t="$tn" -v a="$(med "n_${c}_invisible" 3)" -v b="$(med "n_${c}_blackbody" 3)" \
+                'BEGIN { print t + a + b }')
+        done
+        ms=$(msemean "one$n" "$cs")
+        mn=$(msemean naive "$cs")
+        eq=$(awk -v m="$mn" -v a="$tn" -v b="$ts" 'BEGIN { if (b > 0) print m * a / b }')
+        eff=$(awk -v ms="$ms" -v mn="$mn" -v ts="$ts" -v tn="$tn" \
+            'BEGIN { if (ms > 0 && ts > 0) print (mn * tn) / (ms * ts) }')
+        [ $n = 3 ] && EFF3=$eff
+        md "| $n | $(fmt "$ts" %.3f) | $(fmt "$ms" %.3e) | $(fmt "$tn" %.3f) | $(fmt "$mn" %.3e) | $(fmt "$eq" %.3e) | $(fmt "$eff" %.2f) |"
+        echo "$n $eff" >>"$WORK/plot_e.dat"
+    done
+    md ""
+    local bad
+    bad=$(awk '{ s += $4 } END { print s + 0 }' "$WORK/mse")
+    [ "$bad" -gt 0 ] && md "Note: $bad non-finite pixel values in the test renders were counted as 0 (a renderer bug to fix)." && md ""
+    md "Goal: the single pass at least 3 times more efficient at N = 3: $(fmt "${EFF3:-}" %.2f), $(goal "${EFF3:-}" 3 ">=")."
+    md ""
+    if command -v gnuplot >/dev/null && [ -s "$WORK/plot_e.dat" ]; then
+        gnuplot <<EOF 2>>"$WORK/gp.log" && md "![efficiency](bench-naive.png)" && md ""
+set terminal pngcairo size 720,400 font ',11'
+set output '$PLOTDIR/bench-naive.png'
+set title 'Single pass vs 1 + 2N renders: efficiency ratio (MSE x time)'
+set xlabel 'casters N'; set ylabel 'naive MSE x time / single-pass MSE x time'
+set xrange [0.5:3.5]; set yrange [0:*]; set grid; set boxwidth 0.5; set style fill solid 0.6
+plot '$WORK/plot_e.dat' w boxes lc rgb '#3b6fb6' t 'measured', 3 dt 2 lc rgb '#2a9d2a' t 'goal at N = 3'
+EOF
+    fi
+}
+
+# ======================= 3. against the hardware =======================
+section_rays() {
+    md "## 3. Rays per second against Embree's raw rate"
+    md ""
+    if [ ! -x "$WORK/embree_raw" ]; then
+        md "(bench/embree_raw.c did not build: not measured.)"
+        md ""
+        return
+    fi
+    local scn=$SHADOW W=$SW H=$SH r t
+    [ -f "$scn" ] || { md "(No $SHADOW: not measured.)"; md ""; return; }
+    local secs=1
+    [ "$QUICK" = 1 ] && secs=0.4
+    : >"$WORK/raw"
+    for r in $(seq "$REPEATS"); do
+        say "bench 3: repeat $r/$REPEATS"
+        "$WORK/embree_raw" "$scn" $secs 2 | sed "s/^/$r /" >>"$WORK/raw"
+        for t in 1 2; do
+            run_render "rp$t" "$r" "$scn" --plain --width $W --height $H --spp $SSPP --threads $t \
+                -o "$WORK/o.exr"
+            run_render "r3$t" "$r" "$scn" --casters Glass,Mirror,Plastic --width $W --height $H \
+                --spp $SSPP --threads $t -o "$WORK/o.exr"
+        done
+    done
+    # raw KIND THREADS COLUMN(closest|occluded)
+    raw() { awk -v k="$1" -v t="$2" -v c="$3" '$3 == k && $5 == t { print (c == "closest" ? $7 : $9) }' "$WORK/raw" | median; }
+    md "shadow.pbrt, ${W}x${H}, $SSPP spp. Raw: \`bench/embree_raw\` casts random rays through the"
+    md "renderer's own accel (same Embree scenes, flags and exact spheres): \"box\" rays start"
+    md "anywhere in the scene bounds, \"secondary\" rays at the points camera rays see, both in"
+    md "uniformly random directions; M rays/s, medians of $REPEATS."
+    md ""
+    md "| threads | box closest | box any-hit | secondary closest | secondary any-hit |"
+    md "|---|---:|---:|---:|---:|"
+    for t in 1 2; do
+        md "| $t | $(fmt "$(raw box $t closest)" %.2f) | $(fmt "$(raw box $t occluded)" %.2f) | $(fmt "$(raw secondary $t closest)" %.2f) | $(fmt "$(raw secondary $t occluded)" %.2f) |"
+    done
+    md ""
+    md "The render's rate (all rays: camera, bounce and light connections) against the raw rate"
+    md "of secondary rays mixed in the render's own proportion of any-hit (shadow) rays:"
+    md ""
+    md "| render | threads | M rays/s | shadow-ray share | raw mix M rays/s | fraction of raw |"
+    md "|---|---|---:|---:|---:|---:|"
+    local tag frac
+    for tag in rp r3; do
+        for t in 1 2; do
+            local rr f mix
+            rr=$(med "$tag$t" 5)
+            f=$(awk -v a="$(med "$tag$t" 7)" -v b="$(med "$tag$t" 6)" 'BEGIN { if (b > 0) print a / b }')
+            mix=$(awk -v f="$f" -v c="$(raw secondary $t closest)" -v o="$(raw secondary $t occluded)" \
+                'BEGIN { if (c > 0 && o > 0) print 1 / ((1 - f) / c + f / o) }')
+            frac=$(awk -v a="$rr" -v m="$mix" 'BEGIN { if (m > 0) print a / 1e6 / m }')
+            eval "FR_$tag$t=\$frac"
+            md "| $([ $tag = rp ] && echo "\`--plain\`" || echo "3 casters") | $t | $(fmt "$rr" %.0f | awk '{ printf "%.2f", $1 / 1e6 }') | $(fmt "$f" %.2f) | $(fmt "$mix" %.2f) | $(fmt "$frac" %.2f) |"
+        done
+    done
+    md ""
+    local sc_r sc_raw
+    sc_r=$(ratio_med rp1 rp2)
+    sc_raw=$(awk -v a="$(raw secondary 2 closest)" -v b="$(raw secondary 1 closest)" 'BEGIN { if (b > 0) print a / b }')
+    md "Scaling, 2 threads over 1 (time ratio, \`--plain\`): $(fmt "$sc_r" %.2f), $(goal "$sc_r" 1.8 ">=") (goal 1.8);"
+    md "3 casters: $(fmt "$(ratio_med r31 r32)" %.2f); raw secondary closest-hit: $(fmt "$sc_raw" %.2f)."
+    md "Goal: at least 60% of the raw rate: \`--plain\` at 2 threads $(fmt "${FR_rp2:-}" %.2f),"
+    md "$(goal "${FR_rp2:-}" 0.6 ">="); 3 casters $(fmt "${FR_r32:-}" %.2f), $(goal "${FR_r32:-}" 0.6 ">=")."
+    md ""
+}
+
+# ======================= 4. memory =======================
+section_memory() {
+    md "## 4. Peak memory against the number of layers"
+    md ""
+    if [ "$HAVE_TIME" = 0 ] || [ ! -f "$SHADOW" ]; then
+        md "(No /usr/bin/time or no $SHADOW: not measured.)"
+        md ""
+        return
+    fi
+    local W=1920 H=1080
+    [ "$QUICK" = 1 ] && W=960 H=540
+    local cfg=("--plain" "--casters Glass" "--casters Glass,Mirror,Plastic"
+        "--casters Glass,Mirror,Plastic --split-lights"
+        "--casters Glass,Mirror,Plastic --split-lights --split-direct"
+        "--casters Glass,Mirror,Plastic --split-lights --split-direct --scattered")
+    local i t
+    say "bench 4: memory"
+    for i in "${!cfg[@]}"; do
+        for t in 1 2; do
+            run_render "m${i}_$t" 1 "$SHADOW" ${cfg[$i]} --width $W --height $H --spp 1 --threads $t \
+                -o "$WORK/o.exr"
+        done
+    done
+    md "shadow.pbrt at ${W}x${H}, 1 spp (peak RSS by \`/usr/bin/time\`, includes the scene, Embree,"
+    md "the film and the EXR writer); layers as written to the EXR (the image counts as one)."
+    md ""
+    md "| configuration | layers | peak RSS 1 thread (MiB) | peak RSS 2 threads (MiB) |"
+    md "|---|---:|---:|---:|"
+    : >"$WORK/plot_m.dat"
+    for i in "${!cfg[@]}"; do
+        local l r1 r2
+        l=$(med "m${i}_2" 8)
+        r1=$(med "m${i}_1" 9)
+        r2=$(med "m${i}_2" 9)
+        md "| \`${cfg[$i]}\` | $l | $(awk -v k="$r1" 'BEGIN { printf "%.1f", k / 1024 }') | $(awk -v k="$r2" 'BEGIN { printf "%.1f", k / 1024 }') |"
+        echo "$l $r1 $r2" >>"$WORK/plot_m.dat"
+    done
+    local fit
+    fit=$(awk -v px=$((W * H)) '{ n++; sx += $1; sy += $3 * 1024; sxx += $1 * $1; sxy += $1 * $3 * 1024
+            d1 = $3 - $2 } NR == 1 { d0 = $3 - $2 } END { b = (n * sxy - sx * sy) / (n * sxx - sx * sx)
+            printf "%.1f %.1f %.1f", b / px, d0 / 1024, d1 / 1024 }' "$WORK/plot_m.dat")
+    set -- $fit
+    md ""
+    md "Least-squares slope: **$1 bytes per pixel per layer** (2 threads). Second thread's extra"
+    md "memory: $2 MiB with 1 layer, $3 MiB with the most layers (layers would multiply per-thread"
+    md "buffers if this grew with the layer count)."
+    md ""
+    if command -v gnuplot >/dev/null; then
+        gnuplot <<EOF 2>>"$WORK/gp.log" && md "![memory](bench-memory.png)" && md ""
+set terminal pngcairo size 720,400 font ',11'
+set output '$PLOTDIR/bench-memory.png'
+set title 'Peak resident memory at ${W}x${H}'
+set xlabel 'layers in the EXR'; set ylabel 'MiB'; set grid; set key top left
+plot '$WORK/plot_m.dat' u 1:(\$2/1024) w lp pt 7 t '1 thread', '' u 1:(\$3/1024) w lp pt 5 t '2 threads'
+EOF
+    fi
+}
+
+want 1 && section_overhead
+want 2 && section_naive
+want 3 && section_rays
+want 4 && section_memory
+
+# ======================= the report =======================
+cpu=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)
+cores=$(nproc 2>/dev/null)
+{
+    echo "# Benchmarks"
+    echo ""
+    echo "Generated by \`make bench\` (bench/run.sh$([ "$QUICK" = 1 ] && echo ", BENCH_QUICK=1")) on $(date -u '+%Y-%m-%d %H:%M UTC');"
+    echo "benchmarks are not tests and never fail CI. Re-run on a quiet machine: every ratio"
+    echo "below compares configurations measured interleaved in the same run."
+    echo ""
+    echo "| machine | |"
+    echo "|---|---|"
+    echo "| CPU | ${cpu:-unknown} ($cores cores) |"
+    echo "| kernel | $(uname -sr) |"
+    echo "| compiler | $(gcc --version 2>/dev/null | head -1) |"
+    echo "| Embree | $(dpkg-query -W -f='${Version}' libembree3-3 2>/dev/null || echo unknown) |"
+    echo "| load average at start / end | $LOAD0 / $(cut -d' ' -f1-3 /proc/loadavg) |"
+    echo "| repeats | $REPEATS; total $(($(date +%s) - T0)) s |"
+    echo ""
+    cat "$MD"
+    [ -f bench/NOTES.md ] && cat bench/NOTES.md
+} >"$WORK/final.md"
+mkdir -p "$(dirname "$REPORT")"
+cp "$WORK/final.md" "$REPORT"
+cat "$MD"
+say "bench: wrote $REPORT in $(($(date +%s) - T0)) s"
+exit 0
