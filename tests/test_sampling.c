@@ -6,33 +6,21 @@
 #include <string.h>
 
 #include "check.h"
+#include "rng.h"
 #include "error.h"
 #include "sampling.h"
 
-/* PCG32 (O'Neill), local to this test. */
-typedef struct pcg32 {
-    uint64_t state, inc;
-} pcg32;
-
-static uint32_t pcg32_next(pcg32 *r)
-{
-    uint64_t old = r->state;
-    r->state = old * 6364136223846793005ULL + r->inc;
-    uint32_t xs = (uint32_t)(((old >> 18u) ^ old) >> 27u);
-    uint32_t rot = (uint32_t)(old >> 59u);
-    return (xs >> rot) | (xs << ((32u - rot) & 31u));
-}
+/* The project's PCG32 under the names these tests use. */
+typedef rng pcg32;
 
 static pcg32 pcg32_seeded(uint64_t seed, uint64_t seq)
 {
-    pcg32 r = {0, (seq << 1u) | 1u};
-    pcg32_next(&r);
-    r.state += seed;
-    pcg32_next(&r);
+    rng r;
+    rng_seed(&r, seq, seed);
     return r;
 }
 
-static float rnd(pcg32 *r) { return (float)(pcg32_next(r) >> 8) * 0x1p-24f; }
+static float rnd(pcg32 *r) { return rng_float(r); }
 static vec2 rnd2(pcg32 *r)
 {
     float a = rnd(r);
