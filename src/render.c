@@ -392,6 +392,11 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     memset(out, 0, sizeof *out);
     int W = o->width > 0 ? o->width : s->film.xres;
     int H = o->height > 0 ? o->height : s->film.yres;
+    /* One of the two given: the other follows the film's aspect ratio. */
+    if (o->width > 0 && o->height <= 0)
+        H = (int)fmax(1.0, floor((double)W * s->film.yres / s->film.xres + 0.5));
+    else if (o->height > 0 && o->width <= 0)
+        W = (int)fmax(1.0, floor((double)H * s->film.xres / s->film.yres + 0.5));
     /* pbrt-v3's crop: pixels [ceil(W*x0), ceil(W*x1)). */
     int x0 = (int)ceilf((float)W * s->film.crop[0]), x1 = (int)ceilf((float)W * s->film.crop[1]);
     int y0 = (int)ceilf((float)H * s->film.crop[2]), y1 = (int)ceilf((float)H * s->film.crop[3]);
