@@ -9,7 +9,8 @@
  * anywhere in the bounds, "secondary" rays where camera rays hit.
  *
  * usage: embree_raw SCENE.pbrt [SECONDS_PER_MEASURE] [MAX_THREADS]
- * prints lines "rays box|secondary threads N closest M_rays_per_s occluded M_rays_per_s hitfrac F" */
+ * prints lines "rays box|secondary threads N closest M_rays_per_s occluded M_rays_per_s hitfrac F"
+ */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <pthread.h>

@@ -461,4 +461,3 @@ bool accel_occluded(const accel *a, const ray *r, const accel_filter *filter)
     rtcOccluded1(a->world, &q.rtc, &rr);
     return rr.tfar == -INFINITY;
 }
-

@@ -22,7 +22,7 @@ typedef struct hit {
     int shape;    /* index into scene.shapes */
     int instance; /* index into scene.instances, -1 for top-level shapes */
     unsigned prim;
-    float u, v;   /* triangle barycentrics of vertices 1 and 2 */
+    float u, v; /* triangle barycentrics of vertices 1 and 2 */
 } hit;
 
 /* Decides for a candidate surface whether it stops the ray (true) or is

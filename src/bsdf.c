@@ -149,9 +149,15 @@ static vec3 fresnel_eval(const fresnel *fr, float cos_i)
 
 /* ---- Local-frame geometry helpers (z is the normal) ---- */
 
-static bool same_hemisphere(vec3 a, vec3 b) { return a.z * b.z > 0.0f; }
+static bool same_hemisphere(vec3 a, vec3 b)
+{
+    return a.z * b.z > 0.0f;
+}
 
-static bool finite_pos(float x) { return isfinite(x) && x > 0.0f; }
+static bool finite_pos(float x)
+{
+    return isfinite(x) && x > 0.0f;
+}
 
 /* Refracts w (pointing away, on n's side) through the interface with relative
  * index eta = eta_w / eta_other; false under total internal reflection. */
@@ -167,7 +173,10 @@ static bool refract(vec3 w, vec3 n, float eta, vec3 *wt)
     return true;
 }
 
-static vec3 reflect(vec3 w, vec3 n) { return v3_sub(v3_scale(n, 2.0f * v3_dot(w, n)), w); }
+static vec3 reflect(vec3 w, vec3 n)
+{
+    return v3_sub(v3_scale(n, 2.0f * v3_dot(w, n)), w);
+}
 
 /* ---- Trowbridge-Reitz distribution ---- */
 
@@ -195,7 +204,10 @@ static float tr_lambda(const bxdf *x, vec3 w)
     return 0.5f * a2t2 / (1.0f + sqrtf(1.0f + a2t2));
 }
 
-static float tr_g1(const bxdf *x, vec3 w) { return 1.0f / (1.0f + tr_lambda(x, w)); }
+static float tr_g1(const bxdf *x, vec3 w)
+{
+    return 1.0f / (1.0f + tr_lambda(x, w));
+}
 
 static float tr_g(const bxdf *x, vec3 wo, vec3 wi)
 {
@@ -218,8 +230,8 @@ static vec3 tr_sample_visible(const bxdf *x, vec3 wo, vec2 u)
 {
     vec3 vh = v3_norm(v3(x->alpha_x * wo.x, x->alpha_y * wo.y, wo.z));
     float lensq = vh.x * vh.x + vh.y * vh.y;
-    vec3 t1 = lensq > 0.0f ? v3_scale(v3(-vh.y, vh.x, 0.0f), 1.0f / sqrtf(lensq))
-                           : v3(1.0f, 0.0f, 0.0f);
+    vec3 t1 =
+        lensq > 0.0f ? v3_scale(v3(-vh.y, vh.x, 0.0f), 1.0f / sqrtf(lensq)) : v3(1.0f, 0.0f, 0.0f);
     vec3 t2 = v3_cross(vh, t1);
     float r = sqrtf(u.x), phi = 2.0f * SL_PI * u.y;
     float p1 = r * cosf(phi), p2 = r * sinf(phi);
@@ -275,8 +287,10 @@ static vec3 oren_nayar_f(const bxdf *x, vec3 wo, vec3 wi)
     float sin_o = sqrtf(fmaxf(0.0f, 1.0f - wo.z * wo.z));
     float max_cos = 0.0f;
     if (sin_i > 1e-4f && sin_o > 1e-4f) {
-        float cpi = sl_clampf(wi.x / sin_i, -1.0f, 1.0f), spi = sl_clampf(wi.y / sin_i, -1.0f, 1.0f);
-        float cpo = sl_clampf(wo.x / sin_o, -1.0f, 1.0f), spo = sl_clampf(wo.y / sin_o, -1.0f, 1.0f);
+        float cpi = sl_clampf(wi.x / sin_i, -1.0f, 1.0f),
+              spi = sl_clampf(wi.y / sin_i, -1.0f, 1.0f);
+        float cpo = sl_clampf(wo.x / sin_o, -1.0f, 1.0f),
+              spo = sl_clampf(wo.y / sin_o, -1.0f, 1.0f);
         max_cos = fmaxf(0.0f, cpi * cpo + spi * spo);
     }
     float ci = fabsf(wi.z), co = fabsf(wo.z);
@@ -327,8 +341,8 @@ static bool transmission_half(const bxdf *x, vec3 wo, vec3 wi, refr_half *r)
 {
     if (same_hemisphere(wo, wi) || wo.z == 0.0f || wi.z == 0.0f)
         return false;
-    double eta = wo.z > 0.0f ? (double)x->eta_b / (double)x->eta_a
-                             : (double)x->eta_a / (double)x->eta_b;
+    double eta =
+        wo.z > 0.0f ? (double)x->eta_b / (double)x->eta_a : (double)x->eta_a / (double)x->eta_b;
     double hx = (double)wo.x + eta * (double)wi.x, hy = (double)wo.y + eta * (double)wi.y;
     double hz = (double)wo.z + eta * (double)wi.z;
     double len = sqrt(hx * hx + hy * hy + hz * hz);
@@ -366,7 +380,10 @@ static vec3 microfacet_transmission_f(const bxdf *x, vec3 wo, vec3 wi)
     return v3_scale(x->T, t * s);
 }
 
-static float pow5(float x) { return (x * x) * (x * x) * x; }
+static float pow5(float x)
+{
+    return (x * x) * (x * x) * x;
+}
 
 /* Unit half vector of a reflection pair; false if wo = -wi. */
 static bool half_vector(vec3 wo, vec3 wi, vec3 *h)
@@ -385,8 +402,8 @@ static vec3 fresnel_blend_f(const bxdf *x, vec3 wo, vec3 wi)
     vec3 h;
     if (!half_vector(wo, wi, &h))
         return v3s(0.0f);
-    float kd = 28.0f / (23.0f * SL_PI) * (1.0f - pow5(1.0f - 0.5f * ci)) *
-               (1.0f - pow5(1.0f - 0.5f * co));
+    float kd =
+        28.0f / (23.0f * SL_PI) * (1.0f - pow5(1.0f - 0.5f * ci)) * (1.0f - pow5(1.0f - 0.5f * co));
     vec3 diffuse = v3_scale(v3_mul(x->R, v3_sub(v3s(1.0f), x->T)), kd);
     float dih = v3_absdot(wi, h), den = 4.0f * dih * fmaxf(ci, co);
     if (!(den > 0.0f))
@@ -685,7 +702,10 @@ static bxdf *add_lobe(bsdf *b, bxdf_kind kind)
     return x;
 }
 
-static bool usable_color(vec3 c) { return v3_is_finite(c) && !v3_is_black(c); }
+static bool usable_color(vec3 c)
+{
+    return v3_is_finite(c) && !v3_is_black(c);
+}
 
 void bsdf_add_lambert(bsdf *b, vec3 R)
 {
@@ -757,7 +777,10 @@ void bsdf_add_fresnel_specular(bsdf *b, vec3 R, vec3 T, float eta_a, float eta_b
     x->fr = bsdf_fresnel_dielectric(eta_a, eta_b);
 }
 
-static float sane_alpha(float a) { return isfinite(a) && a > 0.0f ? a : 0.0f; }
+static float sane_alpha(float a)
+{
+    return isfinite(a) && a > 0.0f ? a : 0.0f;
+}
 
 void bsdf_add_microfacet_reflection(bsdf *b, vec3 R, float alpha_x, float alpha_y, fresnel fr)
 {
@@ -844,7 +867,10 @@ static void add_disney_lobe(bsdf *b, bxdf_kind kind, vec3 R, float roughness)
     }
 }
 
-void bsdf_add_disney_diffuse(bsdf *b, vec3 R) { add_disney_lobe(b, BXDF_DISNEY_DIFFUSE, R, 0.0f); }
+void bsdf_add_disney_diffuse(bsdf *b, vec3 R)
+{
+    add_disney_lobe(b, BXDF_DISNEY_DIFFUSE, R, 0.0f);
+}
 
 void bsdf_add_disney_fake_ss(bsdf *b, vec3 R, float roughness)
 {
@@ -856,7 +882,10 @@ void bsdf_add_disney_retro(bsdf *b, vec3 R, float roughness)
     add_disney_lobe(b, BXDF_DISNEY_RETRO, R, roughness);
 }
 
-void bsdf_add_disney_sheen(bsdf *b, vec3 R) { add_disney_lobe(b, BXDF_DISNEY_SHEEN, R, 0.0f); }
+void bsdf_add_disney_sheen(bsdf *b, vec3 R)
+{
+    add_disney_lobe(b, BXDF_DISNEY_SHEEN, R, 0.0f);
+}
 
 void bsdf_add_disney_clearcoat(bsdf *b, float weight, float gloss)
 {
@@ -917,7 +946,10 @@ float bsdf_roughness_to_alpha(float roughness)
 
 /* ---- Evaluation and sampling in world space ---- */
 
-static vec3 sanitize3(vec3 c) { return v3_is_finite(c) ? v3_max(c, v3s(0.0f)) : v3s(0.0f); }
+static vec3 sanitize3(vec3 c)
+{
+    return v3_is_finite(c) ? v3_max(c, v3s(0.0f)) : v3s(0.0f);
+}
 
 static bool lobe_matches(const bxdf *x, bool refl)
 {

@@ -54,13 +54,13 @@ typedef enum bxdf_kind {
     BXDF_MICROFACET_REFLECTION,
     BXDF_MICROFACET_TRANSMISSION,
     BXDF_LAMBERT_TRANSMISSION,
-    BXDF_FRESNEL_BLEND,    /* Ashikhmin-Shirley (pbrt's FresnelBlend): R diffuse, T specular */
-    BXDF_FRESNEL_DIFFUSE,  /* subsurface stand-in: R (1 - F(wo)) (1 - F(wi)) / (c pi) */
+    BXDF_FRESNEL_BLEND,   /* Ashikhmin-Shirley (pbrt's FresnelBlend): R diffuse, T specular */
+    BXDF_FRESNEL_DIFFUSE, /* subsurface stand-in: R (1 - F(wo)) (1 - F(wi)) / (c pi) */
     BXDF_DISNEY_DIFFUSE,
     BXDF_DISNEY_FAKE_SS,
     BXDF_DISNEY_RETRO,
     BXDF_DISNEY_SHEEN,
-    BXDF_DISNEY_CLEARCOAT  /* GTR1 with alpha_x, weight in R */
+    BXDF_DISNEY_CLEARCOAT /* GTR1 with alpha_x, weight in R */
 } bxdf_kind;
 
 /* One lobe. R/T: reflection/transmission colour; alpha_x/y: Trowbridge-Reitz

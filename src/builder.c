@@ -349,10 +349,22 @@ static sl_status pop(builder *b, src_loc loc, char kind, const char *what)
     return SL_OK;
 }
 
-static sl_status cb_attribute_begin(void *u, src_loc loc) { return push(u, loc, 'a'); }
-static sl_status cb_attribute_end(void *u, src_loc loc) { return pop(u, loc, 'a', "AttributeEnd"); }
-static sl_status cb_transform_begin(void *u, src_loc loc) { return push(u, loc, 't'); }
-static sl_status cb_transform_end(void *u, src_loc loc) { return pop(u, loc, 't', "TransformEnd"); }
+static sl_status cb_attribute_begin(void *u, src_loc loc)
+{
+    return push(u, loc, 'a');
+}
+static sl_status cb_attribute_end(void *u, src_loc loc)
+{
+    return pop(u, loc, 'a', "AttributeEnd");
+}
+static sl_status cb_transform_begin(void *u, src_loc loc)
+{
+    return push(u, loc, 't');
+}
+static sl_status cb_transform_end(void *u, src_loc loc)
+{
+    return pop(u, loc, 't', "TransformEnd");
+}
 
 static sl_status cb_world_begin(void *u, src_loc loc)
 {
@@ -694,8 +706,7 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
         return error_at(loc, "texture type must be \"float\" or \"color\", not \"%s\"", type);
     texture t;
     texture_resolver res = {b, resolve_input};
-    if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) !=
-        SL_OK)
+    if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) != SL_OK)
         return SL_ERROR;
     texture *slot = PUSH(b->s->textures, b->s->ntextures, cap_textures);
     if (!slot)
@@ -1222,8 +1233,8 @@ static sl_status load(const char *path, const char *name, const char *text, scen
         param_list empty;
         params_init(&empty);
         int object;
-        b.default_material = create_material(&b, (src_loc){out->path, 0, 0}, "matte", &empty,
-                                             &object);
+        b.default_material =
+            create_material(&b, (src_loc){out->path, 0, 0}, "matte", &empty, &object);
         params_free(&empty);
         if (b.default_material < 0)
             st = SL_ERROR;

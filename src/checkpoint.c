@@ -59,8 +59,8 @@ static void get(const unsigned char **p, void *dst, size_t n)
 static void put_counters(unsigned char **p, const checkpoint_counters *c)
 {
     put(p, &c->seconds, 8);
-    const unsigned long long v[6] = {c->samples, c->rays, c->shadow_rays, c->zero_connections,
-                                     c->paths, c->dropped};
+    const unsigned long long v[6] = {c->samples,          c->rays,  c->shadow_rays,
+                                     c->zero_connections, c->paths, c->dropped};
     put(p, v, sizeof v);
     put(p, c->length_hist, sizeof c->length_hist);
     put(p, &c->pass_target, 4);

@@ -209,8 +209,8 @@ int cli_render(int argc, char **argv)
             NEED_VALUE();
             if (strncmp(v, "invisible:", 10) != 0 && strncmp(v, "blackbody:", 10) != 0)
                 return cli_usage_error("--reference takes invisible:NAME or blackbody:NAME, not "
-                                   "\"%s\"",
-                                   v);
+                                       "\"%s\"",
+                                       v);
             o.shadow.reference = v;
         } else if (strcmp(a, "--time") == 0) {
             NEED_VALUE();

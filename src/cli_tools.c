@@ -102,7 +102,8 @@ static bool parse_float(const char *s, float *out)
     char *end;
     errno = 0;
     float v = strtof(s, &end);
-    if (errno || end == s || *end || !isfinite(v)) return false;
+    if (errno || end == s || *end || !isfinite(v))
+        return false;
     *out = v;
     return true;
 }
@@ -115,10 +116,13 @@ static int parse_floats(const char *s, float *out, int n)
         char *end;
         errno = 0;
         float v = strtof(s, &end);
-        if (errno || end == s || !isfinite(v)) return -1;
+        if (errno || end == s || !isfinite(v))
+            return -1;
         out[k++] = v;
-        if (*end == '\0') return k;
-        if (*end != ',') return -1;
+        if (*end == '\0')
+            return k;
+        if (*end != ',')
+            return -1;
         s = end + 1;
     }
     return -1;
@@ -142,7 +146,8 @@ int cli_info(int argc, char **argv)
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         bool takes = strcmp(a, "--contact-sheet") == 0 || strcmp(a, "--exposure") == 0 ||
                      strcmp(a, "--thumb") == 0;
-        if (takes && !v) return usage_error("info", "%s needs a value", a);
+        if (takes && !v)
+            return usage_error("info", "%s needs a value", a);
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
             fputs(cli_info_usage, stdout);
             return 0;
@@ -167,12 +172,15 @@ int cli_info(int argc, char **argv)
             return usage_error("info", "more than one input given (\"%s\")", a);
         }
     }
-    if (!in) return usage_error("info", "%s", "info needs an EXR file");
+    if (!in)
+        return usage_error("info", "%s", "info needs an EXR file");
     exr_image img = {0};
-    if (exr_read(in, &img) != SL_OK) return 1;
+    if (exr_read(in, &img) != SL_OK)
+        return 1;
     info_print(stdout, &img, in, json);
     int rc = 0;
-    if (sheet && info_contact_sheet(&img, sheet, exposure, thumb) != SL_OK) rc = 1;
+    if (sheet && info_contact_sheet(&img, sheet, exposure, thumb) != SL_OK)
+        rc = 1;
     exr_image_free(&img);
     return rc;
 }
@@ -189,12 +197,15 @@ typedef struct edit_list {
 static int edit_for(edit_list *l, const char *name, size_t len)
 {
     for (int i = 0; i < l->n; i++)
-        if (strlen(l->e[i].layer) == len && strncmp(l->e[i].layer, name, len) == 0) return i;
+        if (strlen(l->e[i].layer) == len && strncmp(l->e[i].layer, name, len) == 0)
+            return i;
     char *copy = malloc(len + 1);
     composite_edit *e = realloc(l->e, ((size_t)l->n + 1) * sizeof *e);
-    if (e) l->e = e;
+    if (e)
+        l->e = e;
     const char **m = realloc(l->matte_path, ((size_t)l->n + 1) * sizeof *m);
-    if (m) l->matte_path = m;
+    if (m)
+        l->matte_path = m;
     if (!copy || !e || !m) {
         free(copy);
         return -1;
@@ -219,7 +230,8 @@ static void free_edits(edit_list *l)
 static bool parse_tint(const char *v, float t[3])
 {
     if (v[0] == '#') {
-        if (strlen(v) != 7 || strspn(v + 1, "0123456789abcdefABCDEF") != 6) return false;
+        if (strlen(v) != 7 || strspn(v + 1, "0123456789abcdefABCDEF") != 6)
+            return false;
         for (int c = 0; c < 3; c++) {
             char hex[3] = {v[1 + 2 * c], v[2 + 2 * c], 0};
             t[c] = (float)strtol(hex, NULL, 16) / 255.0f;
@@ -227,7 +239,8 @@ static bool parse_tint(const char *v, float t[3])
         return true;
     }
     int n = parse_floats(v, t, 3);
-    if (n == 1) t[1] = t[2] = t[0];
+    if (n == 1)
+        t[1] = t[2] = t[0];
     return n == 1 || n == 3;
 }
 
@@ -333,7 +346,8 @@ int cli_composite(int argc, char **argv)
             rc = usage_error("composite", "more than one input given (\"%s\")", a);
         }
     }
-    if (rc == 0 && !in) rc = usage_error("composite", "%s", "composite needs an EXR file");
+    if (rc == 0 && !in)
+        rc = usage_error("composite", "%s", "composite needs an EXR file");
     if (rc == 0 && !out)
         rc = usage_error("composite", "%s", "composite needs -o OUT.exr or -o OUT.png");
     if (rc == 0 && !has_ext(out, ".exr") && !has_ext(out, ".png"))
@@ -346,7 +360,8 @@ int cli_composite(int argc, char **argv)
     exr_image img = {0};
     composite_source src = {0};
     float *rgb = NULL;
-    if (exr_read(in, &img) != SL_OK || composite_source_init(&src, &img, in) != SL_OK) rc = 1;
+    if (exr_read(in, &img) != SL_OK || composite_source_init(&src, &img, in) != SL_OK)
+        rc = 1;
     for (int i = 0; i < edits.n && rc == 0; i++) {
         if (composite_find_layer(&src, edits.e[i].layer) < 0) {
             composite_unknown_layer(&src, edits.e[i].layer);
@@ -371,7 +386,8 @@ int cli_composite(int argc, char **argv)
         const composite_edit *e = &none;
         int li = composite_find_layer(&src, ratio);
         for (int i = 0; i < edits.n; i++)
-            if (li >= 0 && composite_find_layer(&src, edits.e[i].layer) == li) e = &edits.e[i];
+            if (li >= 0 && composite_find_layer(&src, edits.e[i].layer) == li)
+                e = &edits.e[i];
         rc = composite_ratio(&src, e, rgb) == SL_OK ? 0 : 1;
         if (rc == 0) {
             char h[4200];
@@ -380,7 +396,8 @@ int cli_composite(int argc, char **argv)
         }
     } else if (rc == 0) {
         rc = composite_apply(&src, edits.e, edits.n, rgb) == SL_OK ? 0 : 1;
-        if (rc == 0) rc = write_rgb(out, &img, rgb, exposure, history);
+        if (rc == 0)
+            rc = write_rgb(out, &img, rgb, exposure, history);
     }
     free(rgb);
     composite_source_free(&src);
@@ -400,7 +417,8 @@ int cli_view(int argc, char **argv)
             fputs(cli_view_usage, stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            if (i + 1 >= argc) return usage_error("view", "%s needs a value", a);
+            if (i + 1 >= argc)
+                return usage_error("view", "%s needs a value", a);
             out = argv[++i];
         } else if (a[0] == '-' && a[1]) {
             return usage_error("view", "unknown option \"%s\"", a);
@@ -410,8 +428,10 @@ int cli_view(int argc, char **argv)
             return usage_error("view", "more than one input given (\"%s\")", a);
         }
     }
-    if (!in) return usage_error("view", "%s", "view needs an EXR file");
-    if (!out) return usage_error("view", "%s", "view needs -o PAGE.html");
+    if (!in)
+        return usage_error("view", "%s", "view needs an EXR file");
+    if (!out)
+        return usage_error("view", "%s", "view needs -o PAGE.html");
     exr_image img = {0};
     composite_source src = {0};
     int rc = 0;

@@ -20,7 +20,8 @@ composite_edit composite_edit_default(const char *layer)
 static bool ends_with(const char *s, size_t len, const char *suffix, size_t *cut)
 {
     size_t n = strlen(suffix);
-    if (len <= n || strncmp(s + len - n, suffix, n) != 0) return false;
+    if (len <= n || strncmp(s + len - n, suffix, n) != 0)
+        return false;
     *cut = len - n;
     return true;
 }
@@ -73,19 +74,23 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
     static const char *const rgb[3] = {"R", "G", "B"};
     for (int c = 0; c < 3; c++) {
         src->image[c] = exr_image_channel(img, rgb[c]);
-        if (!src->image[c]) return error_msg("%s: no image channels R, G, B", path);
+        if (!src->image[c])
+            return error_msg("%s: no image channels R, G, B", path);
     }
     /* Layer names from their .R channels, sorted so the order never depends on
      * how the file lists its channels. */
     char **names = calloc((size_t)img->nchannels + 1, sizeof *names);
-    if (!names) return error_msg("out of memory");
+    if (!names)
+        return error_msg("out of memory");
     int n = 0;
     for (int i = 0; i < img->nchannels; i++) {
         const char *ch = img->names[i];
         size_t len = strlen(ch);
-        if (strncmp(ch, "Shadow.", 7) != 0 || len < 10 || strcmp(ch + len - 2, ".R") != 0) continue;
+        if (strncmp(ch, "Shadow.", 7) != 0 || len < 10 || strcmp(ch + len - 2, ".R") != 0)
+            continue;
         names[n] = malloc(len - 8);
-        if (!names[n]) break;
+        if (!names[n])
+            break;
         memcpy(names[n], ch + 7, len - 9);
         names[n][len - 9] = '\0';
         n++;
@@ -121,7 +126,8 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
     for (int i = 0; i < n; i++)
         free(names[i]);
     free(names);
-    if (st != SL_OK) composite_source_free(src);
+    if (st != SL_OK)
+        composite_source_free(src);
     return st;
 }
 
@@ -129,9 +135,11 @@ int composite_find_layer(const composite_source *src, const char *name)
 {
     const char *bare = strncmp(name, "Shadow.", 7) == 0 ? name + 7 : name;
     for (int i = 0; i < src->nlayers; i++)
-        if (strcmp(src->layers[i].name, name) == 0) return i;
+        if (strcmp(src->layers[i].name, name) == 0)
+            return i;
     for (int i = 0; i < src->nlayers; i++)
-        if (strcmp(src->layers[i].name, bare) == 0) return i;
+        if (strcmp(src->layers[i].name, bare) == 0)
+            return i;
     return -1;
 }
 
@@ -143,7 +151,8 @@ sl_status composite_unknown_layer(const composite_source *src, const char *name)
         int w = snprintf(list + off, sizeof list - off, "%s%s", i ? ", " : "", src->layers[i].name);
         off += w > 0 ? (size_t)w : 0;
     }
-    if (off >= sizeof list - 8) snprintf(list + sizeof list - 8, 8, ", ...");
+    if (off >= sizeof list - 8)
+        snprintf(list + sizeof list - 8, 8, ", ...");
     if (src->nlayers == 0)
         return error_msg("unknown layer \"%s\": the file has no shadow layers", name);
     return error_msg("unknown layer \"%s\"; the layers are: %s", name, list);
@@ -152,7 +161,8 @@ sl_status composite_unknown_layer(const composite_source *src, const char *name)
 /* Whether two layers share light: same caster and compatible light and part. */
 static bool overlap(const composite_layer *a, const composite_layer *b)
 {
-    if (strcmp(a->caster, b->caster) != 0) return false;
+    if (strcmp(a->caster, b->caster) != 0)
+        return false;
     long la, lb;
     int pa, pb;
     split_name(a->name, &la, &pa);
@@ -173,7 +183,8 @@ static void blur_plane(float *p, float *tmp, int w, int h, float sigma)
 {
     int rad = (int)ceilf(3.0f * sigma);
     float *k = malloc(((size_t)rad + 1) * sizeof *k);
-    if (!k) return;
+    if (!k)
+        return;
     double sum = 0;
     for (int i = 0; i <= rad; i++) {
         k[i] = expf(-(float)(i * i) / (2.0f * sigma * sigma));
@@ -229,7 +240,8 @@ static void offset_plane(const float *in, float *out, int w, int h, float dx, fl
                 (size_t)y0 * (size_t)w + (size_t)x0, (size_t)y0 * (size_t)w + (size_t)x1,
                 (size_t)y1 * (size_t)w + (size_t)x0, (size_t)y1 * (size_t)w + (size_t)x1};
             for (int i = 0; i < 4; i++)
-                if (wts[i] != 0.0f) v += wts[i] * in[idx[i]];
+                if (wts[i] != 0.0f)
+                    v += wts[i] * in[idx[i]];
             out[(size_t)y * (size_t)w + (size_t)x] = v;
         }
     }
@@ -249,7 +261,8 @@ static void reshaped_depth(const composite_source *src, const composite_layer *l
     size_t n = (size_t)w * (size_t)h;
     for (size_t p = 0; p < n; p++)
         tmp[p] = ratio_of(src->image[c][p], src->image[c][p] + l->rgb[c][p]);
-    if (e->blur > 0.0f) blur_plane(tmp, depth, w, h, e->blur);
+    if (e->blur > 0.0f)
+        blur_plane(tmp, depth, w, h, e->blur);
     if (e->offset[0] != 0.0f || e->offset[1] != 0.0f)
         offset_plane(tmp, depth, w, h, e->offset[0], e->offset[1]);
     else
@@ -272,7 +285,8 @@ sl_status composite_apply(const composite_source *src, const composite_edit *edi
                           float *out)
 {
     int *idx = malloc(((size_t)nedits + 1) * sizeof *idx);
-    if (!idx) return error_msg("out of memory");
+    if (!idx)
+        return error_msg("out of memory");
     for (int i = 0; i < nedits; i++) {
         idx[i] = composite_find_layer(src, edits[i].layer);
         if (idx[i] < 0 || check_edit(&edits[i]) != SL_OK) {
@@ -308,8 +322,10 @@ sl_status composite_apply(const composite_source *src, const composite_edit *edi
     for (int li = 0; li < src->nlayers; li++) {
         const composite_edit *e = NULL;
         for (int i = 0; i < nedits; i++)
-            if (idx[i] == li) e = &edits[i];
-        if (!e) continue;
+            if (idx[i] == li)
+                e = &edits[i];
+        if (!e)
+            continue;
         const composite_layer *l = &src->layers[li];
         for (int c = 0; c < 3; c++) {
             const float *I = src->image[c], *P = l->rgb[c];
@@ -343,8 +359,10 @@ sl_status composite_apply(const composite_source *src, const composite_edit *edi
 sl_status composite_ratio(const composite_source *src, const composite_edit *e, float *out)
 {
     int li = composite_find_layer(src, e->layer);
-    if (li < 0) return composite_unknown_layer(src, e->layer);
-    if (check_edit(e) != SL_OK) return SL_ERROR;
+    if (li < 0)
+        return composite_unknown_layer(src, e->layer);
+    if (check_edit(e) != SL_OK)
+        return SL_ERROR;
     const composite_layer *l = &src->layers[li];
     size_t n = (size_t)src->width * (size_t)src->height;
     float *depth = malloc(n * sizeof *depth), *tmp = malloc(n * sizeof *tmp);
@@ -357,11 +375,13 @@ sl_status composite_ratio(const composite_source *src, const composite_edit *e, 
         const float *I = src->image[c], *P = l->rgb[c];
         float kt = e->strength * e->tint[c];
         bool reshape = reshaping(e);
-        if (reshape) reshaped_depth(src, l, e, c, depth, tmp);
+        if (reshape)
+            reshaped_depth(src, l, e, c, depth, tmp);
         for (size_t p = 0; p < n; p++) {
             float r = ratio_of(I[p], I[p] + P[p]);
             float d = reshape ? depth[p] : 1.0f - r;
-            if (e->matte) d *= e->matte[p];
+            if (e->matte)
+                d *= e->matte[p];
             out[p * 3 + (size_t)c] = kt == 1.0f && !reshape && !e->matte ? r : 1.0f - kt * d;
         }
     }
@@ -383,7 +403,8 @@ sl_status composite_load_matte(const char *path, int width, int height, float **
     *out = NULL;
     size_t n = (size_t)width * (size_t)height;
     float *m = malloc(n * sizeof *m);
-    if (!m) return error_msg("out of memory");
+    if (!m)
+        return error_msg("out of memory");
     int w = 0, h = 0;
     if (has_suffix(path, ".exr")) {
         exr_image img = {0};
@@ -392,11 +413,14 @@ sl_status composite_load_matte(const char *path, int width, int height, float **
             return SL_ERROR;
         }
         const float *ch = exr_image_channel(&img, "Y");
-        if (!ch) ch = exr_image_channel(&img, "R");
-        if (!ch && img.nchannels > 0) ch = img.data[0];
+        if (!ch)
+            ch = exr_image_channel(&img, "R");
+        if (!ch && img.nchannels > 0)
+            ch = img.data[0];
         w = img.width;
         h = img.height;
-        if (ch && w == width && h == height) memcpy(m, ch, n * sizeof *m);
+        if (ch && w == width && h == height)
+            memcpy(m, ch, n * sizeof *m);
         exr_image_free(&img);
         if (!ch) {
             free(m);

@@ -84,7 +84,8 @@ static void warn_v(src_loc loc, const char *fmt, va_list ap)
     char msg[1024];
     int off = 0;
     if (loc.file && loc.line > 0)
-        off = snprintf(msg, sizeof msg, "%s:%d:%d: ", loc.file, loc.line, loc.col > 0 ? loc.col : 1);
+        off =
+            snprintf(msg, sizeof msg, "%s:%d:%d: ", loc.file, loc.line, loc.col > 0 ? loc.col : 1);
     else if (loc.file)
         off = snprintf(msg, sizeof msg, "%s: ", loc.file);
     vsnprintf(msg + off, sizeof msg - (size_t)off, fmt, ap);
@@ -130,6 +131,15 @@ void error_warn(const char *fmt, ...)
     va_end(ap);
 }
 
-int error_warning_count(void) { return warnings; }
-int error_error_count(void) { return errors; }
-void error_set_quiet(bool q) { quiet = q; }
+int error_warning_count(void)
+{
+    return warnings;
+}
+int error_error_count(void)
+{
+    return errors;
+}
+void error_set_quiet(bool q)
+{
+    quiet = q;
+}

@@ -120,8 +120,8 @@ static sl_status build_wchans(const char *path, const exr_layer *layers, int nla
     for (int i = 0; i < n; i++)
         for (int j = 0; j < i; j++)
             if (strcmp(ch[i].name, ch[j].name) == 0) {
-                sl_status st = error_msg("cannot write '%s': duplicate channel '%s'", path,
-                                         ch[i].name);
+                sl_status st =
+                    error_msg("cannot write '%s': duplicate channel '%s'", path, ch[i].name);
                 free_wchans(ch, n);
                 return st;
             }
@@ -170,12 +170,12 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
     int part;
     bool longnames = false;
 
-#define TRY(step, call)            \
-    do {                           \
-        *what = step;              \
-        rv = (call);               \
-        if (rv != EXR_ERR_SUCCESS) \
-            goto done;             \
+#define TRY(step, call)                                                                            \
+    do {                                                                                           \
+        *what = step;                                                                              \
+        rv = (call);                                                                               \
+        if (rv != EXR_ERR_SUCCESS)                                                                 \
+            goto done;                                                                             \
     } while (0)
 
     exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
@@ -377,8 +377,8 @@ static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *ci,
                                  exr_decode_pipeline_t *dec, bool *inited, exr_image *img,
                                  const exr_pixel_type_t *types, int64_t x0, int64_t y0)
 {
-    exr_result_t rv = *inited ? exr_decoding_update(ctxt, 0, ci, dec)
-                              : exr_decoding_initialize(ctxt, 0, ci, dec);
+    exr_result_t rv =
+        *inited ? exr_decoding_update(ctxt, 0, ci, dec) : exr_decoding_initialize(ctxt, 0, ci, dec);
     if (rv != EXR_ERR_SUCCESS)
         return rv;
     *inited = true;

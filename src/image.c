@@ -129,8 +129,8 @@ static sl_status read_pfm(const char *path, const unsigned char *b, size_t len, 
         return error_msg("cannot read '%s': invalid PFM size %dx%d", path, w, h);
     size_t nfloats = (size_t)w * (size_t)h * (size_t)nc;
     if (len - pos < nfloats * 4)
-        return error_msg("cannot read '%s': truncated PFM data (%zu of %zu bytes)", path,
-                         len - pos, nfloats * 4);
+        return error_msg("cannot read '%s': truncated PFM data (%zu of %zu bytes)", path, len - pos,
+                         nfloats * 4);
     if (alloc_pixels(path, w, h, nc, out) != SL_OK)
         return SL_ERROR;
     bool little = scale < 0.0;
@@ -230,8 +230,7 @@ static sl_status read_tga(const char *path, const unsigned char *b, size_t len, 
     }
     if (i < npix) {
         image_free(out);
-        return error_msg("cannot read '%s': truncated TGA data (%zu of %zu pixels)", path, i,
-                         npix);
+        return error_msg("cannot read '%s': truncated TGA data (%zu of %zu pixels)", path, i, npix);
     }
     return SL_OK;
 }
@@ -299,12 +298,10 @@ sl_status image_read(const char *path, image *out)
     if (nsig >= 4 && sig[0] == 0x76 && sig[1] == 0x2f && sig[2] == 0x31 && sig[3] == 0x01)
         return read_exr(path, out);
 
-    bool pfm = nsig >= 3 && sig[0] == 'P' && (sig[1] == 'F' || sig[1] == 'f') &&
-               pfm_space(sig[2]);
+    bool pfm = nsig >= 3 && sig[0] == 'P' && (sig[1] == 'F' || sig[1] == 'f') && pfm_space(sig[2]);
     if (!pfm && !has_ext(path, ".tga")) {
         if (has_ext(path, ".png") || has_ext(path, ".exr") || has_ext(path, ".pfm"))
-            return error_msg("cannot read '%s': not a valid %s file", path,
-                             strrchr(path, '.') + 1);
+            return error_msg("cannot read '%s': not a valid %s file", path, strrchr(path, '.') + 1);
         return error_msg("cannot read '%s': unknown image format (PNG, EXR, PFM and TGA are "
                          "read)",
                          path);
@@ -418,10 +415,9 @@ static sl_status downsample(const image_level *src, int nc, image_level *dst)
             for (int j = 0; j < ty[y].count; j++)
                 for (int i = 0; i < tx[x].count; i++) {
                     float wt = ty[y].w[j] * tx[x].w[i];
-                    const float *s = src->texels +
-                                     ((size_t)(ty[y].first + j) * (size_t)src->width +
-                                      (size_t)(tx[x].first + i)) *
-                                         (size_t)nc;
+                    const float *s = src->texels + ((size_t)(ty[y].first + j) * (size_t)src->width +
+                                                    (size_t)(tx[x].first + i)) *
+                                                       (size_t)nc;
                     for (int c = 0; c < nc; c++)
                         d[c] += wt * s[c];
                 }

@@ -18,7 +18,8 @@ static int channel_rank(const char *suffix)
 {
     static const char *const order[] = {"R", "G", "B", "A"};
     for (int i = 0; i < 4; i++)
-        if (strcmp(suffix, order[i]) == 0) return i;
+        if (strcmp(suffix, order[i]) == 0)
+            return i;
     return 4;
 }
 
@@ -42,7 +43,8 @@ static group *make_groups(const exr_image *img, int *ngroups)
 {
     int nc = img->nchannels, n = 0;
     group *g = calloc((size_t)nc + 1, sizeof *g);
-    if (!g) return NULL;
+    if (!g)
+        return NULL;
     for (int i = 0; i < nc; i++) {
         const char *dot = strrchr(img->names[i], '.');
         size_t plen = dot ? (size_t)(dot - img->names[i]) : 0;
@@ -68,7 +70,8 @@ static group *make_groups(const exr_image *img, int *ngroups)
             for (int b = a; b > 0; b--) {
                 int r0 = channel_rank(suffix_of(img->names[g[k].ch[b - 1]]));
                 int r1 = channel_rank(suffix_of(img->names[g[k].ch[b]]));
-                if (r0 <= r1) break;
+                if (r0 <= r1)
+                    break;
                 int t = g[k].ch[b];
                 g[k].ch[b] = g[k].ch[b - 1];
                 g[k].ch[b - 1] = t;
@@ -100,7 +103,8 @@ static stats channel_stats(const float *v, size_t n)
         }
         sum += (double)v[i];
         s.finite++;
-        if (v[i] > s.max) s.max = v[i];
+        if (v[i] > s.max)
+            s.max = v[i];
     }
     s.mean = s.finite ? sum / (double)s.finite : 0;
     return s;
@@ -176,11 +180,13 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
                 const char *label = c ? "" : g[k].name[0] ? g[k].name : "(image)";
                 fprintf(f, "%-32s %-10s %14.6g %14.6g", label, suffix_of(full), s.mean,
                         s.finite ? (double)s.max : (double)NAN);
-                if (s.nonfinite) fprintf(f, "  (%zu non-finite)", s.nonfinite);
+                if (s.nonfinite)
+                    fprintf(f, "  (%zu non-finite)", s.nonfinite);
                 fputc('\n', f);
             }
         }
-        if (json) fputs("]}", f);
+        if (json)
+            fputs("]}", f);
     }
     if (json)
         fputs("], \"settings\": {", f);
@@ -188,7 +194,8 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
         fputs("\nrender settings:\n", f);
     int na = 0;
     for (int i = 0; i < img->nattrs; i++) {
-        if (strncmp(img->attr_names[i], "shadowlayers.", 13) != 0) continue;
+        if (strncmp(img->attr_names[i], "shadowlayers.", 13) != 0)
+            continue;
         if (json) {
             fputs(na ? ", " : "", f);
             info_json_string(f, img->attr_names[i]);
@@ -228,11 +235,13 @@ void info_draw_text(float *rgb, int width, int height, int x, int y, int scale, 
         unsigned bits = font3x5[(*p >= 32 && *p <= 126 ? *p : '?') - 32];
         for (int row = 0; row < 5; row++)
             for (int col = 0; col < 3; col++) {
-                if (!(bits >> (14 - (row * 3 + col)) & 1u)) continue;
+                if (!(bits >> (14 - (row * 3 + col)) & 1u))
+                    continue;
                 for (int sy = 0; sy < scale; sy++)
                     for (int sx = 0; sx < scale; sx++) {
                         int px = x + col * scale + sx, py = y + row * scale + sy;
-                        if (px < 0 || py < 0 || px >= width || py >= height) continue;
+                        if (px < 0 || py < 0 || px >= width || py >= height)
+                            continue;
                         float *d = rgb + ((size_t)py * (size_t)width + (size_t)px) * 3;
                         d[0] = d[1] = d[2] = v;
                     }
@@ -250,14 +259,16 @@ sl_status info_contact_sheet(const exr_image *img, const char *out_path, float e
 {
     int ng = 0;
     group *g = make_groups(img, &ng);
-    if (!g) return error_msg("out of memory");
+    if (!g)
+        return error_msg("out of memory");
     if (ng == 0 || img->width <= 0 || img->height <= 0) {
         free_groups(g, ng);
         return error_msg("cannot write %s: the image has no channels", out_path);
     }
     int w = img->width, h = img->height, big = w > h ? w : h;
     int f = (big + thumb - 1) / thumb;
-    if (f < 1) f = 1;
+    if (f < 1)
+        f = 1;
     int tw = (w + f - 1) / f, th = (h + f - 1) / f;
     int label_h = 5 * SHEET_SCALE + 4;
     /* Cells are at least eight characters wide; the thumbnail keeps its size. */

@@ -6,12 +6,12 @@
 
 /* Everything a path carries from vertex to vertex. */
 typedef struct path {
-    vec3 beta;          /* throughput */
+    vec3 beta; /* throughput */
     int depth;
-    bool specular;      /* the last bounce was specular: no MIS for emission */
-    float bsdf_pdf;     /* solid-angle pdf of the last bounce, for MIS */
-    vec3 prev_p;        /* the last scattering point */
-    float cone;         /* ray-cone width at the last vertex (world units) */
+    bool specular;  /* the last bounce was specular: no MIS for emission */
+    float bsdf_pdf; /* solid-angle pdf of the last bounce, for MIS */
+    vec3 prev_p;    /* the last scattering point */
+    float cone;     /* ray-cone width at the last vertex (world units) */
     shadow_path sl;
 } path;
 

@@ -80,8 +80,8 @@ void lexer_free(lexer *lx)
 /* Characters that end a bare word or number. */
 static bool is_delim(char c)
 {
-    return c == '\0' || c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' ||
-           c == '\v' || c == '[' || c == ']' || c == '"' || c == '#';
+    return c == '\0' || c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v' ||
+           c == '[' || c == ']' || c == '"' || c == '#';
 }
 
 static bool is_ident_start(char c)
@@ -89,7 +89,10 @@ static bool is_ident_start(char c)
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
 }
 
-static bool is_ident_char(char c) { return is_ident_start(c) || (c >= '0' && c <= '9'); }
+static bool is_ident_char(char c)
+{
+    return is_ident_start(c) || (c >= '0' && c <= '9');
+}
 
 static bool is_number_char(char c)
 {
@@ -110,7 +113,7 @@ static void advance(lexer *lx)
 
 static sl_status lex_string(lexer *lx, token *t)
 {
-    advance(lx); /* the opening quote */
+    advance(lx);                   /* the opening quote */
     char *out = lx->buf + lx->pos; /* unescaped text is written over the input */
     char *start = out;
     for (;;) {
@@ -128,14 +131,30 @@ static sl_status lex_string(lexer *lx, token *t)
                 return error_at(t->loc, "unterminated string");
             char e = lx->buf[lx->pos];
             switch (e) {
-            case 'n': c = '\n'; break;
-            case 't': c = '\t'; break;
-            case 'r': c = '\r'; break;
-            case 'b': c = '\b'; break;
-            case 'f': c = '\f'; break;
-            case '"': c = '"'; break;
-            case '\'': c = '\''; break;
-            case '\\': c = '\\'; break;
+            case 'n':
+                c = '\n';
+                break;
+            case 't':
+                c = '\t';
+                break;
+            case 'r':
+                c = '\r';
+                break;
+            case 'b':
+                c = '\b';
+                break;
+            case 'f':
+                c = '\f';
+                break;
+            case '"':
+                c = '"';
+                break;
+            case '\'':
+                c = '\'';
+                break;
+            case '\\':
+                c = '\\';
+                break;
             default:
                 if (e == '\n')
                     return error_at(t->loc, "unterminated string");
@@ -241,16 +260,24 @@ bool lexer_token_is(const token *t, const char *s)
 const char *lexer_describe(const token *t, char *buf, size_t size)
 {
     switch (t->kind) {
-    case TOK_EOF: snprintf(buf, size, "end of file"); break;
+    case TOK_EOF:
+        snprintf(buf, size, "end of file");
+        break;
     case TOK_IDENT:
         snprintf(buf, size, "\"%.*s\"", (int)(t->len > 60 ? 60 : t->len), t->text);
         break;
-    case TOK_STRING: snprintf(buf, size, "string \"%.60s\"", t->text); break;
+    case TOK_STRING:
+        snprintf(buf, size, "string \"%.60s\"", t->text);
+        break;
     case TOK_NUMBER:
         snprintf(buf, size, "number %.*s", (int)(t->len > 60 ? 60 : t->len), t->text);
         break;
-    case TOK_LBRACKET: snprintf(buf, size, "'['"); break;
-    case TOK_RBRACKET: snprintf(buf, size, "']'"); break;
+    case TOK_LBRACKET:
+        snprintf(buf, size, "'['");
+        break;
+    case TOK_RBRACKET:
+        snprintf(buf, size, "']'");
+        break;
     }
     return buf;
 }

@@ -105,7 +105,10 @@ static int wrap_index(int i, int n)
     return i < 0 ? i + n : i;
 }
 
-static int clamp_index(int i, int n) { return i < 0 ? 0 : i >= n ? n - 1 : i; }
+static int clamp_index(int i, int n)
+{
+    return i < 0 ? 0 : i >= n ? n - 1 : i;
+}
 
 /* Bilinear lookup at st in [0,1]^2 (texel centres at (i + 0.5) / n), as
  * pbrt-v3's MIPMap at level 0. s repeats if wrap_s (the phi of spherical
@@ -159,8 +162,8 @@ static sl_status build_env_distribution(light *l)
         return error_at(l->loc, "out of memory for the environment map");
     }
     for (size_t i = 0; i < n; i++)
-        lum[i] = v3_luminance(v3_mul(l->L, v3(l->map[3 * i], l->map[3 * i + 1],
-                                              l->map[3 * i + 2])));
+        lum[i] =
+            v3_luminance(v3_mul(l->L, v3(l->map[3 * i], l->map[3 * i + 1], l->map[3 * i + 2])));
     static const float wt[3] = {0.125f, 0.75f, 0.125f};
     for (int y = 0; y < h; y++) {
         float sin_theta = sinf(SL_PI * ((float)y + 0.5f) / (float)h);
@@ -169,8 +172,8 @@ static sl_status build_env_distribution(light *l)
             for (int b = -1; b <= 1; b++) {
                 int yy = clamp_index(y + b, h);
                 for (int a = -1; a <= 1; a++)
-                    sum += wt[a + 1] * wt[b + 1] * lum[(size_t)yy * (size_t)w +
-                                                       (size_t)wrap_index(x + a, w)];
+                    sum += wt[a + 1] * wt[b + 1] *
+                           lum[(size_t)yy * (size_t)w + (size_t)wrap_index(x + a, w)];
             }
             f[(size_t)y * (size_t)w + (size_t)x] = fmaxf(sum, 0.0f) * sin_theta;
         }

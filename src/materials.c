@@ -56,8 +56,7 @@ static bool input_c(const texture_resolver *res, param_list *params, const char 
 }
 
 /* An input resolved only when given (else *out stays -1). */
-static bool input_f_opt(const texture_resolver *res, param_list *params, const char *name,
-                        int *out)
+static bool input_f_opt(const texture_resolver *res, param_list *params, const char *name, int *out)
 {
     *out = -1;
     return !params_find(params, name) || input_f(res, params, name, 0.0f, out);
@@ -79,15 +78,15 @@ static bool inputs(const texture_resolver *res, param_list *params, const input_
     return true;
 }
 
-#define INPUTS(res, params, ...)                                                                \
-    inputs(res, params, (const input_spec[]){__VA_ARGS__},                                      \
+#define INPUTS(res, params, ...)                                                                   \
+    inputs(res, params, (const input_spec[]){__VA_ARGS__},                                         \
            sizeof((const input_spec[]){__VA_ARGS__}) / sizeof(input_spec))
 
 /* pbrt-v3 materials (and pbrt-v4 spellings of them) that are not implemented;
  * they render as a matte of their main colour. */
 static const char *const unsupported_types[] = {
-    "fourier", "hair", "coateddiffuse", "coatedconductor", "thindielectric",
-    "diffusetransmission", "measured",
+    "fourier",  "hair", "coateddiffuse", "coatedconductor", "thindielectric", "diffusetransmission",
+    "measured",
 };
 
 static sl_status substitute(const char *type, param_list *params, src_loc loc,
@@ -130,8 +129,10 @@ static sl_status create_mix(param_list *params, src_loc loc, const texture_resol
                             const material_resolver *mres, material *out)
 {
     if (!mres || !mres->named_material) {
-        sl_status st = substitute("mix", params, loc, res, "needs named materials the builder did "
-                                  "not provide", out);
+        sl_status st = substitute("mix", params, loc, res,
+                                  "needs named materials the builder did "
+                                  "not provide",
+                                  out);
         return st;
     }
     init_material(out, MAT_MIX, loc);
@@ -183,8 +184,10 @@ static sl_status create_subsurface(const char *type, param_list *params, src_loc
         param *np = params_find(params, "name");
         const char *name = params_get_string(params, "name", NULL);
         if (name && *name)
-            error_warn_at(np->loc, "measured scattering data \"%s\" is not available; using "
-                          "the default sigma_a, sigma_s", name);
+            error_warn_at(np->loc,
+                          "measured scattering data \"%s\" is not available; using "
+                          "the default sigma_a, sigma_s",
+                          name);
         out->g = sl_clampf(params_get_float(params, "g", 0.0f), -0.99f, 0.99f);
         if (!input_c(res, params, "sigma_a", v3(0.0011f, 0.0024f, 0.014f), &out->sigma_a) ||
             !input_c(res, params, "sigma_s", v3(2.55f, 3.21f, 3.77f), &out->sigma_s))
@@ -202,16 +205,15 @@ static sl_status create_disney(param_list *params, src_loc loc, const texture_re
                                material *out)
 {
     init_material(out, MAT_DISNEY, loc);
-    if (!INPUTS(res, params, {"metallic", 0.0f, true, &out->metallic},
-                {"eta", 1.5f, true, &out->eta}, {"roughness", 0.5f, true, &out->roughness},
-                {"speculartint", 0.0f, true, &out->speculartint},
-                {"anisotropic", 0.0f, true, &out->anisotropic},
-                {"sheen", 0.0f, true, &out->sheen}, {"sheentint", 0.5f, true, &out->sheentint},
-                {"clearcoat", 0.0f, true, &out->clearcoat},
-                {"clearcoatgloss", 1.0f, true, &out->clearcoatgloss},
-                {"spectrans", 0.0f, true, &out->spectrans},
-                {"flatness", 0.0f, true, &out->flatness},
-                {"difftrans", 1.0f, true, &out->difftrans}) ||
+    if (!INPUTS(
+            res, params, {"metallic", 0.0f, true, &out->metallic}, {"eta", 1.5f, true, &out->eta},
+            {"roughness", 0.5f, true, &out->roughness},
+            {"speculartint", 0.0f, true, &out->speculartint},
+            {"anisotropic", 0.0f, true, &out->anisotropic}, {"sheen", 0.0f, true, &out->sheen},
+            {"sheentint", 0.5f, true, &out->sheentint}, {"clearcoat", 0.0f, true, &out->clearcoat},
+            {"clearcoatgloss", 1.0f, true, &out->clearcoatgloss},
+            {"spectrans", 0.0f, true, &out->spectrans}, {"flatness", 0.0f, true, &out->flatness},
+            {"difftrans", 1.0f, true, &out->difftrans}) ||
         !input_c(res, params, "color", v3s(0.5f), &out->Kd))
         return SL_ERROR;
     out->thin = params_get_bool(params, "thin", false);
@@ -220,7 +222,7 @@ static sl_status create_disney(param_list *params, src_loc loc, const texture_re
         vec3 v = params_get_rgb(params, "scatterdistance", v3s(0.0f));
         if (sd->type == PARAM_TEXTURE || !v3_is_black(v))
             error_warn_at(sd->loc, "subsurface scattering is not supported; \"scatterdistance\" "
-                          "of Material \"disney\" ignored (the diffuse lobe is kept)");
+                                   "of Material \"disney\" ignored (the diffuse lobe is kept)");
     }
     return SL_OK;
 }
@@ -370,9 +372,15 @@ static float alpha_of(float roughness, bool remap)
 }
 
 /* pbrt's RGBSpectrum::y(). */
-static float luminance(vec3 c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }
+static float luminance(vec3 c)
+{
+    return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z;
+}
 
-static vec3 lerp3(float t, vec3 a, vec3 b) { return v3_add(v3_scale(a, 1.0f - t), v3_scale(b, t)); }
+static vec3 lerp3(float t, vec3 a, vec3 b)
+{
+    return v3_add(v3_scale(a, 1.0f - t), v3_scale(b, t));
+}
 
 /* Finite-difference step in u or v for bump mapping: half the footprint in
  * parameter units, else pbrt-v3's fallback. */
@@ -551,8 +559,8 @@ static void add_lobes(const scene *s, int m, const surface_ctx *sc, bsdf *b, int
     if (!mat_valid(s, m) || depth > MAX_MIX_DEPTH)
         return;
     const material *mt = &s->materials[m];
-    texture_ctx tc = {.uv = sc->uv, .p = sc->p, .dpdu = sc->dpdu, .dpdv = sc->dpdv,
-                      .footprint = sc->footprint};
+    texture_ctx tc = {
+        .uv = sc->uv, .p = sc->p, .dpdu = sc->dpdu, .dpdv = sc->dpdv, .footprint = sc->footprint};
     if (mt->kind == MAT_NONE)
         return;
     if (mt->kind == MAT_MIX) {

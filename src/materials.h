@@ -78,7 +78,7 @@ sl_status materials_create(const char *type, param_list *params, src_loc loc,
 typedef struct surface_ctx {
     vec3 p, ng, ns, dpdu;
     vec2 uv;
-    vec3 dpdv; /* tangent along v (bump mapping) */
+    vec3 dpdv;       /* tangent along v (bump mapping) */
     float footprint; /* world-space width of the pixel's ray cone here (texture filtering) */
 } surface_ctx;
 

@@ -5,11 +5,20 @@
 #include <string.h>
 
 static const char *const type_names[] = {
-    [PARAM_INTEGER] = "integer", [PARAM_FLOAT] = "float",         [PARAM_POINT2] = "point2",
-    [PARAM_VECTOR2] = "vector2", [PARAM_POINT3] = "point3",       [PARAM_VECTOR3] = "vector3",
-    [PARAM_NORMAL] = "normal",   [PARAM_RGB] = "rgb",             [PARAM_XYZ] = "xyz",
-    [PARAM_SPECTRUM] = "spectrum", [PARAM_BLACKBODY] = "blackbody", [PARAM_BOOL] = "bool",
-    [PARAM_STRING] = "string",   [PARAM_TEXTURE] = "texture",
+    [PARAM_INTEGER] = "integer",
+    [PARAM_FLOAT] = "float",
+    [PARAM_POINT2] = "point2",
+    [PARAM_VECTOR2] = "vector2",
+    [PARAM_POINT3] = "point3",
+    [PARAM_VECTOR3] = "vector3",
+    [PARAM_NORMAL] = "normal",
+    [PARAM_RGB] = "rgb",
+    [PARAM_XYZ] = "xyz",
+    [PARAM_SPECTRUM] = "spectrum",
+    [PARAM_BLACKBODY] = "blackbody",
+    [PARAM_BOOL] = "bool",
+    [PARAM_STRING] = "string",
+    [PARAM_TEXTURE] = "texture",
 };
 
 const char *params_type_name(param_type t)
@@ -25,12 +34,12 @@ bool params_type_from_name(const char *word, size_t len, param_type *out)
         const char *word;
         param_type type;
     } table[] = {
-        {"integer", PARAM_INTEGER}, {"float", PARAM_FLOAT},         {"point2", PARAM_POINT2},
-        {"vector2", PARAM_VECTOR2}, {"point3", PARAM_POINT3},       {"point", PARAM_POINT3},
-        {"vector3", PARAM_VECTOR3}, {"vector", PARAM_VECTOR3},      {"normal3", PARAM_NORMAL},
-        {"normal", PARAM_NORMAL},   {"rgb", PARAM_RGB},             {"color", PARAM_RGB},
-        {"xyz", PARAM_XYZ},         {"spectrum", PARAM_SPECTRUM},   {"blackbody", PARAM_BLACKBODY},
-        {"bool", PARAM_BOOL},       {"string", PARAM_STRING},       {"texture", PARAM_TEXTURE},
+        {"integer", PARAM_INTEGER}, {"float", PARAM_FLOAT},       {"point2", PARAM_POINT2},
+        {"vector2", PARAM_VECTOR2}, {"point3", PARAM_POINT3},     {"point", PARAM_POINT3},
+        {"vector3", PARAM_VECTOR3}, {"vector", PARAM_VECTOR3},    {"normal3", PARAM_NORMAL},
+        {"normal", PARAM_NORMAL},   {"rgb", PARAM_RGB},           {"color", PARAM_RGB},
+        {"xyz", PARAM_XYZ},         {"spectrum", PARAM_SPECTRUM}, {"blackbody", PARAM_BLACKBODY},
+        {"bool", PARAM_BOOL},       {"string", PARAM_STRING},     {"texture", PARAM_TEXTURE},
     };
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++)
         if (strlen(table[i].word) == len && memcmp(table[i].word, word, len) == 0) {
@@ -40,7 +49,10 @@ bool params_type_from_name(const char *word, size_t len, param_type *out)
     return false;
 }
 
-void params_init(param_list *l) { memset(l, 0, sizeof *l); }
+void params_init(param_list *l)
+{
+    memset(l, 0, sizeof *l);
+}
 
 void params_free_param(param *p)
 {
@@ -298,7 +310,10 @@ vec3 params_xyz_to_rgb(const double xyz[3])
     return v3((float)r, (float)g, (float)b);
 }
 
-static vec3 clamp_black(vec3 c) { return v3(fmaxf(c.x, 0.0f), fmaxf(c.y, 0.0f), fmaxf(c.z, 0.0f)); }
+static vec3 clamp_black(vec3 c)
+{
+    return v3(fmaxf(c.x, 0.0f), fmaxf(c.y, 0.0f), fmaxf(c.z, 0.0f));
+}
 
 static double planck(double lambda_nm, const void *ctx)
 {
@@ -408,7 +423,8 @@ vec3 params_get_rgb(param_list *l, const char *name, vec3 def)
         if (p->count == 1)
             return v3s((float)v[0]);
         break;
-    default: break;
+    default:
+        break;
     }
     mismatch(p, "a colour");
     return def;

@@ -32,8 +32,8 @@ typedef enum param_type {
 
 typedef struct param {
     param_type type;
-    char *name;  /* "radius" (owned) */
-    src_loc loc; /* where the "type name" string starts */
+    char *name;   /* "radius" (owned) */
+    src_loc loc;  /* where the "type name" string starts */
     size_t count; /* number of values */
     double *nums; /* numeric values, bools as 0/1; NULL for string types (owned) */
     char **strs;  /* PARAM_STRING, PARAM_TEXTURE values, or a spectrum file name; else NULL

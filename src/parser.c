@@ -66,8 +66,7 @@ static sl_status read_numbers(pfile *f, const char *dname, size_t n, double *out
         if (t.kind != TOK_NUMBER) {
             if (bracket && t.kind == TOK_EOF)
                 return error_at(open.loc, "unterminated '[' for %s", dname);
-            return error_at(t.loc, "%s needs %zu numbers, got %s after %zu", dname, n, DESC(t),
-                            i);
+            return error_at(t.loc, "%s needs %zu numbers, got %s after %zu", dname, n, DESC(t), i);
         }
         out[i] = t.num;
     }
@@ -77,8 +76,7 @@ static sl_status read_numbers(pfile *f, const char *dname, size_t n, double *out
         if (t.kind == TOK_EOF)
             return error_at(open.loc, "unterminated '[' for %s", dname);
         if (t.kind != TOK_RBRACKET)
-            return error_at(t.loc, "%s needs %zu numbers, expected ']', got %s", dname, n,
-                            DESC(t));
+            return error_at(t.loc, "%s needs %zu numbers, expected ']', got %s", dname, n, DESC(t));
     }
     return SL_OK;
 }
@@ -226,13 +224,16 @@ static size_t value_multiple(param_type t)
 {
     switch (t) {
     case PARAM_POINT2:
-    case PARAM_VECTOR2: return 2;
+    case PARAM_VECTOR2:
+        return 2;
     case PARAM_POINT3:
     case PARAM_VECTOR3:
     case PARAM_NORMAL:
     case PARAM_RGB:
-    case PARAM_XYZ: return 3;
-    default: return 1;
+    case PARAM_XYZ:
+        return 3;
+    default:
+        return 1;
     }
 }
 
@@ -400,8 +401,8 @@ static sl_status ignored_v4(pfile *f, const token *dir, const char *dname, bool 
     return st;
 }
 
-static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where,
-                               int depth, const open_file *chain);
+static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where, int depth,
+                               const open_file *chain);
 
 static sl_status include(pfile *f, const token *dir, const char *dname)
 {
@@ -438,12 +439,47 @@ static sl_status active_transform(pfile *f, const token *dir)
 }
 
 typedef enum dkind {
-    D_IDENTITY, D_TRANSLATE, D_SCALE, D_ROTATE, D_LOOKAT, D_CONCAT, D_TRANSFORM, D_COORDSYS,
-    D_COORDSYSXF, D_ACTIVEXF, D_TIMES, D_REVERSE, D_WORLDBEGIN, D_WORLDEND, D_ATTRBEGIN,
-    D_ATTREND, D_XFBEGIN, D_XFEND, D_OBJBEGIN, D_OBJEND, D_OBJINST, D_CAMERA, D_FILM, D_SAMPLER,
-    D_FILTER, D_INTEGRATOR, D_ACCEL, D_SHAPE, D_MATERIAL, D_LIGHT, D_AREALIGHT, D_MEDIUM,
-    D_NAMEDMAT_MAKE, D_NAMEDMAT, D_TEXTURE, D_MEDIUMIF, D_INCLUDE, D_IMPORT, D_OPTION,
-    D_COLORSPACE, D_ATTRIBUTE
+    D_IDENTITY,
+    D_TRANSLATE,
+    D_SCALE,
+    D_ROTATE,
+    D_LOOKAT,
+    D_CONCAT,
+    D_TRANSFORM,
+    D_COORDSYS,
+    D_COORDSYSXF,
+    D_ACTIVEXF,
+    D_TIMES,
+    D_REVERSE,
+    D_WORLDBEGIN,
+    D_WORLDEND,
+    D_ATTRBEGIN,
+    D_ATTREND,
+    D_XFBEGIN,
+    D_XFEND,
+    D_OBJBEGIN,
+    D_OBJEND,
+    D_OBJINST,
+    D_CAMERA,
+    D_FILM,
+    D_SAMPLER,
+    D_FILTER,
+    D_INTEGRATOR,
+    D_ACCEL,
+    D_SHAPE,
+    D_MATERIAL,
+    D_LIGHT,
+    D_AREALIGHT,
+    D_MEDIUM,
+    D_NAMEDMAT_MAKE,
+    D_NAMEDMAT,
+    D_TEXTURE,
+    D_MEDIUMIF,
+    D_INCLUDE,
+    D_IMPORT,
+    D_OPTION,
+    D_COLORSPACE,
+    D_ATTRIBUTE
 } dkind;
 
 static const struct {
@@ -503,7 +539,8 @@ static sl_status directive(pfile *f, const token *dir, dkind k)
     double v[16];
     token s;
     switch (k) {
-    case D_IDENTITY: return SIMPLE(identity);
+    case D_IDENTITY:
+        return SIMPLE(identity);
     case D_TRANSLATE:
         if (read_numbers(f, "Translate", 3, v) != SL_OK)
             return SL_ERROR;
@@ -536,37 +573,54 @@ static sl_status directive(pfile *f, const token *dir, dkind k)
         if (read_string(f, "CoordSysTransform", "the name", &s) != SL_OK)
             return SL_ERROR;
         return t->coord_sys_transform ? t->coord_sys_transform(t->user, loc, s.text) : SL_OK;
-    case D_ACTIVEXF: return active_transform(f, dir);
+    case D_ACTIVEXF:
+        return active_transform(f, dir);
     case D_TIMES:
         if (read_numbers(f, "TransformTimes", 2, v) != SL_OK)
             return SL_ERROR;
         return t->transform_times ? t->transform_times(t->user, loc, v[0], v[1]) : SL_OK;
-    case D_REVERSE: return SIMPLE(reverse_orientation);
-    case D_WORLDBEGIN: return SIMPLE(world_begin);
-    case D_WORLDEND: return SIMPLE(world_end);
-    case D_ATTRBEGIN: return SIMPLE(attribute_begin);
-    case D_ATTREND: return SIMPLE(attribute_end);
-    case D_XFBEGIN: return SIMPLE(transform_begin);
-    case D_XFEND: return SIMPLE(transform_end);
+    case D_REVERSE:
+        return SIMPLE(reverse_orientation);
+    case D_WORLDBEGIN:
+        return SIMPLE(world_begin);
+    case D_WORLDEND:
+        return SIMPLE(world_end);
+    case D_ATTRBEGIN:
+        return SIMPLE(attribute_begin);
+    case D_ATTREND:
+        return SIMPLE(attribute_end);
+    case D_XFBEGIN:
+        return SIMPLE(transform_begin);
+    case D_XFEND:
+        return SIMPLE(transform_end);
     case D_OBJBEGIN:
         if (read_string(f, "ObjectBegin", "the object name", &s) != SL_OK)
             return SL_ERROR;
         return t->object_begin ? t->object_begin(t->user, loc, s.text) : SL_OK;
-    case D_OBJEND: return SIMPLE(object_end);
+    case D_OBJEND:
+        return SIMPLE(object_end);
     case D_OBJINST:
         if (read_string(f, "ObjectInstance", "the object name", &s) != SL_OK)
             return SL_ERROR;
         return t->object_instance ? t->object_instance(t->user, loc, s.text) : SL_OK;
-    case D_CAMERA: return entity(f, dir, "Camera", "the camera type", t->camera);
-    case D_FILM: return entity(f, dir, "Film", "the film type", t->film);
-    case D_SAMPLER: return entity(f, dir, "Sampler", "the sampler type", t->sampler);
-    case D_FILTER: return entity(f, dir, "PixelFilter", "the filter type", t->pixel_filter);
+    case D_CAMERA:
+        return entity(f, dir, "Camera", "the camera type", t->camera);
+    case D_FILM:
+        return entity(f, dir, "Film", "the film type", t->film);
+    case D_SAMPLER:
+        return entity(f, dir, "Sampler", "the sampler type", t->sampler);
+    case D_FILTER:
+        return entity(f, dir, "PixelFilter", "the filter type", t->pixel_filter);
     case D_INTEGRATOR:
         return entity(f, dir, "Integrator", "the integrator type", t->integrator);
-    case D_ACCEL: return entity(f, dir, "Accelerator", "the accelerator type", t->accelerator);
-    case D_SHAPE: return entity(f, dir, "Shape", "the shape type", t->shape);
-    case D_MATERIAL: return entity(f, dir, "Material", "the material type", t->material);
-    case D_LIGHT: return entity(f, dir, "LightSource", "the light type", t->light_source);
+    case D_ACCEL:
+        return entity(f, dir, "Accelerator", "the accelerator type", t->accelerator);
+    case D_SHAPE:
+        return entity(f, dir, "Shape", "the shape type", t->shape);
+    case D_MATERIAL:
+        return entity(f, dir, "Material", "the material type", t->material);
+    case D_LIGHT:
+        return entity(f, dir, "LightSource", "the light type", t->light_source);
     case D_AREALIGHT:
         return entity(f, dir, "AreaLightSource", "the area light type", t->area_light_source);
     case D_MEDIUM:
@@ -577,7 +631,8 @@ static sl_status directive(pfile *f, const token *dir, dkind k)
         if (read_string(f, "NamedMaterial", "the material name", &s) != SL_OK)
             return SL_ERROR;
         return t->named_material ? t->named_material(t->user, loc, s.text) : SL_OK;
-    case D_TEXTURE: return texture(f, dir);
+    case D_TEXTURE:
+        return texture(f, dir);
     case D_MEDIUMIF: {
         token out;
         if (read_string(f, "MediumInterface", "the inside medium", &s) != SL_OK ||
@@ -589,11 +644,16 @@ static sl_status directive(pfile *f, const token *dir, dkind k)
             out = s;
         return t->medium_interface ? t->medium_interface(t->user, loc, s.text, out.text) : SL_OK;
     }
-    case D_INCLUDE: return include(f, dir, "Include");
-    case D_IMPORT: return include(f, dir, "Import");
-    case D_OPTION: return ignored_v4(f, dir, "Option", false, true);
-    case D_COLORSPACE: return ignored_v4(f, dir, "ColorSpace", true, false);
-    case D_ATTRIBUTE: return ignored_v4(f, dir, "Attribute", true, false);
+    case D_INCLUDE:
+        return include(f, dir, "Include");
+    case D_IMPORT:
+        return include(f, dir, "Import");
+    case D_OPTION:
+        return ignored_v4(f, dir, "Option", false, true);
+    case D_COLORSPACE:
+        return ignored_v4(f, dir, "ColorSpace", true, false);
+    case D_ATTRIBUTE:
+        return ignored_v4(f, dir, "Attribute", true, false);
     }
     return SL_ERROR;
 }
@@ -632,8 +692,8 @@ static char *dir_of(const char *path)
     return d;
 }
 
-static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where,
-                               int depth, const open_file *chain)
+static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where, int depth,
+                               const open_file *chain)
 {
     pfile f = {0};
     f.t = t;

@@ -68,7 +68,8 @@ static const char *printable(const uint8_t *s, size_t n, char buf[48])
     size_t k = 0;
     for (size_t i = 0; i < n && k < 40; i++)
         buf[k++] = (s[i] >= 32 && s[i] < 127) ? (char)s[i] : '?';
-    if (n > 40) buf[k - 1] = buf[k - 2] = buf[k - 3] = '.';
+    if (n > 40)
+        buf[k - 1] = buf[k - 2] = buf[k - 3] = '.';
     buf[k] = 0;
     return buf;
 }
@@ -96,11 +97,13 @@ static int split(const uint8_t *s, const uint8_t *e, tok *t, int max)
     while (s < e) {
         while (s < e && is_space(*s))
             s++;
-        if (s == e) break;
+        if (s == e)
+            break;
         const uint8_t *b = s;
         while (s < e && !is_space(*s))
             s++;
-        if (n < max) t[n] = (tok){b, (size_t)(s - b)};
+        if (n < max)
+            t[n] = (tok){b, (size_t)(s - b)};
         n++;
     }
     return n;
@@ -118,7 +121,8 @@ static ply_type parse_type(tok t)
         {"int32", T_I32}, {"uint32", T_U32}, {"float32", T_F32}, {"float64", T_F64},
     };
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-        if (tok_is(t, names[i].name)) return names[i].type;
+        if (tok_is(t, names[i].name))
+            return names[i].type;
     return T_NONE;
 }
 
@@ -129,12 +133,15 @@ static bool is_int_type(ply_type t)
 
 static bool parse_count(tok t, uint64_t *out)
 {
-    if (t.n == 0 || t.n > 20) return false;
+    if (t.n == 0 || t.n > 20)
+        return false;
     uint64_t v = 0;
     for (size_t i = 0; i < t.n; i++) {
-        if (t.s[i] < '0' || t.s[i] > '9') return false;
+        if (t.s[i] < '0' || t.s[i] > '9')
+            return false;
         unsigned d = (unsigned)(t.s[i] - '0');
-        if (v > (UINT64_MAX - d) / 10) return false;
+        if (v > (UINT64_MAX - d) / 10)
+            return false;
         v = 10 * v + d;
     }
     *out = v;
@@ -146,7 +153,8 @@ static sl_status add_elem(ply_ctx *c, tok name, uint64_t count, int line)
     if (c->nelems == c->cap) {
         size_t cap = c->cap ? 2 * c->cap : 8;
         ply_elem *grown = realloc(c->elems, cap * sizeof *grown);
-        if (!grown) return ply_fail(c, line, "out of memory");
+        if (!grown)
+            return ply_fail(c, line, "out of memory");
         c->elems = grown;
         c->cap = cap;
     }
@@ -159,7 +167,8 @@ static sl_status add_prop(ply_ctx *c, ply_elem *e, ply_prop p)
     if (e->nprops == e->cap) {
         size_t cap = e->cap ? 2 * e->cap : 8;
         ply_prop *grown = realloc(e->props, cap * sizeof *grown);
-        if (!grown) return ply_fail(c, p.line, "out of memory");
+        if (!grown)
+            return ply_fail(c, p.line, "out of memory");
         e->props = grown;
         e->cap = cap;
     }
@@ -186,9 +195,11 @@ static sl_status parse_header(ply_ctx *c)
                 return ply_fail(c, 0, "not a PLY file (no 'ply' magic line)");
             continue;
         }
-        if (n == 0 || tok_is(t[0], "comment") || tok_is(t[0], "obj_info")) continue;
+        if (n == 0 || tok_is(t[0], "comment") || tok_is(t[0], "obj_info"))
+            continue;
         if (tok_is(t[0], "format")) {
-            if (n != 3) return ply_fail(c, line, "expected 'format <type> <version>'");
+            if (n != 3)
+                return ply_fail(c, line, "expected 'format <type> <version>'");
             if (tok_is(t[1], "ascii"))
                 c->fmt = FMT_ASCII;
             else if (tok_is(t[1], "binary_little_endian"))
@@ -203,13 +214,16 @@ static sl_status parse_header(ply_ctx *c)
             have_format = true;
         } else if (tok_is(t[0], "element")) {
             uint64_t count;
-            if (n != 3) return ply_fail(c, line, "expected 'element <name> <count>'");
+            if (n != 3)
+                return ply_fail(c, line, "expected 'element <name> <count>'");
             if (!parse_count(t[2], &count))
                 return ply_fail(c, line, "invalid element count '%s'",
                                 printable(t[2].s, t[2].n, buf));
-            if (add_elem(c, t[1], count, line)) return SL_ERROR;
+            if (add_elem(c, t[1], count, line))
+                return SL_ERROR;
         } else if (tok_is(t[0], "property")) {
-            if (c->nelems == 0) return ply_fail(c, line, "property before any element");
+            if (c->nelems == 0)
+                return ply_fail(c, line, "property before any element");
             ply_prop p = {0};
             p.line = line;
             tok name;
@@ -226,7 +240,8 @@ static sl_status parse_header(ply_ctx *c)
                                     printable(t[3].s, t[3].n, buf));
                 name = t[4];
             } else {
-                if (n != 3) return ply_fail(c, line, "expected 'property <type> <name>'");
+                if (n != 3)
+                    return ply_fail(c, line, "expected 'property <type> <name>'");
                 p.type = parse_type(t[1]);
                 if (p.type == T_NONE)
                     return ply_fail(c, line, "unknown property type '%s'",
@@ -235,10 +250,13 @@ static sl_status parse_header(ply_ctx *c)
             }
             p.name = (const char *)name.s;
             p.len = name.n;
-            if (add_prop(c, &c->elems[c->nelems - 1], p)) return SL_ERROR;
+            if (add_prop(c, &c->elems[c->nelems - 1], p))
+                return SL_ERROR;
         } else if (tok_is(t[0], "end_header")) {
-            if (n != 1) return ply_fail(c, line, "unexpected text after end_header");
-            if (!have_format) return ply_fail(c, line, "header has no format line");
+            if (n != 1)
+                return ply_fail(c, line, "unexpected text after end_header");
+            if (!have_format)
+                return ply_fail(c, line, "header has no format line");
             c->p = s;
             c->end = end;
             c->line = line + 1;
@@ -258,7 +276,8 @@ static inline uint16_t ld16(const uint8_t *p, bool be)
 
 static inline uint32_t ld32(const uint8_t *p, bool be)
 {
-    if (be) return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
+    if (be)
+        return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
     return (uint32_t)p[3] << 24 | (uint32_t)p[2] << 16 | (uint32_t)p[1] << 8 | p[0];
 }
 
@@ -314,8 +333,10 @@ static double load_scalar(const uint8_t *p, ply_type t, bool be)
 
 static float to_float(double d)
 {
-    if (d > (double)FLT_MAX) return INFINITY;
-    if (d < -(double)FLT_MAX) return -INFINITY;
+    if (d > (double)FLT_MAX)
+        return INFINITY;
+    if (d < -(double)FLT_MAX)
+        return -INFINITY;
     return (float)d;
 }
 
@@ -330,11 +351,13 @@ static sl_status read_ascii(ply_ctx *c, ply_type t, double *v)
 {
     const uint8_t *p = c->p, *end = c->end;
     while (p < end && is_space(*p)) {
-        if (*p == '\n') c->line++;
+        if (*p == '\n')
+            c->line++;
         p++;
     }
     c->p = p;
-    if (p == end) return truncated(c);
+    if (p == end)
+        return truncated(c);
     const uint8_t *b = p;
     while (p < end && !is_space(*p))
         p++;
@@ -352,9 +375,11 @@ static sl_status read_ascii(ply_ctx *c, ply_type t, double *v)
 
 static sl_status read_value(ply_ctx *c, ply_type t, double *v)
 {
-    if (c->fmt == FMT_ASCII) return read_ascii(c, t, v);
+    if (c->fmt == FMT_ASCII)
+        return read_ascii(c, t, v);
     size_t n = type_size[t];
-    if ((size_t)(c->end - c->p) < n) return truncated(c);
+    if ((size_t)(c->end - c->p) < n)
+        return truncated(c);
     *v = load_scalar(c->p, t, c->fmt == FMT_BE);
     c->p += n;
     return SL_OK;
@@ -363,7 +388,8 @@ static sl_status read_value(ply_ctx *c, ply_type t, double *v)
 static sl_status read_count(ply_ctx *c, const ply_prop *p, uint32_t *count)
 {
     double d;
-    if (read_value(c, p->count_type, &d)) return SL_ERROR;
+    if (read_value(c, p->count_type, &d))
+        return SL_ERROR;
     if (!(d >= 0 && d <= (double)UINT32_MAX))
         return ply_fail(c, c->fmt == FMT_ASCII ? c->line : 0,
                         "invalid list length %.17g for property '%.*s' of '%.*s' item %" PRIu64, d,
@@ -376,17 +402,21 @@ static sl_status read_count(ply_ctx *c, const ply_prop *p, uint32_t *count)
 static sl_status skip_prop(ply_ctx *c, const ply_prop *p)
 {
     double d;
-    if (p->count_type == T_NONE) return read_value(c, p->type, &d);
+    if (p->count_type == T_NONE)
+        return read_value(c, p->type, &d);
     uint32_t n = 0;
-    if (read_count(c, p, &n)) return SL_ERROR;
+    if (read_count(c, p, &n))
+        return SL_ERROR;
     if (c->fmt != FMT_ASCII) {
         size_t bytes = (size_t)n * type_size[p->type];
-        if ((size_t)(c->end - c->p) < bytes) return truncated(c);
+        if ((size_t)(c->end - c->p) < bytes)
+            return truncated(c);
         c->p += bytes;
         return SL_OK;
     }
     for (uint32_t i = 0; i < n; i++)
-        if (read_ascii(c, p->type, &d)) return SL_ERROR;
+        if (read_ascii(c, p->type, &d))
+            return SL_ERROR;
     return SL_OK;
 }
 
@@ -425,16 +455,19 @@ static sl_status check_room(ply_ctx *c, const ply_elem *e, size_t min)
 
 static sl_status skip_elem(ply_ctx *c, const ply_elem *e)
 {
-    if (e->nprops == 0 || e->count == 0) return SL_OK;
+    if (e->nprops == 0 || e->count == 0)
+        return SL_OK;
     size_t min, stride = fixed_stride(e, &min);
-    if (check_room(c, e, min)) return SL_ERROR;
+    if (check_room(c, e, min))
+        return SL_ERROR;
     if (c->fmt != FMT_ASCII && stride) {
         c->p += (size_t)e->count * stride;
         return SL_OK;
     }
     for (c->item = 0; c->item < e->count; c->item++)
         for (size_t j = 0; j < e->nprops; j++)
-            if (skip_prop(c, &e->props[j])) return SL_ERROR;
+            if (skip_prop(c, &e->props[j]))
+                return SL_ERROR;
     return SL_OK;
 }
 
@@ -445,7 +478,8 @@ enum { SLOT_X, SLOT_Y, SLOT_Z, SLOT_NX, SLOT_NY, SLOT_NZ, SLOT_U, SLOT_V, NSLOTS
 static int find_prop(const ply_elem *e, const char *name)
 {
     for (size_t j = 0; j < e->nprops; j++)
-        if (tok_is((tok){(const uint8_t *)e->props[j].name, e->props[j].len}, name)) return (int)j;
+        if (tok_is((tok){(const uint8_t *)e->props[j].name, e->props[j].len}, name))
+            return (int)j;
     return -1;
 }
 
@@ -466,7 +500,8 @@ static sl_status find_vertex_props(ply_ctx *c, const ply_elem *e, int slot[NSLOT
         }
     }
     for (int k = 0; k < 3; k++)
-        if (slot[k] < 0) return ply_fail(c, e->line, "vertex element has no '%s' property", xyz[k]);
+        if (slot[k] < 0)
+            return ply_fail(c, e->line, "vertex element has no '%s' property", xyz[k]);
     if (slot[SLOT_NX] < 0 || slot[SLOT_NY] < 0 || slot[SLOT_NZ] < 0)
         slot[SLOT_NX] = slot[SLOT_NY] = slot[SLOT_NZ] = -1;
     for (int k = 0; k < NSLOTS; k++)
@@ -480,11 +515,14 @@ static sl_status read_vertices(ply_ctx *c, const ply_elem *e, const int slot[NSL
 {
     size_t n = (size_t)e->count;
     size_t min, stride = fixed_stride(e, &min);
-    if (check_room(c, e, min)) return SL_ERROR;
+    if (check_room(c, e, min))
+        return SL_ERROR;
     m->nverts = n;
     m->P = malloc((n ? n : 1) * 3 * sizeof(float));
-    if (slot[SLOT_NX] >= 0) m->N = malloc((n ? n : 1) * 3 * sizeof(float));
-    if (slot[SLOT_U] >= 0) m->uv = malloc((n ? n : 1) * 2 * sizeof(float));
+    if (slot[SLOT_NX] >= 0)
+        m->N = malloc((n ? n : 1) * 3 * sizeof(float));
+    if (slot[SLOT_U] >= 0)
+        m->uv = malloc((n ? n : 1) * 2 * sizeof(float));
     if (!m->P || (slot[SLOT_NX] >= 0 && !m->N) || (slot[SLOT_U] >= 0 && !m->uv))
         return ply_fail(c, e->line, "out of memory for %zu vertices", n);
 
@@ -524,7 +562,8 @@ static sl_status read_vertices(ply_ctx *c, const ply_elem *e, const int slot[NSL
     }
 
     int *which = malloc(e->nprops * sizeof *which); /* slot of each property, or -1 */
-    if (!which) return ply_fail(c, e->line, "out of memory");
+    if (!which)
+        return ply_fail(c, e->line, "out of memory");
     for (size_t j = 0; j < e->nprops; j++)
         which[j] = -1;
     for (int s = 0; s < nslots; s++)
@@ -554,14 +593,17 @@ typedef struct tri_buf {
 
 static bool tri_reserve(tri_buf *b, size_t more)
 {
-    if (b->n + more <= b->cap) return true;
+    if (b->n + more <= b->cap)
+        return true;
     size_t cap = b->cap ? b->cap : 16;
     while (cap < b->n + more) {
-        if (cap > SIZE_MAX / 24) return false;
+        if (cap > SIZE_MAX / 24)
+            return false;
         cap *= 2;
     }
     uint32_t *grown = realloc(b->idx, cap * 3 * sizeof *grown);
-    if (!grown) return false;
+    if (!grown)
+        return false;
     b->idx = grown;
     b->cap = cap;
     return true;
@@ -590,11 +632,15 @@ static sl_status read_faces_fast(ply_ctx *c, const ply_elem *e, size_t nverts, t
     bool be = c->fmt == FMT_BE, is_signed = e->props[0].type == T_I32;
     const uint8_t *p = c->p, *end = c->end;
     for (c->item = 0; c->item < e->count; c->item++) {
-        if (p == end) goto trunc;
+        if (p == end)
+            goto trunc;
         uint32_t n = *p++;
-        if (n < 3) return few_vertices(c, n);
-        if ((size_t)(end - p) < 4 * (size_t)n) goto trunc;
-        if (!tri_reserve(b, n - 2)) return oom_tris(c);
+        if (n < 3)
+            return few_vertices(c, n);
+        if ((size_t)(end - p) < 4 * (size_t)n)
+            goto trunc;
+        if (!tri_reserve(b, n - 2))
+            return oom_tris(c);
         uint32_t v[3];
         for (uint32_t k = 0; k < n; k++, p += 4) {
             uint32_t u = ld32(p, be);
@@ -623,9 +669,11 @@ static sl_status read_faces(ply_ctx *c, const ply_elem *e, int fi, size_t nverts
 {
     size_t min;
     fixed_stride(e, &min);
-    if (check_room(c, e, min)) return SL_ERROR;
+    if (check_room(c, e, min))
+        return SL_ERROR;
     /* One triangle per face is typical; more grows the buffer. */
-    if (!tri_reserve(b, (size_t)e->count)) return oom_tris(c);
+    if (!tri_reserve(b, (size_t)e->count))
+        return oom_tris(c);
     const ply_prop *ip = &e->props[fi];
     if (c->fmt != FMT_ASCII && e->nprops == 1 && ip->count_type == T_U8 &&
         (ip->type == T_I32 || ip->type == T_U32))
@@ -634,23 +682,29 @@ static sl_status read_faces(ply_ctx *c, const ply_elem *e, int fi, size_t nverts
     for (c->item = 0; c->item < e->count; c->item++)
         for (size_t j = 0; j < e->nprops; j++) {
             if ((int)j != fi) {
-                if (skip_prop(c, &e->props[j])) return SL_ERROR;
+                if (skip_prop(c, &e->props[j]))
+                    return SL_ERROR;
                 continue;
             }
             uint32_t n = 0;
-            if (read_count(c, ip, &n)) return SL_ERROR;
-            if (n < 3) return few_vertices(c, n);
+            if (read_count(c, ip, &n))
+                return SL_ERROR;
+            if (n < 3)
+                return few_vertices(c, n);
             uint32_t v[3];
             for (uint32_t k = 0; k < n; k++) {
                 double d;
-                if (read_value(c, ip->type, &d)) return SL_ERROR;
-                if (!(d >= 0 && d < (double)nverts)) return bad_index(c, d, nverts);
+                if (read_value(c, ip->type, &d))
+                    return SL_ERROR;
+                if (!(d >= 0 && d < (double)nverts))
+                    return bad_index(c, d, nverts);
                 uint32_t u = (uint32_t)d;
                 if (k < 2) {
                     v[k] = u;
                     continue;
                 }
-                if (!tri_reserve(b, 1)) return oom_tris(c);
+                if (!tri_reserve(b, 1))
+                    return oom_tris(c);
                 uint32_t *t = b->idx + 3 * b->n++;
                 t[0] = v[0];
                 t[1] = v[1];
@@ -666,11 +720,13 @@ static sl_status read_faces(ply_ctx *c, const ply_elem *e, int fi, size_t nverts
 static sl_status read_file(ply_ctx *c)
 {
     FILE *f = fopen(c->path, "rb");
-    if (!f) return ply_fail(c, 0, "cannot open: %s", strerror(errno));
+    if (!f)
+        return ply_fail(c, 0, "cannot open: %s", strerror(errno));
     size_t cap = 1 << 16, n = 0;
     if (fseek(f, 0, SEEK_END) == 0) {
         long sz = ftell(f);
-        if (sz >= 0 && (unsigned long)sz < SIZE_MAX - 2) cap = (size_t)sz + 1;
+        if (sz >= 0 && (unsigned long)sz < SIZE_MAX - 2)
+            cap = (size_t)sz + 1;
         rewind(f);
     }
     uint8_t *buf = malloc(cap + 1);
@@ -680,7 +736,8 @@ static sl_status read_file(ply_ctx *c)
             return ply_fail(c, 0, "out of memory reading file");
         }
         n += fread(buf + n, 1, cap - n, f);
-        if (n < cap) break;
+        if (n < cap)
+            break;
         /* The size hint was exact or absent: grow and try for more. */
         if (cap > SIZE_MAX / 2 - 1) {
             free(buf);
@@ -689,7 +746,8 @@ static sl_status read_file(ply_ctx *c)
         }
         cap *= 2;
         uint8_t *grown = realloc(buf, cap + 1);
-        if (!grown) free(buf);
+        if (!grown)
+            free(buf);
         buf = grown;
     }
     bool err = ferror(f);
@@ -706,7 +764,8 @@ static sl_status read_file(ply_ctx *c)
 
 static sl_status decode(ply_ctx *c, ply_mesh *m)
 {
-    if (parse_header(c)) return SL_ERROR;
+    if (parse_header(c))
+        return SL_ERROR;
     const ply_elem *ve = NULL, *fe = NULL;
     for (size_t i = 0; i < c->nelems; i++) {
         const ply_elem *e = &c->elems[i];
@@ -716,16 +775,20 @@ static sl_status decode(ply_ctx *c, ply_mesh *m)
         else if (!fe && tok_is(name, "face"))
             fe = e;
     }
-    if (!ve) return ply_fail(c, 0, "no vertex element");
+    if (!ve)
+        return ply_fail(c, 0, "no vertex element");
     int slot[NSLOTS];
-    if (find_vertex_props(c, ve, slot)) return SL_ERROR;
+    if (find_vertex_props(c, ve, slot))
+        return SL_ERROR;
     if (ve->count > UINT32_MAX)
         return ply_fail(c, ve->line, "too many vertices (%" PRIu64 ")", ve->count);
     int fi = -1;
     if (fe) {
         fi = find_prop(fe, "vertex_indices");
-        if (fi < 0) fi = find_prop(fe, "vertex_index");
-        if (fi < 0) return ply_fail(c, fe->line, "face element has no vertex_indices property");
+        if (fi < 0)
+            fi = find_prop(fe, "vertex_index");
+        if (fi < 0)
+            return ply_fail(c, fe->line, "face element has no vertex_indices property");
         const ply_prop *p = &fe->props[fi];
         if (p->count_type == T_NONE)
             return ply_fail(c, p->line, "face property '%.*s' must be a list", (int)p->len,
@@ -761,10 +824,12 @@ static sl_status decode(ply_ctx *c, ply_mesh *m)
 sl_status ply_read(const char *path, ply_mesh *out)
 {
     *out = (ply_mesh){0};
-    if (!path) return error_msg("ply_read: no file name");
+    if (!path)
+        return error_msg("ply_read: no file name");
     ply_ctx c = {0};
     c.path = path;
-    if (read_file(&c)) return SL_ERROR;
+    if (read_file(&c))
+        return SL_ERROR;
     ply_mesh m = {0};
     sl_status st = decode(&c, &m);
     for (size_t i = 0; i < c.nelems; i++)
@@ -781,7 +846,8 @@ sl_status ply_read(const char *path, ply_mesh *out)
 
 void ply_mesh_free(ply_mesh *m)
 {
-    if (!m) return;
+    if (!m)
+        return;
     free(m->P);
     free(m->N);
     free(m->uv);

@@ -95,8 +95,8 @@ sl_status pngio_write_rgb8(const char *path, int width, int height, const unsign
         free(s.rows);
         return st;
     }
-    s.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &s.err, pngio_error_fn,
-                                    pngio_warning_fn);
+    s.png =
+        png_create_write_struct(PNG_LIBPNG_VER_STRING, &s.err, pngio_error_fn, pngio_warning_fn);
     if (s.png)
         s.info = png_create_info_struct(s.png);
     if (!s.png || !s.info)
@@ -163,7 +163,7 @@ typedef struct png_rstate {
     FILE *f;
     png_structp png;
     png_infop info;
-    png_bytep raw;   /* decoded rows, rowbytes each */
+    png_bytep raw; /* decoded rows, rowbytes each */
     png_bytep *rows;
     png_uint_32 width, height;
     int channels, depth;
@@ -235,8 +235,7 @@ sl_status pngio_read(const char *path, int *width, int *height, int *nchannels, 
         return error_msg("cannot read '%s': not a PNG file", path);
     }
     rewind(s.f);
-    s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s.err, pngio_error_fn,
-                                   pngio_warning_fn);
+    s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s.err, pngio_error_fn, pngio_warning_fn);
     if (s.png)
         s.info = png_create_info_struct(s.png);
     if (!s.png || !s.info)

@@ -357,8 +357,8 @@ static void run_pass(job *jb, int nthreads, bool tty, double t0, double budget,
             else if (jb->adaptive)
                 frac = (double)atomic_load(&jb->pixels_done) / (double)npix;
             else
-                frac = (double)(samples_before + atomic_load(&jb->samples_done)) /
-                       (double)total_goal;
+                frac =
+                    (double)(samples_before + atomic_load(&jb->samples_done)) / (double)total_goal;
             progress(frac, el);
         }
     }
@@ -369,8 +369,7 @@ static void run_pass(job *jb, int nthreads, bool tty, double t0, double budget,
 /* The next pass target: double the samples, but keep a pass within the time
  * left in the budget and the checkpoint interval, as the last pass's speed
  * predicts. The film does not depend on these sizes. */
-static uint32_t next_target(const job *jb, const render_options *o, double per_spp,
-                            double elapsed)
+static uint32_t next_target(const job *jb, const render_options *o, double per_spp, double elapsed)
 {
     uint64_t step = jb->target;
     double limit = HUGE_VAL;
@@ -501,8 +500,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     atomic_store(&jb->pixels_done, pixels_done);
     out->samples = prev.samples;
     out->passes = prev.passes;
-    jb->target = o->resume && prev.pass_target ? prev.pass_target
-                                               : jb->adaptive ? jb->min_spp : 1u;
+    jb->target = o->resume && prev.pass_target ? prev.pass_target : jb->adaptive ? jb->min_spp : 1u;
     if (jb->target > jb->cap)
         jb->target = jb->cap;
 
@@ -536,8 +534,8 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
             t - last_checkpoint >= o->checkpoint_every) {
             checkpoint_counters cc;
             counters_from(jb, out, jb->target, &cc);
-            if (checkpoint_write(o->checkpoint, settings, shash, &out->film, out->counts,
-                                 jb->done, &cc) != SL_OK) {
+            if (checkpoint_write(o->checkpoint, settings, shash, &out->film, out->counts, jb->done,
+                                 &cc) != SL_OK) {
                 jb->status = SL_ERROR;
                 break;
             }
@@ -590,8 +588,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
                 "%.1f%% of %llu light connections reach no layer\n",
                 out->film.width, out->film.height, spp, nthreads > 0 ? nthreads : 1, secs,
                 (double)out->samples / secs * 1e-6, (double)out->rays / secs * 1e-6,
-                out->shadow_rays ? 100.0 * (double)out->zero_connections /
-                                       (double)out->shadow_rays
+                out->shadow_rays ? 100.0 * (double)out->zero_connections / (double)out->shadow_rays
                                  : 0.0,
                 out->shadow_rays);
         if (o->time_budget > 0)
@@ -601,8 +598,8 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
             fprintf(stderr,
                     "adaptive: target noise %g, %llu samples (uniform at %u spp: %llu), %llu "
                     "pixels stopped at --max-spp %u\n",
-                    jb->noise, out->samples, out->spp,
-                    (unsigned long long)npix * out->spp, out->pixels_at_max, jb->cap);
+                    jb->noise, out->samples, out->spp, (unsigned long long)npix * out->spp,
+                    out->pixels_at_max, jb->cap);
     }
     if (out->film.dropped && !o->quiet)
         fprintf(stderr, "warning: %llu samples with NaN or infinite values were dropped\n",

@@ -26,17 +26,17 @@ typedef struct render_options {
     int width, height;  /* 0: the scene's */
     unsigned long long seed;
     bool quiet;
-    bool plain;         /* no shadow-layer bookkeeping at all */
-    bool squares;       /* keep sums of squares (error estimates) */
-    bool previews;      /* write PNG previews beside the EXR */
+    bool plain;    /* no shadow-layer bookkeeping at all */
+    bool squares;  /* keep sums of squares (error estimates) */
+    bool previews; /* write PNG previews beside the EXR */
     shadow_options shadow;
     double time_budget; /* > 0: render whole passes until this many seconds are spent */
     /* > 0: per-pixel adaptive sampling: a pixel stops when the standard error of its image
      * is under target_noise times its value, and that of each of its shadow layers under
      * target_noise times the unshadowed value |I| + |S|. Implies squares. */
     float target_noise;
-    int min_spp;        /* adaptive: samples before the first decision (0: 16) */
-    int max_spp;        /* adaptive: at most this many (0: spp if given, else 1024) */
+    int min_spp;             /* adaptive: samples before the first decision (0: 16) */
+    int max_spp;             /* adaptive: at most this many (0: spp if given, else 1024) */
     const char *checkpoint;  /* keep a checkpoint in this file (NULL: none) */
     double checkpoint_every; /* seconds between checkpoints (default 60; 0: every pass) */
     const char *resume;      /* continue from this checkpoint */
@@ -49,16 +49,16 @@ typedef struct render_result {
     film film;
     shadow_config shadow;
     bool has_shadow;
-    int x0, y0;          /* the crop window's offset in the full image */
+    int x0, y0; /* the crop window's offset in the full image */
     int full_w, full_h;
-    uint32_t spp;        /* the most samples a pixel has */
-    uint32_t spp_min;    /* the fewest */
-    uint32_t *counts;    /* samples of each pixel, row by row */
+    uint32_t spp;     /* the most samples a pixel has */
+    uint32_t spp_min; /* the fewest */
+    uint32_t *counts; /* samples of each pixel, row by row */
     bool adaptive;
-    bool interrupted;    /* stopped by options.stop before the end */
+    bool interrupted; /* stopped by options.stop before the end */
     int passes;
-    double seconds;      /* rendering time over every session of a resumed render */
-    double over_budget;  /* time budget: seconds the last pass finished late */
+    double seconds;                   /* rendering time over every session of a resumed render */
+    double over_budget;               /* time budget: seconds the last pass finished late */
     unsigned long long pixels_at_max; /* adaptive: pixels stopped by max_spp */
     /* samples traced; rays of all kinds; shadow rays (light connections) and those that
      * reach no layer; camera paths and their lengths (bounces) */

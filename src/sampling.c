@@ -53,7 +53,10 @@ vec3 sampling_uniform_sphere(vec2 u)
     return v3(r * cosf(phi), r * sinf(phi), z);
 }
 
-float sampling_uniform_sphere_pdf(void) { return SL_INV_4PI; }
+float sampling_uniform_sphere_pdf(void)
+{
+    return SL_INV_4PI;
+}
 
 vec3 sampling_uniform_cone(vec2 u, float cos_theta_max)
 {

@@ -45,13 +45,13 @@ typedef struct texture {
         TEXMAP_PLANAR,      /* s = du + p.v1, t = dv + p.v2 (world p, as pbrt-v3) */
     } mapping;
     float su, sv, du, dv;
-    vec3 v1, v2;  /* planar axes */
-    transform xf; /* the CTM at the Texture directive (texture space to world) */
-    vec3 v00, v01, v10, v11; /* bilerp corners */
-    int octaves;             /* fbm, wrinkled, marble */
-    float omega;             /* "roughness" */
-    float scale;             /* imagemap value scale; marble point scale */
-    float variation;         /* marble */
+    vec3 v1, v2;                 /* planar axes */
+    transform xf;                /* the CTM at the Texture directive (texture space to world) */
+    vec3 v00, v01, v10, v11;     /* bilerp corners */
+    int octaves;                 /* fbm, wrinkled, marble */
+    float omega;                 /* "roughness" */
+    float scale;                 /* imagemap value scale; marble point scale */
+    float variation;             /* marble */
     const struct image_mip *mip; /* imagemap: shared through the image cache */
     bool invert;                 /* imagemap: max(0, 1 - value) */
     enum texture_filter { TEXFILTER_TRILINEAR, TEXFILTER_BILINEAR, TEXFILTER_POINT } filter;
@@ -93,8 +93,8 @@ typedef struct material {
     int bump;    /* float displacement texture ("bumpmap"), -1: none */
     int opacity; /* uber */
     /* disney */
-    int metallic, speculartint, anisotropic, sheen, sheentint, clearcoat, clearcoatgloss,
-        spectrans, flatness, difftrans;
+    int metallic, speculartint, anisotropic, sheen, sheentint, clearcoat, clearcoatgloss, spectrans,
+        flatness, difftrans;
     bool thin;
     /* mix: material indices (lower than this one's), "amount" texture */
     int mix1, mix2, amount;
@@ -111,12 +111,12 @@ typedef struct shape {
     shape_kind kind;
     src_loc loc;
     int material;
-    int object;      /* object id (see scene.objects), -1 if unnamed */
-    int light;       /* area light emitted by this shape, -1 if none */
-    bool flip;       /* ReverseOrientation xor a handedness-swapping transform */
-    int prototype;   /* -1: in the world; else the ObjectBegin prototype it belongs to */
-    int alpha;       /* float texture: surfaces where it is 0 do not exist (cut-outs); -1 none */
-    int shadow_alpha;/* the same for shadow rays; -1 none */
+    int object;       /* object id (see scene.objects), -1 if unnamed */
+    int light;        /* area light emitted by this shape, -1 if none */
+    bool flip;        /* ReverseOrientation xor a handedness-swapping transform */
+    int prototype;    /* -1: in the world; else the ObjectBegin prototype it belongs to */
+    int alpha;        /* float texture: surfaces where it is 0 do not exist (cut-outs); -1 none */
+    int shadow_alpha; /* the same for shadow rays; -1 none */
     /* SHAPE_MESH: positions and normals in world space (prototype space for prototypes). */
     size_t nverts, ntris;
     float *P, *N, *uv; /* N and uv may be NULL */
@@ -125,7 +125,7 @@ typedef struct shape {
     transform xf;
     float radius, inner_radius, height;
     float zmin, zmax, phimax; /* sphere: z range; sphere and disk: sweep in radians */
-    float area; /* world-space surface area (top-level shapes) */
+    float area;               /* world-space surface area (top-level shapes) */
 } shape;
 
 typedef struct prototype {
@@ -154,25 +154,25 @@ typedef enum light_kind {
 typedef struct light {
     light_kind kind;
     src_loc loc;
-    vec3 L;          /* intensity (point, spot), radiance (distant, infinite, area); scale applied.
-                        With a map: times the map's mean (the map is stored divided by it), so
-                        that L is the mean emission that the light's power needs */
-    vec3 pos;        /* point, spot */
-    vec3 dir;        /* spot axis; distant: direction the light travels */
+    vec3 L;   /* intensity (point, spot), radiance (distant, infinite, area); scale applied.
+                 With a map: times the map's mean (the map is stored divided by it), so
+                 that L is the mean emission that the light's power needs */
+    vec3 pos; /* point, spot */
+    vec3 dir; /* spot axis; distant: direction the light travels */
     float cos_total, cos_falloff; /* spot; projection: the cone around the frustum (power) */
-    int shape;       /* area */
-    bool twosided;   /* area */
-    distrib1d tris;  /* area meshes: triangles by area */
-    float power;     /* for light selection */
-    int index;       /* declaration order, without gaps: the Light<i> of split layers */
+    int shape;                    /* area */
+    bool twosided;                /* area */
+    distrib1d tris;               /* area meshes: triangles by area */
+    float power;                  /* for light selection */
+    int index; /* declaration order, without gaps: the Light<i> of split layers */
     /* pbrt-v3 lights with a light space (spot, infinite, and the point lights
      * "goniometric" (kind LIGHT_POINT) and "projection" (kind LIGHT_SPOT)). */
     bool goniometric, projection;
-    transform xf;          /* light space to world */
-    float *map;            /* "mapname": linear RGB, map_w * map_h * 3, row 0 at the top; NULL:
-                              none (constant 1) */
+    transform xf; /* light space to world */
+    float *map;   /* "mapname": linear RGB, map_w * map_h * 3, row 0 at the top; NULL:
+                     none (constant 1) */
     int map_w, map_h;
-    distrib2d map_distrib; /* infinite with a map: texel cells by luminance * sin(theta) */
+    distrib2d map_distrib;    /* infinite with a map: texel cells by luminance * sin(theta) */
     float screen_x, screen_y; /* projection: screen window half-extents at tan(fov/2) = 1 */
     float tan_half_fov;       /* projection */
 } light;
@@ -183,9 +183,9 @@ typedef enum filter_kind { FILTER_BOX, FILTER_TRIANGLE, FILTER_GAUSSIAN } filter
 
 typedef struct camera_desc {
     transform camera_to_world;
-    float fov;          /* degrees, on the shorter image axis */
+    float fov; /* degrees, on the shorter image axis */
     float lens_radius, focal_distance;
-    float screen[4];    /* xmin xmax ymin ymax */
+    float screen[4]; /* xmin xmax ymin ymax */
     bool screen_given;
     float frame_aspect; /* 0 if not given */
 } camera_desc;
@@ -202,7 +202,11 @@ typedef struct filter_desc {
     float alpha;          /* gaussian */
 } filter_desc;
 
-typedef enum integrator_kind { INTEGRATOR_PATH, INTEGRATOR_DIRECT, INTEGRATOR_SHADOW } integrator_kind;
+typedef enum integrator_kind {
+    INTEGRATOR_PATH,
+    INTEGRATOR_DIRECT,
+    INTEGRATOR_SHADOW
+} integrator_kind;
 
 typedef struct integrator_desc {
     integrator_kind kind;

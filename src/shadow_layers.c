@@ -56,11 +56,12 @@ static sl_status unknown_object(const scene *s, src_loc loc, const char *what, c
     char list[4096] = "";
     size_t off = 0;
     for (int i = 0; i < s->nobjects && off < sizeof list - 64; i++)
-        off += (size_t)snprintf(list + off, sizeof list - off, "%s%s", i ? ", " : "",
-                                s->objects[i]);
+        off +=
+            (size_t)snprintf(list + off, sizeof list - off, "%s%s", i ? ", " : "", s->objects[i]);
     if (s->nobjects == 0)
-        snprintf(list, sizeof list, "(none: name objects with NamedMaterial, Material "
-                                    "\"identifier\" or ObjectBegin)");
+        snprintf(list, sizeof list,
+                 "(none: name objects with NamedMaterial, Material "
+                 "\"identifier\" or ObjectBegin)");
     if (loc.file)
         return error_at(loc, "%s \"%s\" is not an object of the scene; objects: %s", what, name,
                         list);
@@ -208,8 +209,8 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
                     error_warn("no-self-shadow object \"%s\" is not a caster; ignored", items[i]);
                     continue;
                 }
-                st = unknown_object(s, o->noselfshadow ? (src_loc){0} : loc, "no-self-shadow caster",
-                                    items[i]);
+                st = unknown_object(s, o->noselfshadow ? (src_loc){0} : loc,
+                                    "no-self-shadow caster", items[i]);
                 break;
             }
             c->noself |= 1ull << ci;
@@ -294,7 +295,8 @@ sl_status shadow_config_add_layers(shadow_config *c, film *f)
             }
         }
         c->layer_scattered[k] = -1;
-        if (c->scattered && (c->layer_scattered[k] = add_named(f, "Scattered.%s%s", cn, -1, "")) < 0)
+        if (c->scattered &&
+            (c->layer_scattered[k] = add_named(f, "Scattered.%s%s", cn, -1, "")) < 0)
             return SL_ERROR;
     }
     return SL_OK;
@@ -302,7 +304,10 @@ sl_status shadow_config_add_layers(shadow_config *c, film *f)
 
 /* ---- per path ---- */
 
-static inline uint64_t bit(int c) { return 1ull << c; }
+static inline uint64_t bit(int c)
+{
+    return 1ull << c;
+}
 
 static bool is_catcher(const shadow_config *c, int obj)
 {
@@ -355,7 +360,8 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
     return storage;
 }
 
-bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng, vec3 *beta)
+bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
+                     vec3 *beta)
 {
     p->skipped_here = false;
     if (!p->altered)

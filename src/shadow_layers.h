@@ -21,22 +21,26 @@
  * command line ("Boxes=TallBox+ShortBox,Glass"). NULL: take the scene's. */
 typedef struct shadow_options {
     const char *casters, *catchers, *noselfshadow;
-    float skip_prob;  /* < 0: the scene's (default 0.5) */
-    int max_skips;    /* < 0: the scene's */
+    float skip_prob;                                        /* < 0: the scene's (default 0.5) */
+    int max_skips;                                          /* < 0: the scene's */
     int split_lights, split_direct, scattered, single_file; /* -1: the scene's */
     /* --reference invisible:NAME or blackbody:NAME */
     const char *reference;
 } shadow_options;
 
-typedef enum reference_kind { REFERENCE_NONE, REFERENCE_INVISIBLE, REFERENCE_BLACKBODY } reference_kind;
+typedef enum reference_kind {
+    REFERENCE_NONE,
+    REFERENCE_INVISIBLE,
+    REFERENCE_BLACKBODY
+} reference_kind;
 
 typedef struct shadow_config {
     int ncasters;
     char *caster_names[SL_MAX_CASTERS];
-    int *object_caster;  /* object id -> caster index, -1 */
-    bool *object_catcher;/* object id -> catcher (all true when catchers is empty) */
+    int *object_caster;   /* object id -> caster index, -1 */
+    bool *object_catcher; /* object id -> catcher (all true when catchers is empty) */
     bool all_catchers;
-    uint64_t noself;     /* casters that do not separate their own shadow */
+    uint64_t noself; /* casters that do not separate their own shadow */
     float skip_prob;
     int max_skips;
     bool split_lights, split_direct, scattered, single_file;
@@ -46,7 +50,7 @@ typedef struct shadow_config {
     /* Film layers: shadow[c], light[c][i] (split lights), part[c][(i*2)+direct?0:1] */
     int *layer_shadow;
     int *layer_scattered;
-    int *layer_split;    /* [c][light][2] flattened; -1 where absent */
+    int *layer_split; /* [c][light][2] flattened; -1 where absent */
     const scene *s;
 } shadow_config;
 
@@ -67,12 +71,12 @@ static inline int shadow_caster_of_shape(const shadow_config *c, const scene *s,
 /* Per-path state. */
 typedef struct shadow_path {
     bool altered;
-    int assigned;         /* the caster the path passes through, -1 */
+    int assigned; /* the caster the path passes through, -1 */
     uint64_t encountered;
-    uint64_t scattered;   /* casters the altered path scattered on */
+    uint64_t scattered; /* casters the altered path scattered on */
     int skips;
-    bool skipped_here;    /* the current segment passed the assigned caster first */
-    bool absorbed;        /* blackbody reference: the path ended on the caster */
+    bool skipped_here; /* the current segment passed the assigned caster first */
+    bool absorbed;     /* blackbody reference: the path ended on the caster */
 } shadow_path;
 
 static inline void shadow_path_init(shadow_path *p)
@@ -107,7 +111,8 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
  * decision of METHOD.md. Returns true if the ray must be traced again past
  * the newly assigned caster (its surfaces then pass), and scales *beta by
  * 1/p or 1/(1-p). For the blackbody reference, marks the path absorbed. */
-bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng, vec3 *beta);
+bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
+                     vec3 *beta);
 
 /* Tests a light connection. Returns the caster whose layer receives it
  * (SL_MAIN = -1 for the main layer, SL_NONE = -2 if occluded) and sets

@@ -130,8 +130,14 @@ static void lmesh_free(lmesh *m)
     memset(m, 0, sizeof *m);
 }
 
-static uint32_t he_next(uint32_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
-static uint32_t he_prev(uint32_t h) { return h - h % 3 + (h % 3 + 2) % 3; }
+static uint32_t he_next(uint32_t h)
+{
+    return h - h % 3 + (h % 3 + 1) % 3;
+}
+static uint32_t he_prev(uint32_t h)
+{
+    return h - h % 3 + (h % 3 + 2) % 3;
+}
 
 /* Pairs each half-edge a->b with the only b->a when both directions occur
  * exactly once; anything else (open, non-manifold or inconsistently wound
@@ -183,7 +189,10 @@ static uint32_t corner_next(const lmesh *m, uint32_t c)
     return t == NONE ? NONE : he_next(t);
 }
 
-static uint32_t corner_prev(const lmesh *m, uint32_t c) { return m->twin[he_prev(c)]; }
+static uint32_t corner_prev(const lmesh *m, uint32_t c)
+{
+    return m->twin[he_prev(c)];
+}
 
 typedef struct ring_buf {
     uint32_t *v;
@@ -321,10 +330,10 @@ static sl_status loop_refine(const lmesh *m, lmesh *o, ring_buf *r)
         const uint32_t *v = &m->f[3 * fi];
         uint32_t e0 = ev[3 * fi], e1 = ev[3 * fi + 1], e2 = ev[3 * fi + 2];
         uint32_t *c = &o->f[12 * fi];
-        c[0] = v[0], c[1] = e0, c[2] = e2;   /* the corner children keep the winding */
+        c[0] = v[0], c[1] = e0, c[2] = e2; /* the corner children keep the winding */
         c[3] = e0, c[4] = v[1], c[5] = e1;
         c[6] = e2, c[7] = e1, c[8] = v[2];
-        c[9] = e0, c[10] = e1, c[11] = e2;   /* the middle one */
+        c[9] = e0, c[10] = e1, c[11] = e2; /* the middle one */
     }
     free(ev);
     if (lmesh_topology(o) != SL_OK) {
@@ -336,8 +345,7 @@ static sl_status loop_refine(const lmesh *m, lmesh *o, ring_buf *r)
 
 /* pbrt's limit-surface tangents S, T from the one-ring (book eqs. for
  * interior and boundary vertices); returns S x T. */
-static void limit_normal(const lmesh *m, uint32_t v, const ring_buf *r, bool boundary,
-                         double n[3])
+static void limit_normal(const lmesh *m, uint32_t v, const ring_buf *r, bool boundary, double n[3])
 {
     double S[3] = {0, 0, 0}, T[3] = {0, 0, 0};
     const double *p = &m->p[3 * v];
@@ -379,8 +387,8 @@ static sl_status loop_control(param_list *params, src_loc loc, lmesh *m)
     memset(m, 0, sizeof *m);
     if (get_points(params, "P", &P) != SL_OK)
         return SL_ERROR;
-    if (get_array(params, "indices", PARAM_INTEGER, PARAM_INTEGER, 3,
-                  "integers, 3 per triangle", &idx) != SL_OK)
+    if (get_array(params, "indices", PARAM_INTEGER, PARAM_INTEGER, 3, "integers, 3 per triangle",
+                  &idx) != SL_OK)
         return SL_ERROR;
     if (!P || P->count < 9)
         return error_at(P ? P->loc : loc, "loopsubdiv needs \"point P\" with at least 3 points");
@@ -460,8 +468,8 @@ static sl_status shape_loopsubdiv(param_list *params, src_loc loc, ply_mesh *out
     for (size_t nf = m.nf; fit < levels && nf * 4 <= LOOP_MAX_FACES; nf *= 4)
         fit++;
     if (fit < levels)
-        error_warn_at(lloc, "loopsubdiv: %d levels would make too many triangles; using %d",
-                      levels, fit);
+        error_warn_at(lloc, "loopsubdiv: %d levels would make too many triangles; using %d", levels,
+                      fit);
     ring_buf r = {0};
     sl_status st = SL_OK;
     for (int l = 0; l < fit && st == SL_OK; l++) {
@@ -902,8 +910,10 @@ static sl_status shape_curve(param_list *params, src_loc loc, ply_mesh *out)
     params_get_int(params, "splitdepth", 3); /* pbrt's intersection refinement: not needed */
     if (type != C_RIBBON && !curve_warned) {
         curve_warned = true;
-        error_warn_at(loc, "\"%s\" curves are approximated by ribbons of fixed orientation "
-                      "(pbrt turns them towards each ray)", tname);
+        error_warn_at(loc,
+                      "\"%s\" curves are approximated by ribbons of fixed orientation "
+                      "(pbrt turns them towards each ray)",
+                      tname);
     }
 
     /* Pieces per segment first, to size the mesh. */

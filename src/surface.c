@@ -1,6 +1,9 @@
 #include "surface.h"
 
-static vec3 vert(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
+static vec3 vert(const float *a, uint32_t i)
+{
+    return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
+}
 
 vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3 *ns_out)
 {
@@ -10,8 +13,9 @@ vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3
     vec3 ns = ng;
     if (sh->N) {
         float b0 = 1 - b1 - b2;
-        vec3 n = v3_add(v3_add(v3_scale(vert(sh->N, idx[0]), b0), v3_scale(vert(sh->N, idx[1]), b1)),
-                        v3_scale(vert(sh->N, idx[2]), b2));
+        vec3 n =
+            v3_add(v3_add(v3_scale(vert(sh->N, idx[0]), b0), v3_scale(vert(sh->N, idx[1]), b1)),
+                   v3_scale(vert(sh->N, idx[2]), b2));
         if (v3_len2(n) > 0) {
             ns = v3_norm(n);
             ng = v3_faceforward(ng, ns);

@@ -398,8 +398,8 @@ static vec3 eval_rec(const scene *s, int tex, const texture_ctx *ctx, int depth)
     }
     case TEX_WINDY: {
         vec3 dx, dy, p = map3d(t, ctx, &dx, &dy);
-        float wind = textures_fbm(v3_scale(p, 0.1f), v3_scale(dx, 0.1f), v3_scale(dy, 0.1f),
-                                  0.5f, 3);
+        float wind =
+            textures_fbm(v3_scale(p, 0.1f), v3_scale(dx, 0.1f), v3_scale(dy, 0.1f), 0.5f, 3);
         float wave = textures_fbm(p, dx, dy, 0.5f, 6);
         return v3s(fabsf(wind) * wave);
     }
@@ -407,8 +407,7 @@ static vec3 eval_rec(const scene *s, int tex, const texture_ctx *ctx, int depth)
         vec3 dx, dy, p = map3d(t, ctx, &dx, &dy);
         p = v3_scale(p, t->scale);
         float m = p.y + t->variation * textures_fbm(p, v3_scale(dx, t->scale),
-                                                    v3_scale(dy, t->scale), t->omega,
-                                                    t->octaves);
+                                                    v3_scale(dy, t->scale), t->omega, t->octaves);
         return marble_colour(0.5f + 0.5f * sinf(m));
     }
     }
@@ -521,9 +520,8 @@ static float *convert_texels(const image *img, bool is_float, bool gamma)
         const float *src = img->data + i * (size_t)img->nchannels;
         vec3 c = img->nchannels >= 3 ? v3(src[0], src[1], src[2]) : v3s(src[0]);
         if (is_float) {
-            float y = img->nchannels >= 3
-                          ? 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z
-                          : c.x;
+            float y =
+                img->nchannels >= 3 ? 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z : c.x;
             px[i] = gamma ? image_srgb_to_linear(y) : y;
         } else {
             px[3 * i + 0] = gamma ? image_srgb_to_linear(c.x) : c.x;
@@ -780,8 +778,8 @@ static void create_imagemap(const char *name, bool is_float, param_list *params,
     if (!why && !(out->mip = cache_get(path, is_float, gamma, wrap)))
         why = "unreadable image";
     if (why) {
-        error_warn_at(loc, "image texture \"%s\" (%s): %s; it is a constant 0.5",
-                      name ? name : "", path ? path : file, why);
+        error_warn_at(loc, "image texture \"%s\" (%s): %s; it is a constant 0.5", name ? name : "",
+                      path ? path : file, why);
         texture keep = *out;
         init_record(out, TEX_CONSTANT, loc, &keep.xf);
         out->value = v3s(0.5f);
@@ -840,8 +838,9 @@ sl_status textures_create_at(const char *name, const char *tex_class, bool is_fl
         bool uv = tex_class[0] == 'u';
         init_record(out, uv ? TEX_UV : TEX_MARBLE, loc, ctm);
         if (is_float)
-            error_warn_at(loc, "pbrt-v3 has no float \"%s\" texture; \"%s\" gives its red "
-                               "component",
+            error_warn_at(loc,
+                          "pbrt-v3 has no float \"%s\" texture; \"%s\" gives its red "
+                          "component",
                           tex_class, name ? name : "");
         if (uv) {
             read_mapping(params, loc, out);

@@ -162,7 +162,8 @@ static void d3_cross(const double a[3], const double b[3], double r[3])
     r[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-bool transform_look_at(const double eye[3], const double look[3], const double up[3], transform *out)
+bool transform_look_at(const double eye[3], const double look[3], const double up[3],
+                       transform *out)
 {
     double dir[3] = {look[0] - eye[0], look[1] - eye[1], look[2] - eye[2]};
     double upn[3] = {up[0], up[1], up[2]};
@@ -194,7 +195,8 @@ bool transform_look_at(const double eye[3], const double look[3], const double u
 
 transform transform_perspective(double fov_deg, double n, double f)
 {
-    double m[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, f / (f - n), -f * n / (f - n)}, {0, 0, 1, 0}};
+    double m[4][4] = {
+        {1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, f / (f - n), -f * n / (f - n)}, {0, 0, 1, 0}};
     double inv_tan = 1.0 / tan(fov_deg * M_PI / 360.0);
     transform persp;
     double inv[4][4];
@@ -225,7 +227,10 @@ transform transform_compose(const transform *a, const transform *b)
     return t;
 }
 
-transform transform_inverse(const transform *t) { return from_pair(t->inv, t->m); }
+transform transform_inverse(const transform *t)
+{
+    return from_pair(t->inv, t->m);
+}
 
 bool transform_is_identity(const transform *t)
 {
@@ -265,10 +270,22 @@ static vec3 apply_vector(const double m[4][4], vec3 v)
               (float)(m[2][0] * x + m[2][1] * y + m[2][2] * z));
 }
 
-vec3 transform_point(const transform *t, vec3 p) { return apply_point(t->m, p); }
-vec3 transform_vector(const transform *t, vec3 v) { return apply_vector(t->m, v); }
-vec3 transform_point_inv(const transform *t, vec3 p) { return apply_point(t->inv, p); }
-vec3 transform_vector_inv(const transform *t, vec3 v) { return apply_vector(t->inv, v); }
+vec3 transform_point(const transform *t, vec3 p)
+{
+    return apply_point(t->m, p);
+}
+vec3 transform_vector(const transform *t, vec3 v)
+{
+    return apply_vector(t->m, v);
+}
+vec3 transform_point_inv(const transform *t, vec3 p)
+{
+    return apply_point(t->inv, p);
+}
+vec3 transform_vector_inv(const transform *t, vec3 v)
+{
+    return apply_vector(t->inv, v);
+}
 
 vec3 transform_normal(const transform *t, vec3 n)
 {

@@ -8,7 +8,7 @@
 #include "vecmath.h"
 
 typedef struct transform {
-    double m[4][4];   /* row-major: p' = m * p for column vectors */
+    double m[4][4]; /* row-major: p' = m * p for column vectors */
     double inv[4][4];
 } transform;
 
@@ -19,7 +19,8 @@ transform transform_scale(double x, double y, double z);
 transform transform_rotate(double angle_deg, double ax, double ay, double az);
 /* pbrt's LookAt: a world-to-camera transform. Returns false if up is parallel
  * to the viewing direction or eye equals look. */
-bool transform_look_at(const double eye[3], const double look[3], const double up[3], transform *out);
+bool transform_look_at(const double eye[3], const double look[3], const double up[3],
+                       transform *out);
 /* The perspective projection of pbrt-v3 (fov in degrees, camera space to
  * screen space, z mapped to [0,1] between n and f). */
 transform transform_perspective(double fov_deg, double n, double f);

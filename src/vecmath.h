@@ -23,47 +23,122 @@ typedef struct vec3 {
     float x, y, z;
 } vec3;
 
-static inline vec2 v2(float x, float y) { return (vec2){x, y}; }
-static inline vec3 v3(float x, float y, float z) { return (vec3){x, y, z}; }
-static inline vec3 v3s(float s) { return (vec3){s, s, s}; }
-static inline vec3 v3_add(vec3 a, vec3 b) { return v3(a.x + b.x, a.y + b.y, a.z + b.z); }
-static inline vec3 v3_sub(vec3 a, vec3 b) { return v3(a.x - b.x, a.y - b.y, a.z - b.z); }
-static inline vec3 v3_mul(vec3 a, vec3 b) { return v3(a.x * b.x, a.y * b.y, a.z * b.z); }
-static inline vec3 v3_div(vec3 a, vec3 b) { return v3(a.x / b.x, a.y / b.y, a.z / b.z); }
-static inline vec3 v3_scale(vec3 a, float s) { return v3(a.x * s, a.y * s, a.z * s); }
-static inline vec3 v3_neg(vec3 a) { return v3(-a.x, -a.y, -a.z); }
+static inline vec2 v2(float x, float y)
+{
+    return (vec2){x, y};
+}
+static inline vec3 v3(float x, float y, float z)
+{
+    return (vec3){x, y, z};
+}
+static inline vec3 v3s(float s)
+{
+    return (vec3){s, s, s};
+}
+static inline vec3 v3_add(vec3 a, vec3 b)
+{
+    return v3(a.x + b.x, a.y + b.y, a.z + b.z);
+}
+static inline vec3 v3_sub(vec3 a, vec3 b)
+{
+    return v3(a.x - b.x, a.y - b.y, a.z - b.z);
+}
+static inline vec3 v3_mul(vec3 a, vec3 b)
+{
+    return v3(a.x * b.x, a.y * b.y, a.z * b.z);
+}
+static inline vec3 v3_div(vec3 a, vec3 b)
+{
+    return v3(a.x / b.x, a.y / b.y, a.z / b.z);
+}
+static inline vec3 v3_scale(vec3 a, float s)
+{
+    return v3(a.x * s, a.y * s, a.z * s);
+}
+static inline vec3 v3_neg(vec3 a)
+{
+    return v3(-a.x, -a.y, -a.z);
+}
 static inline vec3 v3_madd(vec3 a, vec3 b, float s)
 {
     return v3(a.x + b.x * s, a.y + b.y * s, a.z + b.z * s);
 }
-static inline float v3_dot(vec3 a, vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static inline float v3_absdot(vec3 a, vec3 b) { return fabsf(v3_dot(a, b)); }
+static inline float v3_dot(vec3 a, vec3 b)
+{
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+static inline float v3_absdot(vec3 a, vec3 b)
+{
+    return fabsf(v3_dot(a, b));
+}
 static inline vec3 v3_cross(vec3 a, vec3 b)
 {
     return v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
-static inline float v3_len2(vec3 a) { return v3_dot(a, a); }
-static inline float v3_len(vec3 a) { return sqrtf(v3_dot(a, a)); }
+static inline float v3_len2(vec3 a)
+{
+    return v3_dot(a, a);
+}
+static inline float v3_len(vec3 a)
+{
+    return sqrtf(v3_dot(a, a));
+}
 static inline vec3 v3_norm(vec3 a)
 {
     float l = v3_len(a);
     return l > 0.0f ? v3_scale(a, 1.0f / l) : a;
 }
-static inline vec3 v3_lerp(vec3 a, vec3 b, float t) { return v3_add(v3_scale(a, 1.0f - t), v3_scale(b, t)); }
-static inline vec3 v3_min(vec3 a, vec3 b) { return v3(fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z)); }
-static inline vec3 v3_max(vec3 a, vec3 b) { return v3(fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z)); }
-static inline float v3_max_comp(vec3 a) { return fmaxf(a.x, fmaxf(a.y, a.z)); }
-static inline float v3_avg(vec3 a) { return (a.x + a.y + a.z) * (1.0f / 3.0f); }
-static inline bool v3_is_black(vec3 a) { return a.x == 0.0f && a.y == 0.0f && a.z == 0.0f; }
-static inline bool v3_is_finite(vec3 a) { return isfinite(a.x) && isfinite(a.y) && isfinite(a.z); }
-static inline float v3_get(vec3 a, int i) { return i == 0 ? a.x : i == 1 ? a.y : a.z; }
+static inline vec3 v3_lerp(vec3 a, vec3 b, float t)
+{
+    return v3_add(v3_scale(a, 1.0f - t), v3_scale(b, t));
+}
+static inline vec3 v3_min(vec3 a, vec3 b)
+{
+    return v3(fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z));
+}
+static inline vec3 v3_max(vec3 a, vec3 b)
+{
+    return v3(fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z));
+}
+static inline float v3_max_comp(vec3 a)
+{
+    return fmaxf(a.x, fmaxf(a.y, a.z));
+}
+static inline float v3_avg(vec3 a)
+{
+    return (a.x + a.y + a.z) * (1.0f / 3.0f);
+}
+static inline bool v3_is_black(vec3 a)
+{
+    return a.x == 0.0f && a.y == 0.0f && a.z == 0.0f;
+}
+static inline bool v3_is_finite(vec3 a)
+{
+    return isfinite(a.x) && isfinite(a.y) && isfinite(a.z);
+}
+static inline float v3_get(vec3 a, int i)
+{
+    return i == 0 ? a.x : i == 1 ? a.y : a.z;
+}
 /* Rec. 709 luminance of a linear RGB colour. */
-static inline float v3_luminance(vec3 c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+static inline float v3_luminance(vec3 c)
+{
+    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z;
+}
 /* Flips v to the hemisphere of n. */
-static inline vec3 v3_faceforward(vec3 v, vec3 n) { return v3_dot(v, n) < 0.0f ? v3_neg(v) : v; }
+static inline vec3 v3_faceforward(vec3 v, vec3 n)
+{
+    return v3_dot(v, n) < 0.0f ? v3_neg(v) : v;
+}
 
-static inline float sl_clampf(float x, float lo, float hi) { return x < lo ? lo : x > hi ? hi : x; }
-static inline float sl_radians(float deg) { return deg * (SL_PI / 180.0f); }
+static inline float sl_clampf(float x, float lo, float hi)
+{
+    return x < lo ? lo : x > hi ? hi : x;
+}
+static inline float sl_radians(float deg)
+{
+    return deg * (SL_PI / 180.0f);
+}
 
 /* An orthonormal frame (s, t, n). */
 typedef struct frame {

@@ -178,8 +178,10 @@ static void b64_flush3(b64 *b)
     static const char digits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     unsigned v = (unsigned)b->buf[0] << 16 | (unsigned)b->buf[1] << 8 | b->buf[2];
     char out[4] = {digits[v >> 18 & 63], digits[v >> 12 & 63], digits[v >> 6 & 63], digits[v & 63]};
-    if (b->nbuf < 3) out[3] = '=';
-    if (b->nbuf < 2) out[2] = '=';
+    if (b->nbuf < 3)
+        out[3] = '=';
+    if (b->nbuf < 2)
+        out[2] = '=';
     fwrite(out, 1, 4, b->f);
     b->col += 4;
     if (b->col >= 96) {
@@ -197,7 +199,8 @@ static void b64_plane(b64 *b, const float *v, size_t n)
         memcpy(&u, &v[i], 4);
         for (int k = 0; k < 4; k++) {
             b->buf[b->nbuf++] = (unsigned char)(u >> (8 * k));
-            if (b->nbuf == 3) b64_flush3(b);
+            if (b->nbuf == 3)
+                b64_flush3(b);
         }
     }
 }
@@ -278,7 +281,8 @@ static void write_page(FILE *f, const composite_source *src, const char *in_path
     for (int i = 0; i < ncasters; i++)
         for (int c = 0; c < 3; c++)
             b64_plane(&b, src->layers[casters[i]].rgb[c], n);
-    if (b.nbuf) b64_flush3(&b);
+    if (b.nbuf)
+        b64_flush3(&b);
     fputs("\n</script>\n<script>\n", f);
     fputs(page_script, f);
     fputs("</script>\n</body>\n</html>\n", f);
@@ -288,10 +292,12 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
 {
     /* Casters: the layers that are not sub-layers, in the file's order. */
     int *casters = malloc(((size_t)src->nlayers + 1) * sizeof *casters);
-    if (!casters) return error_msg("out of memory");
+    if (!casters)
+        return error_msg("out of memory");
     int nc = 0;
     for (int i = 0; i < src->nlayers; i++)
-        if (strcmp(src->layers[i].name, src->layers[i].caster) == 0) casters[nc++] = i;
+        if (strcmp(src->layers[i].name, src->layers[i].caster) == 0)
+            casters[nc++] = i;
     size_t tlen = strlen(out_path) + 32;
     char *tmp = malloc(tlen);
     if (!tmp) {
@@ -310,7 +316,8 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
             st = error_msg("cannot write '%s': %s", out_path, strerror(errno));
         else if (rename(tmp, out_path) != 0)
             st = error_msg("cannot write '%s': renaming '%s': %s", out_path, tmp, strerror(errno));
-        if (st != SL_OK) unlink(tmp);
+        if (st != SL_OK)
+            unlink(tmp);
     }
     free(tmp);
     free(casters);

@@ -9,24 +9,24 @@
 
 static int check_failures, check_total;
 
-#define CHECK(cond)                                                                      \
-    do {                                                                                 \
-        check_total++;                                                                   \
-        if (!(cond)) {                                                                   \
-            check_failures++;                                                            \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);     \
-        }                                                                                \
+#define CHECK(cond)                                                                                \
+    do {                                                                                           \
+        check_total++;                                                                             \
+        if (!(cond)) {                                                                             \
+            check_failures++;                                                                      \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);               \
+        }                                                                                          \
     } while (0)
 
-#define CHECK_NEAR(a, b, tol)                                                            \
-    do {                                                                                 \
-        double check_a_ = (double)(a), check_b_ = (double)(b), check_t_ = (double)(tol); \
-        check_total++;                                                                   \
-        if (!(fabs(check_a_ - check_b_) <= check_t_)) {                                  \
-            check_failures++;                                                            \
-            fprintf(stderr, "%s:%d: check failed: %s = %.9g, %s = %.9g, tolerance %.3g\n", \
-                    __FILE__, __LINE__, #a, check_a_, #b, check_b_, check_t_);           \
-        }                                                                                \
+#define CHECK_NEAR(a, b, tol)                                                                      \
+    do {                                                                                           \
+        double check_a_ = (double)(a), check_b_ = (double)(b), check_t_ = (double)(tol);           \
+        check_total++;                                                                             \
+        if (!(fabs(check_a_ - check_b_) <= check_t_)) {                                            \
+            check_failures++;                                                                      \
+            fprintf(stderr, "%s:%d: check failed: %s = %.9g, %s = %.9g, tolerance %.3g\n",         \
+                    __FILE__, __LINE__, #a, check_a_, #b, check_b_, check_t_);                     \
+        }                                                                                          \
     } while (0)
 
 static inline int check_done(const char *name)

@@ -21,7 +21,10 @@ static pcg32 pcg32_seeded(uint64_t seed, uint64_t seq)
     return r;
 }
 
-static float rnd(pcg32 *r) { return rng_float(r); }
+static float rnd(pcg32 *r)
+{
+    return rng_float(r);
+}
 static vec2 rnd2(pcg32 *r)
 {
     float a = rnd(r);
@@ -45,7 +48,8 @@ static vec3 dir_cos_phi(float c, float phi)
  * whose numerically integrated expectation is 0 go to the pool too, but more
  * than max_stray of them fail: only slivers of support that the integration
  * grid misses may hold a few. Critical value: Wilson-Hilferty at z = 4.26. */
-static bool chi2_ok(const char *what, const double *obs, const double *expd, int k, double max_stray)
+static bool chi2_ok(const char *what, const double *obs, const double *expd, int k,
+                    double max_stray)
 {
     double stat = 0.0, pool_o = 0.0, pool_e = 0.0, stray = 0.0;
     int dof = -1;
@@ -91,8 +95,21 @@ typedef struct config {
     float eta_in;      /* index inside for transmissive configs (outside is 1), else 0 */
 } config;
 
-enum { C_LAMBERT, C_OREN_NAYAR, C_PLASTIC, C_PLASTIC_ANISO, C_METAL, C_GLASS, C_GLASS_INSIDE,
-       C_ROUGH_GLASS, C_ROUGH_GLASS_INSIDE, C_MIRROR, C_TRANSLUCENT, C_SMOOTH_METAL, C_NCONFIG };
+enum {
+    C_LAMBERT,
+    C_OREN_NAYAR,
+    C_PLASTIC,
+    C_PLASTIC_ANISO,
+    C_METAL,
+    C_GLASS,
+    C_GLASS_INSIDE,
+    C_ROUGH_GLASS,
+    C_ROUGH_GLASS_INSIDE,
+    C_MIRROR,
+    C_TRANSLUCENT,
+    C_SMOOTH_METAL,
+    C_NCONFIG
+};
 
 static const config configs[C_NCONFIG] = {
     [C_LAMBERT] = {"lambert", false, true, false, 0.0f},
@@ -121,11 +138,13 @@ static void build(bsdf *b, int c, vec3 n, vec3 t)
         break;
     case C_PLASTIC:
         bsdf_add_lambert(b, v3s(0.5f));
-        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.1f, 0.1f, bsdf_fresnel_dielectric(1.0f, 1.5f));
+        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.1f, 0.1f,
+                                       bsdf_fresnel_dielectric(1.0f, 1.5f));
         break;
     case C_PLASTIC_ANISO:
         bsdf_add_lambert(b, v3s(0.5f));
-        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.1f, 0.5f, bsdf_fresnel_dielectric(1.0f, 1.5f));
+        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.1f, 0.5f,
+                                       bsdf_fresnel_dielectric(1.0f, 1.5f));
         break;
     case C_METAL:
         bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.3f, 0.3f,
@@ -137,7 +156,8 @@ static void build(bsdf *b, int c, vec3 n, vec3 t)
         break;
     case C_ROUGH_GLASS:
     case C_ROUGH_GLASS_INSIDE:
-        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.3f, 0.3f, bsdf_fresnel_dielectric(1.0f, 1.5f));
+        bsdf_add_microfacet_reflection(b, v3s(1.0f), 0.3f, 0.3f,
+                                       bsdf_fresnel_dielectric(1.0f, 1.5f));
         bsdf_add_microfacet_transmission(b, v3s(1.0f), 0.3f, 0.3f, 1.0f, 1.5f);
         break;
     case C_MIRROR:
@@ -148,14 +168,21 @@ static void build(bsdf *b, int c, vec3 n, vec3 t)
         bsdf_add_lambert_transmission(b, v3s(0.7f));
         break;
     case C_SMOOTH_METAL:
-        bsdf_add_specular_reflection(b, v3s(1.0f), bsdf_fresnel_conductor(1.0f, copper_eta, copper_k));
+        bsdf_add_specular_reflection(b, v3s(1.0f),
+                                     bsdf_fresnel_conductor(1.0f, copper_eta, copper_k));
         break;
     }
 }
 
 /* A tilted shading frame so the world/local transforms are exercised. */
-static vec3 tilted_n(void) { return v3_norm(v3(0.3f, -0.5f, 0.8f)); }
-static vec3 tilted_t(void) { return v3(1.0f, 0.2f, 0.1f); }
+static vec3 tilted_n(void)
+{
+    return v3_norm(v3(0.3f, -0.5f, 0.8f));
+}
+static vec3 tilted_t(void)
+{
+    return v3(1.0f, 0.2f, 0.1f);
+}
 
 static bool rel_close(double a, double b, double rel, double abs_tol)
 {
@@ -195,7 +222,10 @@ static void mom_add(moments *m, vec3 v)
     }
 }
 
-static double mom_mean(const moments *m, int i) { return m->s[i] / (double)m->n; }
+static double mom_mean(const moments *m, int i)
+{
+    return m->s[i] / (double)m->n;
+}
 static double mom_se(const moments *m, int i)
 {
     double mu = mom_mean(m, i);
@@ -251,7 +281,8 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
         if (cf->specular) {
             /* Deltas: mirror direction, or Snell's law with the normal flipped. */
             if (!s.transmission) {
-                if (fabsf(li.x + lo.x) > 1e-4f || fabsf(li.y + lo.y) > 1e-4f || fabsf(li.z - lo.z) > 1e-4f)
+                if (fabsf(li.x + lo.x) > 1e-4f || fabsf(li.y + lo.y) > 1e-4f ||
+                    fabsf(li.z - lo.z) > 1e-4f)
                     bad_glass++;
             } else {
                 float rel = lo.z > 0.0f ? 1.0f / cf->eta_in : cf->eta_in;
@@ -270,8 +301,9 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
         /* (3) The sample's f and pdf are bsdf_f and bsdf_pdf at wi. */
         vec3 f = bsdf_f(&b, wo, s.wi);
         float pdf = bsdf_pdf(&b, wo, s.wi);
-        if (s.specular || !rel_close(s.pdf, pdf, 1e-3, 1e-7) || !rel_close(s.f.x, f.x, 1e-3, 1e-7) ||
-            !rel_close(s.f.y, f.y, 1e-3, 1e-7) || !rel_close(s.f.z, f.z, 1e-3, 1e-7))
+        if (s.specular || !rel_close(s.pdf, pdf, 1e-3, 1e-7) ||
+            !rel_close(s.f.x, f.x, 1e-3, 1e-7) || !rel_close(s.f.y, f.y, 1e-3, 1e-7) ||
+            !rel_close(s.f.z, f.z, 1e-3, 1e-7))
             mismatch++;
         obs[dir_bin(li)] += 1.0;
     }
@@ -279,8 +311,8 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
     CHECK(mismatch == 0);
     CHECK(bad_glass == 0);
     if (nonfinite || mismatch || bad_glass)
-        fprintf(stderr, "  in %s: %ld non-finite, %ld mismatched, %ld bad deltas\n", name, nonfinite,
-                mismatch, bad_glass);
+        fprintf(stderr, "  in %s: %ld non-finite, %ld mismatched, %ld bad deltas\n", name,
+                nonfinite, mismatch, bad_glass);
 
     /* Energy conservation, per channel, with the radiance scaling divided out. */
     for (int k = 0; k < 3; k++) {
@@ -404,7 +436,8 @@ static void test_fresnel(void)
     vec3 cu = bsdf_fr_conductor(1.0f, v3s(1.0f), copper_eta, copper_k);
     for (int k = 0; k < 3; k++) {
         double e = v3_get(copper_eta, k), kk = v3_get(copper_k, k);
-        CHECK_NEAR(v3_get(cu, k), ((e - 1) * (e - 1) + kk * kk) / ((e + 1) * (e + 1) + kk * kk), 1e-5);
+        CHECK_NEAR(v3_get(cu, k), ((e - 1) * (e - 1) + kk * kk) / ((e + 1) * (e + 1) + kk * kk),
+                   1e-5);
     }
     vec3 g = bsdf_fr_conductor(0.0f, v3s(1.0f), copper_eta, copper_k);
     CHECK_NEAR(g.x, 1.0, 1e-5);
@@ -416,8 +449,8 @@ static void test_fresnel(void)
 
 static void test_reciprocity(void)
 {
-    static const int recip[] = {C_LAMBERT, C_OREN_NAYAR, C_PLASTIC, C_PLASTIC_ANISO, C_METAL,
-                                C_ROUGH_GLASS, C_TRANSLUCENT};
+    static const int recip[] = {C_LAMBERT, C_OREN_NAYAR,  C_PLASTIC,    C_PLASTIC_ANISO,
+                                C_METAL,   C_ROUGH_GLASS, C_TRANSLUCENT};
     pcg32 r = pcg32_seeded(99, 2);
     vec3 n = tilted_n();
     for (size_t ci = 0; ci < sizeof recip / sizeof recip[0]; ci++) {
@@ -435,7 +468,8 @@ static void test_reciprocity(void)
                         bad++;
             } else {
                 /* Transmission: f(a, c) eta_c^2 = f(c, a) eta_a^2 (radiance mode). */
-                float ea = v3_dot(a, n) > 0.0f ? 1.0f : 1.5f, ec = v3_dot(c, n) > 0.0f ? 1.0f : 1.5f;
+                float ea = v3_dot(a, n) > 0.0f ? 1.0f : 1.5f,
+                      ec = v3_dot(c, n) > 0.0f ? 1.0f : 1.5f;
                 if (recip[ci] == C_TRANSLUCENT) {
                     ea = ec = 1.0f;
                 } else {
@@ -458,7 +492,8 @@ static void test_reciprocity(void)
         CHECK(bad_t == 0);
         CHECK(nonzero > 1000);
         if (bad || bad_t)
-            fprintf(stderr, "  reciprocity of %s: %ld/%ld bad\n", configs[recip[ci]].name, bad, bad_t);
+            fprintf(stderr, "  reciprocity of %s: %ld/%ld bad\n", configs[recip[ci]].name, bad,
+                    bad_t);
     }
 }
 
@@ -505,7 +540,8 @@ static void test_finite(void)
                     for (int k = 0; k < 8; k++) {
                         vec3 wis[3] = {
                             v3_norm(frame_to_world(f, dir_cos_phi(cosines[k], 0.3f * (float)j))),
-                            v3_norm(frame_to_world(f, dir_cos_phi(cosines[k], 1.57f * (float)j + SL_PI))),
+                            v3_norm(frame_to_world(
+                                f, dir_cos_phi(cosines[k], 1.57f * (float)j + SL_PI))),
                             uniform_sphere(rnd2(&r))};
                         for (int m = 0; m < 3; m++) {
                             vec3 fv = bsdf_f(&b, wo, wis[m]);
@@ -625,14 +661,14 @@ static void test_structure(void)
     vec3 wt = dir_cos_phi(0.6f, 0.4f);
     CHECK(bsdf_sample_f(&b, wt, 0.5f, v2(0.5f, 0.5f), &s) && s.transmission && s.specular);
     CHECK_NEAR(s.wi.x, -wt.x / 1.5f, 1e-6);
-    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) / 2.25,
-               1e-6);
+    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf,
+               (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) / 2.25, 1e-6);
     vec3 wt2 = s.wi; /* the reverse path: from inside back to wt */
     CHECK(bsdf_sample_f(&b, wt2, 0.5f, v2(0.5f, 0.5f), &s) && s.transmission);
     CHECK_NEAR(s.wi.x, wt.x, 1e-5);
     CHECK_NEAR(s.wi.z, wt.z, 1e-5);
-    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf, (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) * 2.25,
-               1e-5);
+    CHECK_NEAR(s.f.x * fabsf(s.wi.z) / s.pdf,
+               (1.0 - (double)bsdf_fr_dielectric(0.6f, 1, 1.5f)) * 2.25, 1e-5);
     /* Beyond the critical angle from inside there is no refraction. */
     CHECK(!bsdf_sample_f(&b, dir_cos_phi(-0.5f, 0.0f), 0.5f, v2(0.5f, 0.5f), &s));
 

@@ -58,7 +58,8 @@ static int run(const char *args, char *err, size_t n)
     FILE *f = fopen(p, "rb");
     size_t len = f ? fread(err, 1, n - 1, f) : 0;
     err[len] = '\0';
-    if (f) fclose(f);
+    if (f)
+        fclose(f);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
@@ -69,7 +70,8 @@ static void read_stdout(char *buf, size_t n)
     FILE *f = fopen(p, "rb");
     size_t len = f ? fread(buf, 1, n - 1, f) : 0;
     buf[len] = '\0';
-    if (f) fclose(f);
+    if (f)
+        fclose(f);
 }
 
 /* Reads OUT.exr's R, G, B interleaved into rgb; false on failure. */
@@ -270,8 +272,10 @@ static void test_api(const composite_source *src)
 
 static double srgb8(double v)
 {
-    if (!(v > 0)) return 0;
-    if (v >= 1) return 255;
+    if (!(v > 0))
+        return 0;
+    if (v >= 1)
+        return 255;
     double e = v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1 / 2.4) - 0.055;
     return floor(e * 255 + 0.5);
 }
@@ -329,7 +333,8 @@ static void test_cli(void)
     FILE *pf = fopen(page_path, "rb");
     size_t plen = pf ? fread(out, 1, sizeof out - 1, pf) : 0;
     out[plen] = '\0';
-    if (pf) fclose(pf);
+    if (pf)
+        fclose(pf);
     CHECK(strstr(out, "\"casters\": [\"A\", \"B\", \"Cube.001\"]"));
     CHECK(strstr(out, "id=\"strength-2\"") && !strstr(out, "id=\"strength-3\""));
 
@@ -427,7 +432,8 @@ int main(void)
     binary = getenv("SL_BINARY");
     make_layers();
     snprintf(dir, sizeof dir, "/tmp/sl_composite_XXXXXX");
-    if (!mkdtemp(dir)) return 1;
+    if (!mkdtemp(dir))
+        return 1;
     snprintf(in_path, sizeof in_path, "%s/in.exr", dir);
     static float odd[NPIX];
     exr_layer layers[] = {
@@ -459,6 +465,7 @@ int main(void)
         printf("SL_BINARY is not set; the command-line part is skipped\n");
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", dir);
     return check_done("test_composite");
 }

@@ -124,8 +124,7 @@ int main(void)
                 if (a.x != b.x || a.y != b.y || a.z != b.z)
                     differ++;
             }
-        printf("seed 43 vs 42: %d of %d main-layer pixels differ\n", differ,
-               f->width * f->height);
+        printf("seed 43 vs 42: %d of %d main-layer pixels differ\n", differ, f->width * f->height);
         CHECK(differ > f->width * f->height / 4);
     }
     if (ok1)

@@ -314,8 +314,8 @@ static void foreign_file(bool tiled, exr_compression_t comp, exr_lineorder_t ord
     ok &= exr_initialize_required_attr(ctxt, part, &dw, &dw, 1.0f, &swc, 1.0f, order, comp) ==
           EXR_ERR_SUCCESS;
     if (tiled)
-        ok &= exr_set_tile_descriptor(ctxt, part, 16, 8, EXR_TILE_ONE_LEVEL,
-                                      EXR_TILE_ROUND_DOWN) == EXR_ERR_SUCCESS;
+        ok &= exr_set_tile_descriptor(ctxt, part, 16, 8, EXR_TILE_ONE_LEVEL, EXR_TILE_ROUND_DOWN) ==
+              EXR_ERR_SUCCESS;
     static const char *cn[3] = {"R", "G", "B"};
     for (int c = 0; c < 3; c++)
         ok &= exr_add_channel(ctxt, part, cn[c], EXR_PIXEL_HALF, EXR_PERCEPTUALLY_LOGARITHMIC, 1,
@@ -361,8 +361,10 @@ static void foreign_file(bool tiled, exr_compression_t comp, exr_lineorder_t ord
                 else if (nm[0] == 'Z')
                     cc->encode_from_ptr = (const uint8_t *)(z + off);
                 else
-                    cc->encode_from_ptr =
-                        (const uint8_t *)(half[nm[0] == 'R' ? 0 : nm[0] == 'G' ? 1 : 2] + off);
+                    cc->encode_from_ptr = (const uint8_t *)(half[nm[0] == 'R'   ? 0
+                                                                 : nm[0] == 'G' ? 1
+                                                                                : 2] +
+                                                            off);
                 cc->user_pixel_stride = bpe;
                 cc->user_line_stride = w * bpe;
                 cc->user_bytes_per_element = (int16_t)bpe;

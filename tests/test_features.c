@@ -8,14 +8,13 @@
 #include "check.h"
 #include "render.h"
 
-static const char *head =
-    "LookAt 0 0 -5  0 0 0  0 1 0\n"
-    "Camera \"perspective\" \"float fov\" 30\n"
-    "Film \"image\" \"integer xresolution\" 24 \"integer yresolution\" 24\n"
-    "Sampler \"random\" \"integer pixelsamples\" 4\n"
-    "Integrator \"path\" \"integer maxdepth\" 4\n"
-    "WorldBegin\n"
-    "LightSource \"infinite\" \"rgb L\" [0.5 0.5 0.5]\n";
+static const char *head = "LookAt 0 0 -5  0 0 0  0 1 0\n"
+                          "Camera \"perspective\" \"float fov\" 30\n"
+                          "Film \"image\" \"integer xresolution\" 24 \"integer yresolution\" 24\n"
+                          "Sampler \"random\" \"integer pixelsamples\" 4\n"
+                          "Integrator \"path\" \"integer maxdepth\" 4\n"
+                          "WorldBegin\n"
+                          "LightSource \"infinite\" \"rgb L\" [0.5 0.5 0.5]\n";
 
 /* Mean of the main layer over all pixels. */
 static double render_mean(const char *body, int *ok)
@@ -71,30 +70,35 @@ int main(void)
      * into the bowl, whose outline is its rim, the outline of a disk of the
      * same radius at z = 0; the full sphere's outline is a little larger. */
     double full = render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
-                              "Shape \"sphere\" \"float radius\" 1\n", &ok);
+                              "Shape \"sphere\" \"float radius\" 1\n",
+                              &ok);
     CHECK(ok);
     double bowl = render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
-                              "Shape \"sphere\" \"float radius\" 1 \"float zmin\" 0\n", &ok);
+                              "Shape \"sphere\" \"float radius\" 1 \"float zmin\" 0\n",
+                              &ok);
     CHECK(ok);
     double disk = render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
-                              "Shape \"disk\" \"float radius\" 1\n", &ok);
+                              "Shape \"disk\" \"float radius\" 1\n",
+                              &ok);
     CHECK(ok);
     CHECK_NEAR(bowl, disk, 1e-6);
     CHECK(full < bowl - 0.002);
     CHECK(full < 0.45);
     /* ObjectInstance twice gives the same image as two copies. */
-    double two = render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
-                             "AttributeBegin Translate -0.8 0 0 Shape \"sphere\" \"float radius\" 0.5 "
-                             "AttributeEnd\n"
-                             "AttributeBegin Translate 0.8 0 0 Shape \"sphere\" \"float radius\" 0.5 "
-                             "AttributeEnd\n",
-                             &ok);
+    double two =
+        render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
+                    "AttributeBegin Translate -0.8 0 0 Shape \"sphere\" \"float radius\" 0.5 "
+                    "AttributeEnd\n"
+                    "AttributeBegin Translate 0.8 0 0 Shape \"sphere\" \"float radius\" 0.5 "
+                    "AttributeEnd\n",
+                    &ok);
     CHECK(ok);
-    double inst = render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
-                              "ObjectBegin \"ball\" Shape \"sphere\" \"float radius\" 0.5 ObjectEnd\n"
-                              "AttributeBegin Translate -0.8 0 0 ObjectInstance \"ball\" AttributeEnd\n"
-                              "AttributeBegin Translate 0.8 0 0 ObjectInstance \"ball\" AttributeEnd\n",
-                              &ok);
+    double inst =
+        render_mean("Material \"matte\" \"rgb Kd\" [0 0 0]\n"
+                    "ObjectBegin \"ball\" Shape \"sphere\" \"float radius\" 0.5 ObjectEnd\n"
+                    "AttributeBegin Translate -0.8 0 0 ObjectInstance \"ball\" AttributeEnd\n"
+                    "AttributeBegin Translate 0.8 0 0 ObjectInstance \"ball\" AttributeEnd\n",
+                    &ok);
     CHECK(ok);
     CHECK_NEAR(inst, two, 1e-6);
     CHECK(two < 0.49);

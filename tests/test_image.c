@@ -199,10 +199,10 @@ static void test_pfm(void)
     CHECK(img.width == 3 && img.height == 2 && img.nchannels == 3);
     if (img.data) {
         /* file value i sits at file row i / 9, column (i % 9) / 3, channel i % 3 */
-        CHECK_NEAR(PX(img, 0, 1, 0), 0.0, 0.0);  /* file row 0 -> bottom */
-        CHECK_NEAR(PX(img, 2, 1, 2), 4.0, 0.0);  /* i = 8 */
-        CHECK_NEAR(PX(img, 0, 0, 0), 4.5, 0.0);  /* i = 9: file row 1 -> top */
-        CHECK_NEAR(PX(img, 1, 0, 1), 6.5, 0.0);  /* i = 13 */
+        CHECK_NEAR(PX(img, 0, 1, 0), 0.0, 0.0); /* file row 0 -> bottom */
+        CHECK_NEAR(PX(img, 2, 1, 2), 4.0, 0.0); /* i = 8 */
+        CHECK_NEAR(PX(img, 0, 0, 0), 4.5, 0.0); /* i = 9: file row 1 -> top */
+        CHECK_NEAR(PX(img, 1, 0, 1), 6.5, 0.0); /* i = 13 */
     }
     image_free(&img);
     CHECK(truncations_accepted(p, "t.pfm", 10) == 0);
@@ -229,8 +229,9 @@ static void test_pfm(void)
     image_free(&img);
 
     /* malformed headers */
-    const char *bad[] = {"PF\n-3 2\n-1\n", "PX\n1 1\n-1\n", "PF\n1 1\n0\n", "PF\n1 1\nnan\n",
-                         "PF\n1 x\n-1\n", "PF\n99999 99999\n-1\n", "PF\n1 1\n-1"};
+    const char *bad[] = {"PF\n-3 2\n-1\n", "PX\n1 1\n-1\n", "PF\n1 1\n0\n",
+                         "PF\n1 1\nnan\n", "PF\n1 x\n-1\n", "PF\n99999 99999\n-1\n",
+                         "PF\n1 1\n-1"};
     for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
         memset(buf, 0, sizeof buf);
         memcpy(buf, bad[i], strlen(bad[i]));
@@ -363,7 +364,7 @@ static void test_png(void)
     CHECK(img.width == 4 && img.height == 3 && img.nchannels == 3);
     if (img.data) {
         CHECK_NEAR(PX(img, 0, 0, 0), 0.0, 0.0);
-        CHECK_NEAR(PX(img, 1, 0, 1), 28 / 255.0, 1e-7); /* byte 4 */
+        CHECK_NEAR(PX(img, 1, 0, 1), 28 / 255.0, 1e-7);  /* byte 4 */
         CHECK_NEAR(PX(img, 3, 2, 2), 245 / 255.0, 1e-7); /* byte 35 */
     }
     image_free(&img);

@@ -26,8 +26,8 @@ static int lex_all(const char *text, token *toks, lexer *lx)
 
 static bool at(const token *t, token_kind k, int line, int col)
 {
-    return t->kind == k && t->loc.line == line && t->loc.col == col &&
-           t->loc.file && strcmp(t->loc.file, "t.pbrt") == 0;
+    return t->kind == k && t->loc.line == line && t->loc.col == col && t->loc.file &&
+           strcmp(t->loc.file, "t.pbrt") == 0;
 }
 
 static void test_basic(void)
@@ -73,8 +73,8 @@ static void test_numbers(void)
     token t[MAXTOK];
     lexer lx;
     int n = lex_all("0 42 -7 +1.5 .5 -.25 5. 1e3 2.5E-2 -1e+2 1.74846e-007 0.000000[3]", t, &lx);
-    static const double want[] = {0, 42, -7, 1.5, 0.5, -0.25, 5, 1000, 0.025, -100, 1.74846e-7,
-                                  0, 3};
+    static const double want[] = {0,    42,    -7,   1.5,        0.5, -0.25, 5,
+                                  1000, 0.025, -100, 1.74846e-7, 0,   3};
     CHECK(n == 16);
     if (n == 16) {
         int k = 0;
@@ -110,7 +110,9 @@ static void test_strings(void)
     lexer_free(&lx);
 
     /* A byte order mark is skipped; CRLF line ends count one line. */
-    n = lex_all("\xef\xbb\xbf" "A\r\nB", t, &lx);
+    n = lex_all("\xef\xbb\xbf"
+                "A\r\nB",
+                t, &lx);
     CHECK(n == 3 && at(&t[0], TOK_IDENT, 1, 1) && at(&t[1], TOK_IDENT, 2, 1));
     lexer_free(&lx);
 

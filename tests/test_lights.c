@@ -74,8 +74,8 @@ static sl_status load(const char *body, scene *s)
 
 static bool near3(vec3 a, vec3 b, float rel)
 {
-    float tol = rel * fmaxf(1e-6f, v3_max_comp(v3_max(v3(fabsf(b.x), fabsf(b.y), fabsf(b.z)),
-                                                        v3s(0))));
+    float tol =
+        rel * fmaxf(1e-6f, v3_max_comp(v3_max(v3(fabsf(b.x), fabsf(b.y), fabsf(b.z)), v3s(0))));
     return fabsf(a.x - b.x) <= tol && fabsf(a.y - b.y) <= tol && fabsf(a.z - b.z) <= tol;
 }
 
@@ -86,7 +86,10 @@ static vec3 sph(float theta, float phi)
 
 /* ---- the direction mapping ---- */
 
-static vec3 distinct8x4(int x, int y) { return v3((float)x + 1, (float)y + 1, 100.0f + x + 8 * y); }
+static vec3 distinct8x4(int x, int y)
+{
+    return v3((float)x + 1, (float)y + 1, 100.0f + x + 8 * y);
+}
 
 static void test_env_mapping(void)
 {
@@ -115,8 +118,7 @@ static void test_env_mapping(void)
         }
     /* Near the pole (world up) rows clamp: row 0 alone, at column 3's centre. */
     vec3 wp = sph(0.01f, 2 * SL_PI * 3.5f / 8);
-    CHECK(near3(lights_infinite_le(l, v3(wp.x, wp.z, -wp.y)), v3_mul(k, distinct8x4(3, 0)),
-                1e-4f));
+    CHECK(near3(lights_infinite_le(l, v3(wp.x, wp.z, -wp.y)), v3_mul(k, distinct8x4(3, 0)), 1e-4f));
     /* Light +x (phi = 0, theta = pi/2) is world +x: halfway across the seam
      * between columns 7 and 0, and between rows 1 and 2. */
     vec3 seam = v3_scale(v3_add(v3_add(distinct8x4(7, 1), distinct8x4(0, 1)),
@@ -264,7 +266,10 @@ static void test_env_sampling(void)
     free_scene(&s);
 }
 
-static vec3 grey4x2(int x, int y) { return v3(0.8f, 0.8f, 0.8f); }
+static vec3 grey4x2(int x, int y)
+{
+    return v3(0.8f, 0.8f, 0.8f);
+}
 
 /* Irradiance at a point with normal +z by light sampling: pi L for constant L. */
 static void irradiance(const scene *s, int li, rng *r, int n, double *mean, double *se)
@@ -303,8 +308,8 @@ static void test_env_constant(void)
     rng_seed(&r, 3, 5);
     for (int i = 0; i < 100; i++) {
         vec3 w = sampling_uniform_sphere(v2(rng_float(&r), rng_float(&r)));
-        CHECK(near3(lights_infinite_le(&s.lights[0], w), lights_infinite_le(&s.lights[1], w),
-                    1e-5f));
+        CHECK(
+            near3(lights_infinite_le(&s.lights[0], w), lights_infinite_le(&s.lights[1], w), 1e-5f));
     }
     CHECK(near3(s.lights[0].L, s.lights[1].L, 1e-6f));
     CHECK_NEAR(s.lights[0].power, s.lights[1].power, 1e-5 * (double)s.lights[1].power);
@@ -313,8 +318,8 @@ static void test_env_constant(void)
         double m, se;
         irradiance(&s, li, &r, n, &m, &se);
         CHECK_NEAR(m, M_PI * 0.8, 4.5 * se + 1e-6);
-        printf("constant %s: irradiance %.5f +- %.5f (pi L = %.5f)\n", li ? "light" : "map", m,
-               se, M_PI * 0.8);
+        printf("constant %s: irradiance %.5f +- %.5f (pi L = %.5f)\n", li ? "light" : "map", m, se,
+               M_PI * 0.8);
     }
     free_scene(&s);
 }
@@ -378,7 +383,10 @@ static void test_spot_point(void)
 
 /* ---- goniometric and projection ---- */
 
-static vec3 distinct4x2(int x, int y) { return v3((float)x + 1, 10.0f * ((float)y + 1), 3); }
+static vec3 distinct4x2(int x, int y)
+{
+    return v3((float)x + 1, 10.0f * ((float)y + 1), 3);
+}
 
 static void test_goniometric_projection(void)
 {
@@ -491,8 +499,8 @@ static void test_pfm(void)
     CHECK(near3(lights_infinite_le(&s.lights[0], sph(SL_PI / 4, SL_PI / 2)), v3(7, 8, 9), 1e-5f));
     CHECK(near3(lights_infinite_le(&s.lights[0], sph(SL_PI / 4, 1.5f * SL_PI)), v3(10, 11, 12),
                 1e-5f));
-    CHECK(near3(lights_infinite_le(&s.lights[0], sph(0.75f * SL_PI, SL_PI / 2)), v3(1, 2, 3),
-                1e-5f));
+    CHECK(
+        near3(lights_infinite_le(&s.lights[0], sph(0.75f * SL_PI, SL_PI / 2)), v3(1, 2, 3), 1e-5f));
     free_scene(&s);
     remove(path);
 }
@@ -513,8 +521,8 @@ int main(void)
     test_goniometric_projection();
     test_bad_files();
     test_pfm();
-    static const char *files[] = {"distinct.exr", "sky.exr", "grey.exr", "distinct4x2.exr",
-                                  "broken.exr", "sky.hdr"};
+    static const char *files[] = {"distinct.exr",    "sky.exr",    "grey.exr",
+                                  "distinct4x2.exr", "broken.exr", "sky.hdr"};
     for (size_t i = 0; i < sizeof files / sizeof *files; i++) {
         char path[256];
         snprintf(path, sizeof path, "%s/%s", dir, files[i]);

@@ -160,16 +160,36 @@ static void test_interrupt_and_resume(void)
     char err[16384];
     char args[2048];
     /* The uninterrupted render. */
-    snprintf(args, sizeof args, "render %s --spp %s --seed 3 %s --threads 2 -o full.exr --quiet "
-                                "--no-preview",
+    snprintf(args, sizeof args,
+             "render %s --spp %s --seed 3 %s --threads 2 -o full.exr --quiet "
+             "--no-preview",
              scene_path, spp, SIZE);
     CHECK(run(args, err, sizeof err) == 0);
 
     /* SIGINT once the first pass is checkpointed: exit 130, the image reached so far. */
-    const char *a1[] = {"render", scene_path, "--spp", spp, "--seed", "3", "--threads", "2",
-                        "--width", "64", "--height", "48",
-                        "-o", "part.exr", "--no-preview", "--quiet", "--checkpoint", "ck.bin",
-                        "--checkpoint-every", "0", "--stats", "part.json", NULL};
+    const char *a1[] = {"render",
+                        scene_path,
+                        "--spp",
+                        spp,
+                        "--seed",
+                        "3",
+                        "--threads",
+                        "2",
+                        "--width",
+                        "64",
+                        "--height",
+                        "48",
+                        "-o",
+                        "part.exr",
+                        "--no-preview",
+                        "--quiet",
+                        "--checkpoint",
+                        "ck.bin",
+                        "--checkpoint-every",
+                        "0",
+                        "--stats",
+                        "part.json",
+                        NULL};
     int rc = render_and_interrupt(a1, "ck.bin", SIGINT);
     CHECK(rc == 130);
     size_t nj = 0;
@@ -203,8 +223,8 @@ static void test_interrupt_and_resume(void)
         float lo = 1e30f, hi = 0;
         for (size_t i = 0; samples && i < np; i++)
             lo = fminf(lo, samples[i]), hi = fmaxf(hi, samples[i]);
-        printf("interrupted render: pixels have %g to %g of %s samples\n", (double)lo,
-               (double)hi, spp);
+        printf("interrupted render: pixels have %g to %g of %s samples\n", (double)lo, (double)hi,
+               spp);
         CHECK(lo >= 1 && lo < (float)atoi(spp));
         /* Unbiased: its mean difference to the full render is within 5 standard errors. */
         const float *pr = exr_image_channel(&part, "R"), *fr = exr_image_channel(&full, "R");
@@ -226,8 +246,9 @@ static void test_interrupt_and_resume(void)
     free(ck);
 
     /* Resumed with another thread count: the uninterrupted render, bit for bit. */
-    snprintf(args, sizeof args, "render %s --spp %s --seed 3 %s --threads 1 -o resumed.exr --quiet "
-                                "--no-preview --resume ck.bin --stats resumed.json",
+    snprintf(args, sizeof args,
+             "render %s --spp %s --seed 3 %s --threads 1 -o resumed.exr --quiet "
+             "--no-preview --resume ck.bin --stats resumed.json",
              scene_path, spp, SIZE);
     CHECK(run(args, err, sizeof err) == 0);
     exr_image res = {0};
@@ -237,10 +258,25 @@ static void test_interrupt_and_resume(void)
     CHECK(exists("resumed.json"));
 
     /* SIGTERM: 143, and a whole image too. */
-    const char *a2[] = {"render", scene_path, "--spp", spp, "--seed", "3", "--width", "64",
-                        "--height", "48", "-o", "term.exr",
-                        "--no-preview", "--quiet", "--checkpoint", "ck_term.bin",
-                        "--checkpoint-every", "0", NULL};
+    const char *a2[] = {"render",
+                        scene_path,
+                        "--spp",
+                        spp,
+                        "--seed",
+                        "3",
+                        "--width",
+                        "64",
+                        "--height",
+                        "48",
+                        "-o",
+                        "term.exr",
+                        "--no-preview",
+                        "--quiet",
+                        "--checkpoint",
+                        "ck_term.bin",
+                        "--checkpoint-every",
+                        "0",
+                        NULL};
     CHECK(render_and_interrupt(a2, "ck_term.bin", SIGTERM) == 143);
     exr_image term = {0};
     CHECK(read_exr("term.exr", &term) && exr_image_channel(&term, "Samples") != NULL);

@@ -80,8 +80,13 @@ static int add_tex(texture t, const char *name, bool is_float)
 
 static int add_const(vec3 v, const char *name, bool is_float)
 {
-    texture t = {.kind = TEX_CONSTANT, .value = v, .tex1 = -1, .tex2 = -1, .amount = -1,
-                 .su = 1.0f, .sv = 1.0f};
+    texture t = {.kind = TEX_CONSTANT,
+                 .value = v,
+                 .tex1 = -1,
+                 .tex2 = -1,
+                 .amount = -1,
+                 .su = 1.0f,
+                 .sv = 1.0f};
     return add_tex(t, name, is_float);
 }
 
@@ -95,8 +100,8 @@ static int fake_input(void *user, param_list *params, const char *name, vec3 def
         error_at(params_find(params, name)->loc, "no texture named \"%s\"", tn);
         return -1;
     }
-    vec3 v = is_float ? v3s(params_get_float(params, name, def.x))
-                      : params_get_rgb(params, name, def);
+    vec3 v =
+        is_float ? v3s(params_get_float(params, name, def.x)) : params_get_rgb(params, name, def);
     return add_const(v, NULL, is_float);
 }
 
@@ -545,8 +550,12 @@ static void test_textured(void)
 {
     /* a checkerboard Kd: the BSDF follows uv */
     int white = add_const(v3s(1.0f), NULL, false), black = add_const(v3s(0.0f), NULL, false);
-    texture cb = {.kind = TEX_CHECKERBOARD, .tex1 = white, .tex2 = black, .amount = -1,
-                  .su = 2.0f, .sv = 2.0f};
+    texture cb = {.kind = TEX_CHECKERBOARD,
+                  .tex1 = white,
+                  .tex2 = black,
+                  .amount = -1,
+                  .su = 2.0f,
+                  .sv = 2.0f};
     add_tex(cb, "checks", false);
     param_list l;
     params_init(&l);
@@ -562,8 +571,11 @@ static void test_textured(void)
     CHECK(v3_is_black(bsdf_f(&b, dir_at(0.0f), dir_at(30.0f))));
 
     /* glass whose roughness is a varying texture is not declared specular */
-    add_tex((texture){.kind = TEX_CHECKERBOARD, .tex1 = add_const(v3s(0.0f), NULL, true),
-                      .tex2 = add_const(v3s(0.2f), NULL, true), .amount = -1, .su = 1.0f,
+    add_tex((texture){.kind = TEX_CHECKERBOARD,
+                      .tex1 = add_const(v3s(0.0f), NULL, true),
+                      .tex2 = add_const(v3s(0.2f), NULL, true),
+                      .amount = -1,
+                      .su = 1.0f,
                       .sv = 1.0f},
             "rough", true);
     params_init(&l);

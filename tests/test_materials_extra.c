@@ -22,7 +22,10 @@ static bool quick, verbose;
 
 /* ---- parameter lists built by hand ---- */
 
-static src_loc test_loc(int line) { return (src_loc){error_intern("extra.pbrt"), line, 1}; }
+static src_loc test_loc(int line)
+{
+    return (src_loc){error_intern("extra.pbrt"), line, 1};
+}
 
 static void add_nums(param_list *l, param_type type, const char *name, const double *v, size_t n)
 {
@@ -88,8 +91,13 @@ static int add_tex(texture t, const char *name, bool is_float)
 
 static int add_const(vec3 v, const char *name, bool is_float)
 {
-    texture t = {.kind = TEX_CONSTANT, .value = v, .tex1 = -1, .tex2 = -1, .amount = -1,
-                 .su = 1.0f, .sv = 1.0f};
+    texture t = {.kind = TEX_CONSTANT,
+                 .value = v,
+                 .tex1 = -1,
+                 .tex2 = -1,
+                 .amount = -1,
+                 .su = 1.0f,
+                 .sv = 1.0f};
     return add_tex(t, name, is_float);
 }
 
@@ -103,8 +111,8 @@ static int fake_input(void *user, param_list *params, const char *name, vec3 def
         error_at(params_find(params, name)->loc, "no texture named \"%s\"", tn);
         return -1;
     }
-    vec3 v = is_float ? v3s(params_get_float(params, name, def.x))
-                      : params_get_rgb(params, name, def);
+    vec3 v =
+        is_float ? v3s(params_get_float(params, name, def.x)) : params_get_rgb(params, name, def);
     return add_const(v, NULL, is_float);
 }
 
@@ -133,18 +141,29 @@ static int make_named(const char *name, const char *type, param_list *l,
     return S.nmaterials++;
 }
 
-static int make(const char *type, param_list *l) { return make_named(NULL, type, l, &MRES); }
+static int make(const char *type, param_list *l)
+{
+    return make_named(NULL, type, l, &MRES);
+}
 
 /* ---- shading at a tilted frame ---- */
 
-static vec3 tilted_n(void) { return v3_norm(v3(0.3f, -0.5f, 0.8f)); }
+static vec3 tilted_n(void)
+{
+    return v3_norm(v3(0.3f, -0.5f, 0.8f));
+}
 
 static surface_ctx tilted_sc(void)
 {
     vec3 n = tilted_n();
     vec3 t = v3_norm(v3_sub(v3(1.0f, 0.2f, 0.1f), v3_scale(n, v3_dot(n, v3(1.0f, 0.2f, 0.1f)))));
-    surface_ctx sc = {.p = v3s(0.0f), .ng = n, .ns = n, .dpdu = t, .uv = v2(0.3f, 0.6f),
-                      .dpdv = v3_cross(n, t), .footprint = 0.0f};
+    surface_ctx sc = {.p = v3s(0.0f),
+                      .ng = n,
+                      .ns = n,
+                      .dpdu = t,
+                      .uv = v2(0.3f, 0.6f),
+                      .dpdv = v3_cross(n, t),
+                      .footprint = 0.0f};
     return sc;
 }
 
@@ -181,7 +200,10 @@ static void mom_add(moments *m, vec3 v)
     }
 }
 
-static double mom_mean(const moments *m, int i) { return m->s[i] / (double)m->n; }
+static double mom_mean(const moments *m, int i)
+{
+    return m->s[i] / (double)m->n;
+}
 static double mom_se(const moments *m, int i)
 {
     double mu = mom_mean(m, i);
@@ -321,8 +343,8 @@ static furnace check_bsdf_max(const char *what, const bsdf *b, float cos_o, floa
         double tol = 5.0 * hypot(mom_se(&g, k), out.se[k]) + 1e-4;
         CHECK(d <= tol);
         if (!(d <= tol))
-            fprintf(stderr, "  %s: sampled albedo %g vs uniform %g (tol %g)\n", name,
-                    out.albedo[k], mom_mean(&g, k), tol);
+            fprintf(stderr, "  %s: sampled albedo %g vs uniform %g (tol %g)\n", name, out.albedo[k],
+                    mom_mean(&g, k), tol);
     }
     /* The pdf integrates to at most 1. */
     CHECK(mom_mean(&p, 0) <= 1.0 + 5.0 * mom_se(&p, 0) + 1e-4);
@@ -349,8 +371,7 @@ static furnace check_bsdf_max(const char *what, const bsdf *b, float cos_o, floa
     return out;
 }
 
-static furnace check_bsdf(const char *what, const bsdf *b, float cos_o, float phi_o,
-                          uint64_t seed)
+static furnace check_bsdf(const char *what, const bsdf *b, float cos_o, float phi_o, uint64_t seed)
 {
     return check_bsdf_max(what, b, cos_o, phi_o, seed, 1.0);
 }
@@ -370,8 +391,8 @@ static void check_material_max(const char *what, int m, uint64_t seed, double ma
         furnace f = check_bsdf_max(what, &b, cos_os[i], 0.4f + 1.7f * (float)i,
                                    seed * 10 + (uint64_t)i, max_albedo);
         if (verbose)
-            printf("%-32s cos(wo) %.2f: albedo %.4f %.4f %.4f (se %.4f)\n", what,
-                   (double)cos_os[i], f.albedo[0], f.albedo[1], f.albedo[2], f.se[0]);
+            printf("%-32s cos(wo) %.2f: albedo %.4f %.4f %.4f (se %.4f)\n", what, (double)cos_os[i],
+                   f.albedo[0], f.albedo[1], f.albedo[2], f.se[0]);
     }
 }
 
@@ -546,8 +567,8 @@ static void test_disney(void)
     bsdf b;
 
     /* The paper's scene: color (1, .9, .9), roughness 0.2, metallic 0.5. */
-    int paper = disney(1, 0.9, 0.9, 2, (const char *[]){"roughness", "metallic"},
-                       (double[]){0.2, 0.5});
+    int paper =
+        disney(1, 0.9, 0.9, 2, (const char *[]){"roughness", "metallic"}, (double[]){0.2, 0.5});
     CHECK(paper >= 0 && MAT[paper].kind == MAT_DISNEY);
     check_material("disney paper", paper, 6);
     check_reciprocity("disney paper", paper);
@@ -572,10 +593,10 @@ static void test_disney(void)
     int glass = disney(0.9, 0.9, 0.9, 3, (const char *[]){"spectrans", "roughness", "eta"},
                        (double[]){1.0, 0.3, 1.5});
     check_material("disney spectrans", glass, 9);
-    int thin = disney(0.7, 0.7, 0.7, 6,
-                      (const char *[]){"thin", "flatness", "difftrans", "spectrans", "roughness",
-                                       "sheen"},
-                      (double[]){1, 0.5, 0.6, 0.3, 0.5, 0.5});
+    int thin =
+        disney(0.7, 0.7, 0.7, 6,
+               (const char *[]){"thin", "flatness", "difftrans", "spectrans", "roughness", "sheen"},
+               (double[]){1, 0.5, 0.6, 0.3, 0.5, 0.5});
     materials_bsdf(&S, thin, &sc, &b);
     CHECK(b.n == 7);
     check_material("disney thin", thin, 10);
@@ -583,8 +604,8 @@ static void test_disney(void)
 
     /* Hand values at wo = wi = n (h = n, all Schlick weights 0):
      * metallic 1: f = D G F / 4 = c / (4 pi a^2), a = roughness^2. */
-    int metal = disney(0.9, 0.6, 0.3, 2, (const char *[]){"metallic", "roughness"},
-                       (double[]){1.0, 0.5});
+    int metal =
+        disney(0.9, 0.6, 0.3, 2, (const char *[]){"metallic", "roughness"}, (double[]){1.0, 0.5});
     materials_bsdf(&S, metal, &sc, &b);
     vec3 f = bsdf_f(&b, sc.ns, sc.ns);
     CHECK_NEAR(f.x, 0.9 / (4.0 * M_PI * 0.0625), 1e-4);
@@ -781,8 +802,8 @@ static void test_subsurface(void)
 static int step_bump(float lo, float hi, const char *name)
 {
     int a = add_const(v3s(lo), NULL, true), c = add_const(v3s(hi), NULL, true);
-    texture cb = {.kind = TEX_CHECKERBOARD, .tex1 = a, .tex2 = c, .amount = -1, .su = 2.0f,
-                  .sv = 2.0f};
+    texture cb = {
+        .kind = TEX_CHECKERBOARD, .tex1 = a, .tex2 = c, .amount = -1, .su = 2.0f, .sv = 2.0f};
     return add_tex(cb, name, true);
 }
 
@@ -804,8 +825,13 @@ static void test_bump(void)
      * 0.02 / 2 / 2 = 0.005; from u = 0.498 the step (0.006) is crossed, so
      * d(u + du) - d(u) = 0.006 and dpdu' = (2, 0, 0.006 / 0.005): the normal
      * tilts towards -x by atan(0.006 / (0.005 * 2)) = atan(0.6). */
-    surface_ctx sc = {.p = v3s(0.0f), .ng = v3(0, 0, 1), .ns = v3(0, 0, 1), .dpdu = v3(2, 0, 0),
-                      .dpdv = v3(0, 2, 0), .uv = v2(0.498f, 0.25f), .footprint = 0.02f};
+    surface_ctx sc = {.p = v3s(0.0f),
+                      .ng = v3(0, 0, 1),
+                      .ns = v3(0, 0, 1),
+                      .dpdu = v3(2, 0, 0),
+                      .dpdv = v3(0, 2, 0),
+                      .uv = v2(0.498f, 0.25f),
+                      .footprint = 0.02f};
     bsdf b;
     CHECK(materials_bsdf(&S, m, &sc, &b));
     double t = atan(0.6);
@@ -841,14 +867,23 @@ static void test_bump(void)
     add_const(v3s(0.3f), "flat", true);
     int fl = bumped_matte("flat");
     vec3 ns = v3_norm(v3(0.2f, -0.1f, 1.0f));
-    surface_ctx si = {.p = v3s(0.0f), .ng = v3(0, 0, 1), .ns = ns, .dpdu = v3(1, 0, 0),
-                      .dpdv = v3(0.3f, 1, 0), .uv = v2(0.3f, 0.3f), .footprint = 0.01f};
+    surface_ctx si = {.p = v3s(0.0f),
+                      .ng = v3(0, 0, 1),
+                      .ns = ns,
+                      .dpdu = v3(1, 0, 0),
+                      .dpdv = v3(0.3f, 1, 0),
+                      .uv = v2(0.3f, 0.3f),
+                      .footprint = 0.01f};
     materials_bsdf(&S, fl, &si, &b);
     CHECK(v3_len(v3_sub(b.shading.n, ns)) < 1e-5f);
 
     /* Bumped lobes are still consistent (the frame is orthonormal). */
-    sc = (surface_ctx){.p = v3s(0.0f), .ng = v3(0, 0, 1), .ns = v3(0, 0, 1),
-                       .dpdu = v3(2, 0, 0), .dpdv = v3(0, 2, 0), .uv = v2(0.498f, 0.25f),
+    sc = (surface_ctx){.p = v3s(0.0f),
+                       .ng = v3(0, 0, 1),
+                       .ns = v3(0, 0, 1),
+                       .dpdu = v3(2, 0, 0),
+                       .dpdv = v3(0, 2, 0),
+                       .uv = v2(0.498f, 0.25f),
                        .footprint = 0.02f};
     param_list l;
     params_init(&l);
@@ -864,8 +899,8 @@ static void test_bump(void)
     check_bsdf("bumped plastic", &b, 0.7f, 0.5f, 80);
 
     /* Every material takes a bump map; a mix uses its first material's. */
-    static const char *const types[] = {"uber", "substrate", "translucent", "disney",
-                                        "kdsubsurface", "glass", "metal", "mirror"};
+    static const char *const types[] = {"uber",         "substrate", "translucent", "disney",
+                                        "kdsubsurface", "glass",     "metal",       "mirror"};
     for (size_t i = 0; i < sizeof types / sizeof types[0]; i++) {
         params_init(&l);
         add_str(&l, PARAM_TEXTURE, "bumpmap", "step");

@@ -35,10 +35,10 @@ static void add_str(param_list *l, param_type type, const char *name, const char
     CHECK(params_add(l, &p) == SL_OK);
 }
 
-#define NUMS(l, type, name, ...)                                                         \
-    do {                                                                                 \
-        static const double vals_[] = {__VA_ARGS__};                                     \
-        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                  \
+#define NUMS(l, type, name, ...)                                                                   \
+    do {                                                                                           \
+        static const double vals_[] = {__VA_ARGS__};                                               \
+        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                            \
     } while (0)
 
 static void test_lookups(void)

@@ -86,10 +86,10 @@ static sl_status rec_end(rec *r, sl_status st)
     return st;
 }
 
-#define SIMPLE_CB(fn, label)                                                             \
-    static sl_status fn(void *user, src_loc loc)                                         \
-    {                                                                                    \
-        return rec_end(user, rec_start(user, loc, label));                               \
+#define SIMPLE_CB(fn, label)                                                                       \
+    static sl_status fn(void *user, src_loc loc)                                                   \
+    {                                                                                              \
+        return rec_end(user, rec_start(user, loc, label));                                         \
     }
 SIMPLE_CB(r_identity, "Identity")
 SIMPLE_CB(r_reverse, "ReverseOrientation")
@@ -101,12 +101,12 @@ SIMPLE_CB(r_xf_begin, "TransformBegin")
 SIMPLE_CB(r_xf_end, "TransformEnd")
 SIMPLE_CB(r_obj_end, "ObjectEnd")
 
-#define NUMS_CB(fn, label, n)                                                            \
-    static sl_status fn(void *user, src_loc loc, const double *v)                        \
-    {                                                                                    \
-        sl_status st = rec_start(user, loc, label);                                      \
-        rec_nums(user, v, n);                                                            \
-        return rec_end(user, st);                                                        \
+#define NUMS_CB(fn, label, n)                                                                      \
+    static sl_status fn(void *user, src_loc loc, const double *v)                                  \
+    {                                                                                              \
+        sl_status st = rec_start(user, loc, label);                                                \
+        rec_nums(user, v, n);                                                                      \
+        return rec_end(user, st);                                                                  \
     }
 NUMS_CB(r_translate, "Translate", 3)
 NUMS_CB(r_scale, "Scale", 3)
@@ -114,12 +114,12 @@ NUMS_CB(r_look_at, "LookAt", 9)
 NUMS_CB(r_concat, "ConcatTransform", 16)
 NUMS_CB(r_transform, "Transform", 16)
 
-#define NAME_CB(fn, label)                                                               \
-    static sl_status fn(void *user, src_loc loc, const char *name)                       \
-    {                                                                                    \
-        sl_status st = rec_start(user, loc, label);                                      \
-        rec_printf(user, " \"%s\"", name);                                               \
-        return rec_end(user, st);                                                        \
+#define NAME_CB(fn, label)                                                                         \
+    static sl_status fn(void *user, src_loc loc, const char *name)                                 \
+    {                                                                                              \
+        sl_status st = rec_start(user, loc, label);                                                \
+        rec_printf(user, " \"%s\"", name);                                                         \
+        return rec_end(user, st);                                                                  \
     }
 NAME_CB(r_coordsys, "CoordinateSystem")
 NAME_CB(r_coordsysxf, "CoordSysTransform")
@@ -128,15 +128,15 @@ NAME_CB(r_obj_begin, "ObjectBegin")
 NAME_CB(r_obj_inst, "ObjectInstance")
 NAME_CB(r_named_mat, "NamedMaterial")
 
-#define ENTITY_CB(fn, label)                                                             \
-    static sl_status fn(void *user, src_loc loc, const char *type, param_list *pl)       \
-    {                                                                                    \
-        sl_status st = rec_start(user, loc, label);                                      \
-        rec_printf(user, " \"%s\"", type);                                               \
-        rec_params(user, pl);                                                            \
-        if (pl->loc.line != loc.line || pl->loc.col != loc.col)                          \
-            rec_printf(user, " BADLOC");                                                 \
-        return rec_end(user, st);                                                        \
+#define ENTITY_CB(fn, label)                                                                       \
+    static sl_status fn(void *user, src_loc loc, const char *type, param_list *pl)                 \
+    {                                                                                              \
+        sl_status st = rec_start(user, loc, label);                                                \
+        rec_printf(user, " \"%s\"", type);                                                         \
+        rec_params(user, pl);                                                                      \
+        if (pl->loc.line != loc.line || pl->loc.col != loc.col)                                    \
+            rec_printf(user, " BADLOC");                                                           \
+        return rec_end(user, st);                                                                  \
     }
 ENTITY_CB(r_camera, "Camera")
 ENTITY_CB(r_film, "Film")
@@ -240,8 +240,8 @@ static void check_log(const rec *r, const char *want)
             g--;
         while (w > want && w[-1] != '\n')
             w--;
-        fprintf(stderr, "got:  %.*s\nwant: %.*s\n", (int)strcspn(g, "\n"), g,
-                (int)strcspn(w, "\n"), w);
+        fprintf(stderr, "got:  %.*s\nwant: %.*s\n", (int)strcspn(g, "\n"), g, (int)strcspn(w, "\n"),
+                w);
     } else {
         CHECK(1);
     }

@@ -34,7 +34,8 @@ static void w_bytes(wbuf *w, const void *p, size_t n)
     if (w->n + n > w->cap) {
         w->cap = (w->n + n) * 2 + 64;
         w->b = realloc(w->b, w->cap);
-        if (!w->b) abort();
+        if (!w->b)
+            abort();
     }
     memcpy(w->b + w->n, p, n);
     w->n += n;
@@ -44,7 +45,8 @@ static void w_bytes(wbuf *w, const void *p, size_t n)
 static void w_str(wbuf *w, const char *s)
 {
     for (; *s; s++) {
-        if (*s == '\n' && w->crlf) w_bytes(w, "\r", 1);
+        if (*s == '\n' && w->crlf)
+            w_bytes(w, "\r", 1);
         w_bytes(w, s, 1);
     }
 }
@@ -102,7 +104,8 @@ static void w_val(wbuf *w, const char *type, double v)
 
 static void w_eol(wbuf *w)
 {
-    if (w->fmt == F_ASCII) w_str(w, "\n");
+    if (w->fmt == F_ASCII)
+        w_str(w, "\n");
 }
 
 static void write_file(const char *path, const void *b, size_t n)
@@ -110,8 +113,10 @@ static void write_file(const char *path, const void *b, size_t n)
     /* A fresh file: ext4 flushes files that are truncated and rewritten. */
     unlink(path);
     FILE *f = fopen(path, "wb");
-    if (!f) abort();
-    if (n && fwrite(b, 1, n, f) != n) abort();
+    if (!f)
+        abort();
+    if (n && fwrite(b, 1, n, f) != n)
+        abort();
     fclose(f);
 }
 
@@ -244,19 +249,23 @@ static void write_vertex_header(wbuf *w, const variant *v)
     w_line(w, "element", "vertex", count, NULL);
     w_line(w, "property", v->xyz_type[0], "x", NULL);
     w_line(w, "property", v->xyz_type[1], "y", NULL);
-    if (v->extras) w_line(w, "property", "uchar", "red", NULL);
+    if (v->extras)
+        w_line(w, "property", "uchar", "red", NULL);
     w_line(w, "property", v->xyz_type[2], "z", NULL);
     if (v->ntype) {
         w_line(w, "property", v->ntype, "nx", NULL);
         w_line(w, "property", v->ntype, "ny", NULL);
-        if (!v->partial_normals) w_line(w, "property", v->ntype, "nz", NULL);
+        if (!v->partial_normals)
+            w_line(w, "property", v->ntype, "nz", NULL);
     }
-    if (v->extras) w_line(w, "property", "list", "uchar int", "extra");
+    if (v->extras)
+        w_line(w, "property", "list", "uchar int", "extra");
     if (v->uv[0]) {
         w_line(w, "property", v->uvtype, v->uv[0], NULL);
         w_line(w, "property", v->uvtype, v->uv[1], NULL);
     }
-    if (v->extras) w_line(w, "property", "double", "confidence", NULL);
+    if (v->extras)
+        w_line(w, "property", "double", "confidence", NULL);
 }
 
 static void write_vertex_data(wbuf *w, const variant *v)
@@ -264,7 +273,8 @@ static void write_vertex_data(wbuf *w, const variant *v)
     for (int i = 0; i < NV; i++) {
         w_val(w, v->xyz_type[0], pos(i, 0));
         w_val(w, v->xyz_type[1], pos(i, 1));
-        if (v->extras) w_val(w, "uchar", 40 * i);
+        if (v->extras)
+            w_val(w, "uchar", 40 * i);
         w_val(w, v->xyz_type[2], pos(i, 2));
         if (v->ntype)
             for (int k = 0; k < (v->partial_normals ? 2 : 3); k++)
@@ -277,7 +287,8 @@ static void write_vertex_data(wbuf *w, const variant *v)
         if (v->uv[0])
             for (int k = 0; k < 2; k++)
                 w_val(w, v->uvtype, tex(i, k));
-        if (v->extras) w_val(w, "double", 0.5 * i);
+        if (v->extras)
+            w_val(w, "double", 0.5 * i);
         w_eol(w);
     }
 }
@@ -287,16 +298,19 @@ static void write_face_header(wbuf *w, const variant *v)
     char count[32], types[64];
     snprintf(count, sizeof count, "%d", NF);
     w_line(w, "element", "face", count, NULL);
-    if (v->extras) w_line(w, "property", "uchar", "flags", NULL);
+    if (v->extras)
+        w_line(w, "property", "uchar", "flags", NULL);
     snprintf(types, sizeof types, "%s %s", v->count_type, v->index_type);
     w_line(w, "property", "list", types, v->index_name);
-    if (v->extras) w_line(w, "property", "list", "uint16 float", "weights");
+    if (v->extras)
+        w_line(w, "property", "list", "uint16 float", "weights");
 }
 
 static void write_face_data(wbuf *w, const variant *v)
 {
     for (int f = 0, at = 0; f < NF; at += face_len[f], f++) {
-        if (v->extras) w_val(w, "uchar", f + 1);
+        if (v->extras)
+            w_val(w, "uchar", f + 1);
         w_val(w, v->count_type, face_len[f]);
         for (int k = 0; k < face_len[f]; k++)
             w_val(w, v->index_type, face_idx[at + k]);
@@ -327,7 +341,8 @@ static void build(wbuf *w, const variant *v, int fmt)
         write_vertex_header(w, v);
         write_face_header(w, v);
     }
-    if (v->extras) w_str(w, "element material 1\nproperty float shininess\n");
+    if (v->extras)
+        w_str(w, "element material 1\nproperty float shininess\n");
     w_str(w, "end_header\n");
     if (v->extras)
         for (int e = 0; e < 2; e++) {
@@ -485,7 +500,8 @@ static void quiet_begin(void)
     fflush(stderr);
     saved_stderr = dup(2);
     int fd = open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    if (saved_stderr < 0 || fd < 0) abort();
+    if (saved_stderr < 0 || fd < 0)
+        abort();
     dup2(fd, 2);
     close(fd);
 }
@@ -509,7 +525,8 @@ static int quiet_end(char *msg, size_t cap)
             n += k;
         }
     }
-    if (f) fclose(f);
+    if (f)
+        fclose(f);
     msg[n] = 0;
     return lines;
 }
@@ -539,7 +556,8 @@ static void expect_error_bytes(const void *b, size_t n, const char *want, int li
     if (!ok)
         fprintf(stderr, "  (test line %d) status %d, errors +%d, message: %s", line, (int)st,
                 error_error_count() - errs, msg);
-    if (st == SL_OK) ply_mesh_free(&m);
+    if (st == SL_OK)
+        ply_mesh_free(&m);
 }
 
 static void expect_error_text(const char *text, const char *want, int line)
@@ -652,7 +670,8 @@ static void bad_binary_faces(int fmt, const char *itype, bool extra, const int *
         w_val(&w, "uchar", n);
         for (int k = 0; k < n; k++)
             w_val(&w, itype, faces[at++]);
-        if (extra) w_val(&w, "uchar", 1);
+        if (extra)
+            w_val(&w, "uchar", 1);
     }
     expect_error_bytes(w.b, w.n, want, line);
     free(w.b);
@@ -819,7 +838,8 @@ static void test_edge_cases(void)
     write_file(path, nofaces, strlen(nofaces));
     CHECK(ply_read(path, &m) == SL_OK);
     CHECK(m.nverts == 2 && m.ntris == 0 && m.P && m.indices && !m.N && !m.uv);
-    if (m.P && m.nverts == 2) CHECK(m.P[0] == 1 && m.P[5] == 6);
+    if (m.P && m.nverts == 2)
+        CHECK(m.P[0] == 1 && m.P[5] == 6);
     ply_mesh_free(&m);
 
     /* Doubles beyond float range become infinities, not undefined casts. */
@@ -864,7 +884,8 @@ static int cmp_str(const void *a, const void *b)
 static void test_scene_meshes(void)
 {
     const char *shared = getenv("SL_SHARED_DIR");
-    if (!shared || !*shared) shared = "/work/shared";
+    if (!shared || !*shared)
+        shared = "/work/shared";
     char dir[512];
     snprintf(dir, sizeof dir, "%s/scenes/coffee/models", shared);
     DIR *d = opendir(dir);
@@ -877,7 +898,8 @@ static void test_scene_meshes(void)
     struct dirent *de;
     while ((de = readdir(d)) && nnames < 256) {
         size_t n = strlen(de->d_name);
-        if (n > 4 && !strcmp(de->d_name + n - 4, ".ply")) names[nnames++] = strdup(de->d_name);
+        if (n > 4 && !strcmp(de->d_name + n - 4, ".ply"))
+            names[nnames++] = strdup(de->d_name);
     }
     closedir(d);
     qsort(names, (size_t)nnames, sizeof names[0], cmp_str);
@@ -896,7 +918,8 @@ static void test_scene_meshes(void)
             fclose(f);
         }
         char *eh = strstr(head, "end_header");
-        if (eh) *eh = 0;
+        if (eh)
+            *eh = 0;
         bool has_n = strstr(head, " nx\n") != NULL, has_uv = strstr(head, " u\n") != NULL;
 
         ply_mesh m;
@@ -928,7 +951,8 @@ static void test_scene_meshes(void)
         }
         CHECK(bad == 0);
         CHECK(degenerate * 100 < m.ntris);
-        if (bad) fprintf(stderr, "  %s: %zu bad values\n", names[i], bad);
+        if (bad)
+            fprintf(stderr, "  %s: %zu bad values\n", names[i], bad);
         total_tris += m.ntris;
         ply_mesh_free(&m);
         free(names[i]);

@@ -68,8 +68,9 @@ static void preview(void)
 {
     /* One value per pixel in all three channels; expected codes known by hand
      * where noted. */
-    static const float vals[] = {0.0f, 1e-4f, 0.001f, 0.0031308f, 0.0031309f, 0.004f, 0.01f,
-                                 0.18f, 0.5f, 0.75f, 0.999f, 1.0f, 1.5f, 1e30f, -0.5f, -1e30f};
+    static const float vals[] = {0.0f,  1e-4f, 0.001f, 0.0031308f, 0.0031309f, 0.004f,
+                                 0.01f, 0.18f, 0.5f,   0.75f,      0.999f,     1.0f,
+                                 1.5f,  1e30f, -0.5f,  -1e30f};
     enum { NV = sizeof vals / sizeof vals[0], W = NV + 3 };
     float rgb[W * 2 * 3];
     for (int y = 0; y < 2; y++)
@@ -106,9 +107,9 @@ static void preview(void)
         CHECK(lrintf(px[7 * 3] * 255) == 118); /* 0.18 -> 0.46138 */
         CHECK(lrintf(px[8 * 3] * 255) == 188); /* 0.5 -> 0.73536 */
         CHECK(lrintf(px[11 * 3] * 255) == 255);
-        CHECK(lrintf(px[12 * 3] * 255) == 255); /* > 1 clamps */
-        CHECK(lrintf(px[14 * 3] * 255) == 0);   /* negative clamps */
-        CHECK(lrintf(px[NV * 3] * 255) == 0);   /* NaN */
+        CHECK(lrintf(px[12 * 3] * 255) == 255);     /* > 1 clamps */
+        CHECK(lrintf(px[14 * 3] * 255) == 0);       /* negative clamps */
+        CHECK(lrintf(px[NV * 3] * 255) == 0);       /* NaN */
         CHECK(lrintf(px[(NV + 1) * 3] * 255) == 0); /* +inf */
         /* Second row is scaled by 1/4. */
         CHECK(lrintf(px[(W + 11) * 3] * 255) == srgb_ref(0.25));
@@ -324,14 +325,14 @@ static int write_test_png(const char *path, const fmt *f, int w, int h)
 static void formats(void)
 {
     static const fmt fmts[] = {
-        {PNG_COLOR_TYPE_GRAY, 1, 0, 0},       {PNG_COLOR_TYPE_GRAY, 2, 0, 0},
-        {PNG_COLOR_TYPE_GRAY, 4, 1, 0},       {PNG_COLOR_TYPE_GRAY, 8, 0, 0},
-        {PNG_COLOR_TYPE_GRAY, 16, 1, 0},      {PNG_COLOR_TYPE_GRAY_ALPHA, 8, 0, 0},
+        {PNG_COLOR_TYPE_GRAY, 1, 0, 0},        {PNG_COLOR_TYPE_GRAY, 2, 0, 0},
+        {PNG_COLOR_TYPE_GRAY, 4, 1, 0},        {PNG_COLOR_TYPE_GRAY, 8, 0, 0},
+        {PNG_COLOR_TYPE_GRAY, 16, 1, 0},       {PNG_COLOR_TYPE_GRAY_ALPHA, 8, 0, 0},
         {PNG_COLOR_TYPE_GRAY_ALPHA, 16, 0, 0}, {PNG_COLOR_TYPE_RGB, 8, 1, 0},
-        {PNG_COLOR_TYPE_RGB, 16, 0, 0},       {PNG_COLOR_TYPE_RGBA, 8, 0, 0},
-        {PNG_COLOR_TYPE_RGBA, 16, 1, 0},      {PNG_COLOR_TYPE_PALETTE, 1, 0, 0},
-        {PNG_COLOR_TYPE_PALETTE, 2, 0, 1},    {PNG_COLOR_TYPE_PALETTE, 4, 1, 0},
-        {PNG_COLOR_TYPE_PALETTE, 8, 0, 1},    {PNG_COLOR_TYPE_PALETTE, 8, 1, 0},
+        {PNG_COLOR_TYPE_RGB, 16, 0, 0},        {PNG_COLOR_TYPE_RGBA, 8, 0, 0},
+        {PNG_COLOR_TYPE_RGBA, 16, 1, 0},       {PNG_COLOR_TYPE_PALETTE, 1, 0, 0},
+        {PNG_COLOR_TYPE_PALETTE, 2, 0, 1},     {PNG_COLOR_TYPE_PALETTE, 4, 1, 0},
+        {PNG_COLOR_TYPE_PALETTE, 8, 0, 1},     {PNG_COLOR_TYPE_PALETTE, 8, 1, 0},
     };
     const int w = 19, h = 11; /* odd sizes exercise partial bytes and Adam7 passes */
     char path[300];

@@ -100,8 +100,8 @@ static double furnace_cos(double rx, double ry)
 typedef struct micro_model {
     double alpha;
     bool conductor;
-    double eta[3], k[3]; /* conductor */
-    double kd, ks;       /* plastic: kd + ks * microfacet */
+    double eta[3], k[3];   /* conductor */
+    double kd, ks;         /* plastic: kd + ks * microfacet */
     double table[ETAB][3]; /* albedo at cos_o = i / (ETAB - 1) */
 } micro_model;
 
@@ -303,9 +303,10 @@ static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, const 
             for (int c = 0; c < 3; c++) {
                 double m, tol;
                 if (!stats_ok(b, c, eps, &m, &tol) && bad_blocks++ < 5)
-                    fprintf(stderr, "%s: block (%d, %d) channel %d mean %g outside [%g, %g] "
-                            "+- %g\n", label, bx, by, c, m, b->lo[c] / b->n, b->hi[c] / b->n,
-                            tol);
+                    fprintf(stderr,
+                            "%s: block (%d, %d) channel %d mean %g outside [%g, %g] "
+                            "+- %g\n",
+                            label, bx, by, c, m, b->lo[c] / b->n, b->hi[c] / b->n, tol);
             }
         }
     CHECK(nblocks >= 16);
@@ -319,13 +320,16 @@ static void furnace(const char *label, const char *mat, vec3 lo, vec3 hi, const 
 #define PFOV 40.0
 #define PHEIGHT 4.0 /* camera height above the plane z = 0 */
 #define PKD 0.6
-#define PSUB 16     /* sub-pixel grid for the exact pixel integrals */
+#define PSUB 16 /* sub-pixel grid for the exact pixel integrals */
 
 typedef struct dvec {
     double x, y, z;
 } dvec;
 
-static dvec dv(double x, double y, double z) { return (dvec){x, y, z}; }
+static dvec dv(double x, double y, double z)
+{
+    return (dvec){x, y, z};
+}
 static dvec dv_cross(dvec a, dvec b)
 {
     return dv(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
@@ -358,9 +362,9 @@ static dvec pcam_plane_point(const pcam *c, double rx, double ry)
 {
     double sx = -1 + 2 * rx / PRES, sy = 1 - 2 * ry / PRES; /* square image */
     double cx = sx * c->t, cy = sy * c->t;
-    dvec d = dv(c->right.x * cx + c->up.x * cy + c->dir.x,
-                c->right.y * cx + c->up.y * cy + c->dir.y,
-                c->right.z * cx + c->up.z * cy + c->dir.z);
+    dvec d =
+        dv(c->right.x * cx + c->up.x * cy + c->dir.x, c->right.y * cx + c->up.y * cy + c->dir.y,
+           c->right.z * cx + c->up.z * cy + c->dir.z);
     double s = -c->eye.z / d.z;
     return dv(c->eye.x + s * d.x, c->eye.y + s * d.y, 0);
 }
@@ -437,14 +441,17 @@ static void point_light_plane(void)
                 if (z > worst)
                     worst = z;
                 if (!(fabs(m - e) <= tol) && bad_blocks++ < 5)
-                    fprintf(stderr, "point-plane: block (%d, %d) channel %d: %g, exact %g, "
-                            "tolerance %g\n", bx, by, c, m, e, tol);
+                    fprintf(stderr,
+                            "point-plane: block (%d, %d) channel %d: %g, exact %g, "
+                            "tolerance %g\n",
+                            bx, by, c, m, e, tol);
             }
         }
     CHECK(bad_blocks == 0);
     double n = PRES * PRES;
     printf("point-plane: image mean %.6f, exact %.6f (se %.2g); worst block error %.2f of "
-           "tolerance\n", img / n, img_exact / n, sqrt(img_var) / n, worst);
+           "tolerance\n",
+           img / n, img_exact / n, sqrt(img_var) / n, worst);
     CHECK_NEAR(img / n, img_exact / n, 5 * sqrt(img_var) / n + 1e-3 * img_exact / n);
     CHECK(img_var > 0);
 
@@ -472,7 +479,8 @@ static void distant_light_plane(void)
     char lightdesc[256], text[2048];
     snprintf(lightdesc, sizeof lightdesc,
              "LightSource \"distant\" \"rgb L\" [%g %g %g] \"point from\" [%g %g %g] "
-             "\"point to\" [0 0 0]", E, E, E, from.x, from.y, from.z);
+             "\"point to\" [0 0 0]",
+             E, E, E, from.x, from.y, from.z);
     snprintf(text, sizeof text, plane_scene_fmt, PHEIGHT, 0.0, 0.0, PFOV, PRES, PRES, lightdesc,
              PKD, PKD, PKD);
     render_result r;
@@ -489,7 +497,8 @@ static void distant_light_plane(void)
             /* No randomness reaches the value: every sample sees the same radiance. */
             double tol = 1e-4 * want;
             if (!(fabs((double)v.x - want) <= tol && fabs((double)v.y - want) <= tol &&
-                  fabs((double)v.z - want) <= tol) && bad++ < 3)
+                  fabs((double)v.z - want) <= tol) &&
+                bad++ < 3)
                 fprintf(stderr, "distant-plane: pixel (%d, %d) = %g %g %g, want %g\n", x, y,
                         (double)v.x, (double)v.y, (double)v.z, want);
         }
@@ -510,24 +519,27 @@ int main(void)
             v3s(1.6f), NULL, 1e-4, 2.0f, true);
     furnace("furnace-matte-rgb", "Material \"matte\" \"rgb Kd\" [0.2 0.5 0.9]",
             v3(0.3f, 0.75f, 1.35f), v3(0.3f, 0.75f, 1.35f), NULL, 1e-4, 1.5f, true);
-    furnace("furnace-mirror", "Material \"mirror\" \"rgb Kr\" [0.7 0.7 0.7]", v3s(0.7f),
-            v3s(0.7f), NULL, 1e-4, 1.0f, false);
+    furnace("furnace-mirror", "Material \"mirror\" \"rgb Kr\" [0.7 0.7 0.7]", v3s(0.7f), v3s(0.7f),
+            NULL, 1e-4, 1.0f, false);
     /* pbrt-v3 plastic adds an uncoupled Lambertian lobe to a microfacet lobe
      * (albedo <= 1) scaled by Ks: bounds, then the exact value. */
-    furnace("furnace-plastic-bounds", "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
+    furnace("furnace-plastic-bounds",
+            "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
             "\"rgb Ks\" [0.4 0.4 0.4] \"float roughness\" 0.1",
             v3s(0.4f), v3s(0.8f), NULL, 1e-4, 1.0f, true);
     furnace("furnace-metal-bounds", "Material \"metal\" \"float roughness\" 0.2", v3s(0.0f),
             v3s(1.0f), NULL, 1e-4, 1.0f, true);
     static micro_model plastic = {.alpha = 0.3, .kd = 0.4, .ks = 0.4};
     micro_init(&plastic);
-    furnace("furnace-plastic", "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
+    furnace("furnace-plastic",
+            "Material \"plastic\" \"rgb Kd\" [0.4 0.4 0.4] "
             "\"rgb Ks\" [0.4 0.4 0.4] \"float roughness\" 0.3 \"bool remaproughness\" false",
             v3s(0), v3s(0), &plastic, 2e-3, 1.0f, true);
-    static micro_model metal = {.alpha = 0.5, .conductor = true,
-                                .eta = {0.2, 0.92, 1.1}, .k = {3.9, 2.45, 2.14}};
+    static micro_model metal = {
+        .alpha = 0.5, .conductor = true, .eta = {0.2, 0.92, 1.1}, .k = {3.9, 2.45, 2.14}};
     micro_init(&metal);
-    furnace("furnace-metal", "Material \"metal\" \"float roughness\" 0.5 "
+    furnace("furnace-metal",
+            "Material \"metal\" \"float roughness\" 0.5 "
             "\"bool remaproughness\" false \"rgb eta\" [0.2 0.92 1.1] \"rgb k\" [3.9 2.45 2.14]",
             v3s(0), v3s(0), &metal, 2e-3, 1.0f, true);
     point_light_plane();

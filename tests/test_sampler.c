@@ -148,8 +148,8 @@ static void test_uniformity(void)
                     chi2 += (bins[b] - e) * (bins[b] - e) / e;
                 CHECK(chi2 < chi2_upper(B1));
                 if (!(chi2 < chi2_upper(B1)))
-                    fprintf(stderr, "  %s spp %u 1D dim %u chi2 %g\n", kind_names[k], spp,
-                            dims1[t], chi2);
+                    fprintf(stderr, "  %s spp %u 1D dim %u chi2 %g\n", kind_names[k], spp, dims1[t],
+                            chi2);
             }
             for (int t = 0; t < 3; t++) {
                 static int bins[B2 * B2];
@@ -166,8 +166,8 @@ static void test_uniformity(void)
                     chi2 += (bins[b] - e) * (bins[b] - e) / e;
                 CHECK(chi2 < chi2_upper(B2 * B2));
                 if (!(chi2 < chi2_upper(B2 * B2)))
-                    fprintf(stderr, "  %s spp %u 2D dim %u chi2 %g\n", kind_names[k], spp,
-                            dims2[t], chi2);
+                    fprintf(stderr, "  %s spp %u 2D dim %u chi2 %g\n", kind_names[k], spp, dims2[t],
+                            chi2);
             }
         }
     }
@@ -353,8 +353,8 @@ static void test_integration(void)
             double factor = all_kinds[k] == SAMPLER_HALTON && dims[t] >= 6 ? 1.5 : 3.0;
             CHECK(rms * factor < rms_r);
             if (getenv("SL_VERBOSE") || !(rms * factor < rms_r))
-                fprintf(stderr, "  %s dim %u: rms %g vs random %g\n", kind_names[k], dims[t],
-                        rms, rms_r);
+                fprintf(stderr, "  %s dim %u: rms %g vs random %g\n", kind_names[k], dims[t], rms,
+                        rms_r);
         }
     }
 }
@@ -448,8 +448,8 @@ static void test_decorrelation(void)
         if (getenv("SL_VERBOSE") || !(r2_1d < 3.0 && r2_2d < 3.0))
             fprintf(stderr, "  %s: per-pixel (spp - 1) r^2: %g %g\n", kind_names[k], r2_1d, r2_2d);
         if (fabs(12.0 * s02 / n) > tol || fabs(12.0 * s2d / n) > tol)
-            fprintf(stderr, "  %s: corr %g %g %g\n", kind_names[k], 12.0 * s02 / n,
-                    12.0 * s01 / n, 12.0 * s2d / n);
+            fprintf(stderr, "  %s: corr %g %g %g\n", kind_names[k], 12.0 * s02 / n, 12.0 * s01 / n,
+                    12.0 * s2d / n);
     }
 }
 

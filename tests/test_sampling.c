@@ -20,7 +20,10 @@ static pcg32 pcg32_seeded(uint64_t seed, uint64_t seq)
     return r;
 }
 
-static float rnd(pcg32 *r) { return rng_float(r); }
+static float rnd(pcg32 *r)
+{
+    return rng_float(r);
+}
 static vec2 rnd2(pcg32 *r)
 {
     float a = rnd(r);
@@ -67,12 +70,30 @@ static bool chi2_ok(const char *what, const double *obs, const double *expd, int
 typedef vec3 (*dir_warp)(vec2 u, float param);
 typedef float (*dir_pdf)(vec3 w, float param);
 
-static vec3 warp_cos(vec2 u, float p) { return sampling_cosine_hemisphere(u); }
-static float pdf_cos(vec3 w, float p) { return sampling_cosine_hemisphere_pdf(w.z); }
-static vec3 warp_sphere(vec2 u, float p) { return sampling_uniform_sphere(u); }
-static float pdf_sphere(vec3 w, float p) { return sampling_uniform_sphere_pdf(); }
-static vec3 warp_cone(vec2 u, float p) { return sampling_uniform_cone(u, p); }
-static float pdf_cone(vec3 w, float p) { return w.z >= p ? sampling_uniform_cone_pdf(p) : 0.0f; }
+static vec3 warp_cos(vec2 u, float p)
+{
+    return sampling_cosine_hemisphere(u);
+}
+static float pdf_cos(vec3 w, float p)
+{
+    return sampling_cosine_hemisphere_pdf(w.z);
+}
+static vec3 warp_sphere(vec2 u, float p)
+{
+    return sampling_uniform_sphere(u);
+}
+static float pdf_sphere(vec3 w, float p)
+{
+    return sampling_uniform_sphere_pdf();
+}
+static vec3 warp_cone(vec2 u, float p)
+{
+    return sampling_uniform_cone(u, p);
+}
+static float pdf_cone(vec3 w, float p)
+{
+    return w.z >= p ? sampling_uniform_cone_pdf(p) : 0.0f;
+}
 
 #define NCOS 16
 #define NPHI 24
@@ -408,7 +429,8 @@ static void test_distrib2d(void)
         }
         int iu = (int)(p.x * NU), iv = (int)(p.y * NV);
         double want = (double)f[iv * NU + iu] / mean;
-        if (fabs((double)pdf - want) > 1e-5 * want || fabs((double)distrib2d_pdf(&d, p) - want) > 1e-5 * want)
+        if (fabs((double)pdf - want) > 1e-5 * want ||
+            fabs((double)distrib2d_pdf(&d, p) - want) > 1e-5 * want)
             bad++;
         obs[iv * NU + iu] += 1.0;
         /* ∫ pdf over the square, estimated with uniform points. */

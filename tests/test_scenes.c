@@ -241,8 +241,8 @@ static void cornell(const char *shared)
                     double acc = 0;
                     for (int j = 0; j < fy; j++)
                         for (int i = 0; i < fx; i++)
-                            acc += (double)rc[c][(size_t)(y * fy + j) * ref.width +
-                                                 (size_t)(x * fx + i)];
+                            acc += (double)
+                                rc[c][(size_t)(y * fy + j) * ref.width + (size_t)(x * fx + i)];
                     down[(size_t)c * W * H + (size_t)y * W + x] = (float)(acc / (fx * fy));
                 }
             }
@@ -260,7 +260,8 @@ static void cornell(const char *shared)
                ch[1] / chr[1], ch[2] / chr[2]);
         printf("cornell-box %dx%d %u spp: mean ratio %.4f (render/reference), median block "
                "error %.2f%%; against the reference mirrored left-right %.2f%%, upside down "
-               "%.2f%%; %.2f s\n", W, H, r.spp, ratio, 100 * med, 100 * mx, 100 * my, r.seconds);
+               "%.2f%%; %.2f s\n",
+               W, H, r.spp, ratio, 100 * med, 100 * mx, 100 * my, r.seconds);
         CHECK_NEAR(ratio, 1.0, mean_tol);
         CHECK(med <= block_tol);
         /* The comparison must see orientation: the box's red and green walls

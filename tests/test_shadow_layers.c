@@ -29,7 +29,7 @@
 #define MAX_TERMS 6
 
 static bool quick, verbose;
-static int spp_scale = 1; /* divides every sample count */
+static int spp_scale = 1;              /* divides every sample count */
 static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm rate */
 
 /* ---- scenes ---- */
@@ -41,7 +41,7 @@ static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm
     "Sampler \"random\" \"integer pixelsamples\" [16]\n"
 
 #define QUAD(x0, y0, z0, x1, y1, z1, x2, y2, z2, x3, y3, z3)                                       \
-    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [" #x0 " " #y0 " " #z0  \
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] \"point P\" [" #x0 " " #y0 " " #z0   \
     " " #x1 " " #y1 " " #z1 " " #x2 " " #y2 " " #z2 " " #x3 " " #y3 " " #z3 "]\n"
 
 /* A square light of side 1.6 at height 3, emitting both ways. */
@@ -54,8 +54,8 @@ static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm
 #define FLOOR                                                                                      \
     "AttributeBegin\n"                                                                             \
     "Material \"identifier\" \"string identifier\" \"Floor\" \"string material\" \"matte\" "       \
-    "\"rgb Kd\" [0.6 0.6 0.6]\n" QUAD(-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0)              \
-    "AttributeEnd\n"
+    "\"rgb Kd\" [0.6 0.6 0.6]\n" QUAD(-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20,                 \
+                                      0) "AttributeEnd\n"
 
 #define WALL                                                                                       \
     "AttributeBegin\n"                                                                             \
@@ -77,9 +77,9 @@ static unsigned long long seed_offset; /* SL_TEST_SEED: to probe the false-alarm
 #define BALL_R 0.6
 
 /* Matte floor and wall, a matte ball caster under an area light. */
-static const char *scene_matte = CAMERA
-    "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
-    "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL MATTE_BALL;
+static const char *scene_matte =
+    CAMERA "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
+           "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL MATTE_BALL;
 
 /* A mirror wall (not a caster) behind a matte ball shows its shadow in
  * reflection; a chrome ball caster reflects both and casts its own shadow. */
@@ -89,17 +89,20 @@ static const char *scene_mirror = CAMERA
     "LightSource \"infinite\" \"rgb L\" [0.3 0.3 0.3]\n" AREA_LIGHT("5 5 5") FLOOR
     "AttributeBegin\n"
     "Material \"identifier\" \"string identifier\" \"Mirror\" \"string material\" \"mirror\" "
-    "\"rgb Kr\" [0.9 0.9 0.9]\n" QUAD(-3, 1.2, 0, 3, 1.2, 0, 3, 1.2, 3, -3, 1.2, 3) "AttributeEnd\n"
-    MATTE_BALL SPHERE("Chrome", "\"string material\" \"mirror\" \"rgb Kr\" [0.8 0.8 0.8]", -1.1,
-                      -0.5, 0.35, 0.35);
+    "\"rgb Kr\" [0.9 0.9 0.9]\n" QUAD(-3, 1.2, 0, 3, 1.2, 0, 3, 1.2, 3, -3, 1.2,
+                                      3) "AttributeEnd\n" MATTE_BALL
+        SPHERE("Chrome", "\"string material\" \"mirror\" \"rgb Kr\" [0.8 0.8 0.8]", -1.1, -0.5,
+               0.35, 0.35);
 
 /* A tinted glass ball: its light reaches the floor coloured. */
 static const char *scene_glass = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [6] \"string casters\" [\"Glass\"]\n"
     "WorldBegin\n"
-    "LightSource \"infinite\" \"rgb L\" [0.3 0.3 0.3]\n" AREA_LIGHT("5 5 5") FLOOR WALL
-    SPHERE("Glass", "\"string material\" \"glass\" \"rgb Kt\" [0.95 0.6 0.25] \"rgb Kr\" [1 1 1] "
-                    "\"float eta\" [1.5]", 0, 0, 0.6, 0.6);
+    "LightSource \"infinite\" \"rgb L\" [0.3 0.3 0.3]\n" AREA_LIGHT("5 5 5") FLOOR WALL SPHERE(
+        "Glass",
+        "\"string material\" \"glass\" \"rgb Kt\" [0.95 0.6 0.25] \"rgb Kr\" [1 1 1] "
+        "\"float eta\" [1.5]",
+        0, 0, 0.6, 0.6);
 
 /* A caster whose own shadow stays in the image: the object "Ball" is the
  * ball and a small sphere in its shadow from the point light. */
@@ -110,33 +113,37 @@ static const char *scene_glass = CAMERA
 static const char *scene_noself = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
     "  \"string noselfshadow\" [\"Ball\"]\n"
-    "WorldBegin\n" AREA_LIGHT("4 4 4")
-    "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [-1.8 -0.6 1.1]\n" FLOOR WALL
-    MATTE_BALL SPHERE("Ball", "\"string material\" \"matte\" \"rgb Kd\" [0.7 0.3 0.3]", 0.9, 0.3,
-                      0.25, 0.22);
+    "WorldBegin\n" AREA_LIGHT(
+        "4 4 4") "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [-1.8 -0.6 1.1]\n" FLOOR
+        WALL MATTE_BALL SPHERE("Ball", "\"string material\" \"matte\" \"rgb Kd\" [0.7 0.3 0.3]",
+                               0.9, 0.3, 0.25, 0.22);
 
 /* Only the floor catches shadows: the ball's shadow on the wall stays in I. */
 static const char *scene_catchers = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
     "  \"string catchers\" [\"Floor\"]\n"
-    "WorldBegin\n" AREA_LIGHT("5 5 5")
-    "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR WALL MATTE_BALL;
+    "WorldBegin\n" AREA_LIGHT(
+        "5 5 5") "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR WALL
+        MATTE_BALL;
 
 /* Two casters whose shadows overlap: the low point light lines them up, so
  * some floor points are shadowed by both (a shadow of no layer). */
 static const char *scene_two = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Left\" \"Right\"]\n"
-    "WorldBegin\n" AREA_LIGHT("4 4 4")
-    "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [2.6 0.3 1.0]\n" FLOOR WALL
-    SPHERE("Left", "\"string material\" \"matte\" \"rgb Kd\" [0.3 0.6 0.3]", -0.45, 0, 0.4, 0.4)
-    SPHERE("Right", "\"string material\" \"plastic\" \"rgb Kd\" [0.3 0.3 0.7] "
-                    "\"rgb Ks\" [0.3 0.3 0.3] \"float roughness\" [0.1]", 0.45, 0.25, 0.45, 0.45);
+    "WorldBegin\n" AREA_LIGHT(
+        "4 4 4") "LightSource \"point\" \"rgb I\" [4 4 4] \"point from\" [2.6 0.3 1.0]\n" FLOOR WALL
+        SPHERE("Left", "\"string material\" \"matte\" \"rgb Kd\" [0.3 0.6 0.3]", -0.45, 0, 0.4, 0.4)
+            SPHERE("Right",
+                   "\"string material\" \"plastic\" \"rgb Kd\" [0.3 0.3 0.7] "
+                   "\"rgb Ks\" [0.3 0.3 0.3] \"float roughness\" [0.1]",
+                   0.45, 0.25, 0.45, 0.45);
 
 /* Two lights (area light 0, point light 1) for the split identities. */
 static const char *scene_two_lights = CAMERA
     "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
-    "WorldBegin\n" AREA_LIGHT("5 5 5")
-    "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [1.5 -1 2.5]\n" FLOOR WALL MATTE_BALL;
+    "WorldBegin\n" AREA_LIGHT(
+        "5 5 5") "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [1.5 -1 2.5]\n" FLOOR WALL
+        MATTE_BALL;
 
 /* ---- rendering ---- */
 
@@ -273,13 +280,16 @@ static void pixel_stats(const expr *e, int x, int y, int c, double *value, doubl
 }
 
 /* Float rounding of the film's sums, and zero-variance pixels. */
-static double tiny(double scale) { return 1e-6 + 2e-5 * scale; }
+static double tiny(double scale)
+{
+    return 1e-6 + 2e-5 * scale;
+}
 
 typedef struct zstats {
     double mean[3], sigma[3], scale[3]; /* over the whole (masked) image */
-    double max_z;                        /* over blocks and channels */
-    int beyond3, nblocks;                /* blocks beyond 3 sigma in some channel, of all */
-    bool block_fail;                     /* some block beyond 5 sigma */
+    double max_z;                       /* over blocks and channels */
+    int beyond3, nblocks;               /* blocks beyond 3 sigma in some channel, of all */
+    bool block_fail;                    /* some block beyond 5 sigma */
 } zstats;
 
 static zstats expr_stats(const expr *e)
@@ -436,13 +446,12 @@ static int ball_pixels(const scene *s, int W, int H, const sphere_geo *g, int ng
     return n;
 }
 
-
 typedef struct scene_test {
     const char *name, *text;
     const char *const *casters;
     int ncasters;
-    bool scattered; /* also Scattered.c == I - B_c */
-    bool tinted;    /* the scattered light is redder than blue */
+    bool scattered;    /* also Scattered.c == I - B_c */
+    bool tinted;       /* the scattered light is redder than blue */
     const bool *focus; /* pixels compared again on their own (small effects there) */
 } scene_test;
 
@@ -593,7 +602,7 @@ static void test_identities(int spp)
         CAMERA "Integrator \"shadow\" \"integer maxdepth\" [5] \"string casters\" [\"Ball\"]\n"
                "WorldBegin\n"
                "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [1.5 -1 2.5]\n" FLOOR WALL
-               MATTE_BALL,
+                   MATTE_BALL,
     };
     for (int i = 0; i < 2 && R.film.nlayers > 0; i++) {
         scene one;
@@ -667,9 +676,8 @@ static void test_identities(int spp)
     scene_free(&s);
 
     /* The same with a shadow integrator that names no caster. */
-    static const char *no_casters = CAMERA
-        "Integrator \"shadow\" \"integer maxdepth\" [5]\n"
-        "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL MATTE_BALL;
+    static const char *no_casters = CAMERA "Integrator \"shadow\" \"integer maxdepth\" [5]\n"
+                                           "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR WALL MATTE_BALL;
     if (!load("no_casters", no_casters, &s))
         return;
     sn = spec_make(spp / 4, 106), sq = spec_make(spp / 4, 106);
@@ -742,9 +750,9 @@ static void test_catcher_rule(int spp)
     static const char *text = CAMERA
         "Integrator \"shadow\" \"integer maxdepth\" [1] \"string casters\" [\"Ball\"]\n"
         "  \"string catchers\" [\"Floor\"]\n"
-        "WorldBegin\n" AREA_LIGHT("5 5 5")
-        "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR WALL
-        MATTE_BALL;
+        "WorldBegin\n" AREA_LIGHT(
+            "5 5 5") "LightSource \"point\" \"rgb I\" [3 3 3] \"point from\" [0 -1.5 1.2]\n" FLOOR
+            WALL MATTE_BALL;
     scene s;
     if (!load("catcher rule", text, &s))
         return;
@@ -818,9 +826,11 @@ static const char *scene_exact =
     "LightSource \"point\" \"rgb I\" [10 10 10] \"point from\" [0.8 0.5 4]\n"
     "AttributeBegin\n"
     "Material \"identifier\" \"string identifier\" \"Plane\" \"string material\" \"matte\" "
-    "\"rgb Kd\" [0.5 0.3 0.2]\n" QUAD(-100, -100, 0, 100, -100, 0, 100, 100, 0, -100, 100, 0)
-    "AttributeEnd\n"
-    SPHERE("Sphere", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0, 0, 2, 0.5);
+    "\"rgb Kd\" [0.5 0.3 0.2]\n" QUAD(
+        -100, -100, 0, 100, -100, 0, 100, 100, 0, -100, 100,
+        0) "AttributeEnd\n" SPHERE("Sphere",
+                                   "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0, 0,
+                                   2, 0.5);
 
 /* The plane point seen at raster position (x, y): pbrt's perspective camera
  * maps raster x to world -x and raster y (down) to world -y here. */
@@ -1011,10 +1021,13 @@ static const char *scene_exact_two =
     "LightSource \"point\" \"rgb I\" [10 10 10] \"point from\" [0.8 0.5 4]\n"
     "AttributeBegin\n"
     "Material \"identifier\" \"string identifier\" \"Plane\" \"string material\" \"matte\" "
-    "\"rgb Kd\" [0.5 0.3 0.2]\n" QUAD(-100, -100, 0, 100, -100, 0, 100, 100, 0, -100, 100, 0)
-    "AttributeEnd\n"
-    SPHERE("Sphere", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0, 0, 2, 0.5)
-    SPHERE("Top", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0.52, 0.25, 3, 0.25);
+    "\"rgb Kd\" [0.5 0.3 0.2]\n" QUAD(
+        -100, -100, 0, 100, -100, 0, 100, 100, 0, -100, 100,
+        0) "AttributeEnd\n" SPHERE("Sphere",
+                                   "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0, 0,
+                                   2, 0.5)
+        SPHERE("Top", "\"string material\" \"matte\" \"rgb Kd\" [0.8 0.8 0.8]", 0.52, 0.25, 3,
+               0.25);
 
 static void test_exact_two(int spp)
 {
@@ -1067,7 +1080,10 @@ static void test_exact_two(int spp)
             for (int i = 0; i < N; i++)
                 if (joint[i])
                     for (int l = 0; l < 3; l++)
-                        lit += !v3_is_black(film_value(&R.film, l == 0 ? 0 : l == 1 ? l1 : l2,
+                        lit += !v3_is_black(film_value(&R.film,
+                                                       l == 0   ? 0
+                                                       : l == 1 ? l1
+                                                                : l2,
                                                        i % EX_RES, i / EX_RES));
             if (verbose || lit)
                 printf("exact two: %d non-zero layer values in the joint umbra\n", lit);

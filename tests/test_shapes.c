@@ -38,23 +38,26 @@ static void add_str(param_list *l, const char *name, const char *s)
     CHECK(params_add(l, &p) == SL_OK);
 }
 
-#define NUMS(l, type, name, ...)                                                         \
-    do {                                                                                 \
-        static const double vals_[] = {__VA_ARGS__};                                     \
-        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                  \
+#define NUMS(l, type, name, ...)                                                                   \
+    do {                                                                                           \
+        static const double vals_[] = {__VA_ARGS__};                                               \
+        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                            \
     } while (0)
 
 /* Builds the shape; returns its status. */
 static sl_status make(const char *type, param_list *l, ply_mesh *m)
 {
     bool supported = false;
-    sl_status st = shapes_create_mesh(type, l, (src_loc){error_intern("s.pbrt"), 1, 1}, m,
-                                      &supported);
+    sl_status st =
+        shapes_create_mesh(type, l, (src_loc){error_intern("s.pbrt"), 1, 1}, m, &supported);
     CHECK(supported);
     return st;
 }
 
-static vec3 mv(const float *a, size_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
+static vec3 mv(const float *a, size_t i)
+{
+    return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
+}
 
 static vec3 tri_normal(const ply_mesh *m, size_t t)
 {
@@ -163,8 +166,8 @@ static void test_loop_closed(const char *name, const double *P, size_t nv, const
             CHECK(v3_dot(mv(m.N, i), d) > 1 - 1e-5f);
         }
         if (level == 4)
-            printf("%s level 4: %zu vertices, %zu triangles, area %.5f\n", name, m.nverts,
-                   m.ntris, mesh_area(&m));
+            printf("%s level 4: %zu vertices, %zu triangles, area %.5f\n", name, m.nverts, m.ntris,
+                   mesh_area(&m));
         ply_mesh_free(&m);
         CHECK(l.items[2].used);
         params_free(&l);
@@ -451,8 +454,8 @@ static void test_quadric(const qcase *c)
      * h = 2 pi / 128 around (and finer along): bounded by h^2 = 2.4e-3
      * (measured 1e-4 .. 6.5e-4) */
     double A = mesh_area(&m), Aref = analytic_area(c);
-    printf("%s r=%g phimax=%g: %zu triangles, area %.6f, analytic %.6f, rel. error %.2e\n",
-           c->type, c->radius, c->phimax, m.ntris, A, Aref, (A - Aref) / Aref);
+    printf("%s r=%g phimax=%g: %zu triangles, area %.6f, analytic %.6f, rel. error %.2e\n", c->type,
+           c->radius, c->phimax, m.ntris, A, Aref, (A - Aref) / Aref);
     CHECK_NEAR(A / Aref, 1.0, (2 * M_PI / 128) * (2 * M_PI / 128));
     ply_mesh_free(&m);
     params_free(&l);
@@ -468,7 +471,7 @@ static void test_quadrics(void)
         {"paraboloid", 1, 0, 1, 0, 360, {0}, {0}, 1},
         {"paraboloid", 2, 0.5, 3, 0, 270, {0}, {0}, 1},
         {"hyperboloid", 0, 0, 0, 0, 360, {1, -1, -1}, {1, 1, 1}, 1}, /* x^2+y^2-z^2 = 1 */
-        {"hyperboloid", 0, 0, 0, 0, 360, {0, 0, 0}, {1, 1, 1}, 1},  /* pbrt's default: a cone */
+        {"hyperboloid", 0, 0, 0, 0, 360, {0, 0, 0}, {1, 1, 1}, 1},   /* pbrt's default: a cone */
         {"hyperboloid", 0, 0, 0, 0, 120, {0.5, 0, 0.2}, {0.3, 1, 2}, 1},
         {"hyperboloid", 0, 0, 0, 0, 360, {1, 1, 1}, {0, 0, 0}, -1}, /* z decreasing: inward */
     };
@@ -696,7 +699,10 @@ static void bad_run(const char *type, fill_fn fill, const char *what)
     params_free(&l);
 }
 
-static void f_loop_noidx(param_list *l) { NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0); }
+static void f_loop_noidx(param_list *l)
+{
+    NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0);
+}
 static void f_loop_range(param_list *l)
 {
     NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0);
@@ -734,14 +740,23 @@ static void f_loop_degenerate(param_list *l)
     NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0);
     NUMS(l, PARAM_INTEGER, "indices", 0, 0, 2);
 }
-static void f_cyl_radius(param_list *l) { NUMS(l, PARAM_FLOAT, "radius", -1); }
+static void f_cyl_radius(param_list *l)
+{
+    NUMS(l, PARAM_FLOAT, "radius", -1);
+}
 static void f_cyl_z(param_list *l)
 {
     NUMS(l, PARAM_FLOAT, "zmin", 0.5);
     NUMS(l, PARAM_FLOAT, "zmax", 0.5);
 }
-static void f_phimax(param_list *l) { NUMS(l, PARAM_FLOAT, "phimax", 0); }
-static void f_cone_height(param_list *l) { NUMS(l, PARAM_FLOAT, "height", 0); }
+static void f_phimax(param_list *l)
+{
+    NUMS(l, PARAM_FLOAT, "phimax", 0);
+}
+static void f_cone_height(param_list *l)
+{
+    NUMS(l, PARAM_FLOAT, "height", 0);
+}
 static void f_para_zmax(param_list *l)
 {
     NUMS(l, PARAM_FLOAT, "zmin", -2);
@@ -769,8 +784,14 @@ static void f_hf_nu(param_list *l)
     NUMS(l, PARAM_INTEGER, "nv", 3);
     NUMS(l, PARAM_FLOAT, "Pz", 0, 1, 2);
 }
-static void f_hf_none(param_list *l) { (void)l; }
-static void f_curve_nop(param_list *l) { NUMS(l, PARAM_FLOAT, "width", 1); }
+static void f_hf_none(param_list *l)
+{
+    (void)l;
+}
+static void f_curve_nop(param_list *l)
+{
+    NUMS(l, PARAM_FLOAT, "width", 1);
+}
 static void f_curve_ncp(param_list *l)
 {
     NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0, 4, 0, 0);

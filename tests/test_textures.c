@@ -88,10 +88,10 @@ static int fake_input(void *user, param_list *params, const char *name, vec3 def
         error_at(p->loc, "no %s texture named \"%s\"", is_float ? "float" : "spectrum", tn);
         return -1;
     }
-    texture t = {.kind = TEX_CONSTANT, .tex1 = -1, .tex2 = -1, .amount = -1,
-                 .su = 1.0f, .sv = 1.0f};
-    t.value = is_float ? v3s(params_get_float(params, name, def.x))
-                       : params_get_rgb(params, name, def);
+    texture t = {
+        .kind = TEX_CONSTANT, .tex1 = -1, .tex2 = -1, .amount = -1, .su = 1.0f, .sv = 1.0f};
+    t.value =
+        is_float ? v3s(params_get_float(params, name, def.x)) : params_get_rgb(params, name, def);
     return fake_add(f, &t, NULL, is_float);
 }
 
@@ -115,12 +115,12 @@ static vec3 at(int tex, float u, float v)
     return textures_eval(&F.s, tex, &c);
 }
 
-#define CHECK_V3(a, r, g, b, tol)                                                        \
-    do {                                                                                 \
-        vec3 check_v_ = (a);                                                             \
-        CHECK_NEAR(check_v_.x, r, tol);                                                  \
-        CHECK_NEAR(check_v_.y, g, tol);                                                  \
-        CHECK_NEAR(check_v_.z, b, tol);                                                  \
+#define CHECK_V3(a, r, g, b, tol)                                                                  \
+    do {                                                                                           \
+        vec3 check_v_ = (a);                                                                       \
+        CHECK_NEAR(check_v_.x, r, tol);                                                            \
+        CHECK_NEAR(check_v_.y, g, tol);                                                            \
+        CHECK_NEAR(check_v_.z, b, tol);                                                            \
     } while (0)
 
 static void test_constant(void)
@@ -194,12 +194,12 @@ static void test_checkerboard(void)
     CHECK(cb >= 0);
     CHECK(error_warning_count() == before);
     /* s = 2u + 0.5, t = v */
-    CHECK_V3(at(cb, 0.1f, 0.1f), 1.0f, 0.0f, 0.0f, 0.0);  /* s 0.7, t 0.1: even */
-    CHECK_V3(at(cb, 0.3f, 0.1f), 0.0f, 0.0f, 1.0f, 0.0);  /* s 1.1: odd */
-    CHECK_V3(at(cb, 0.3f, 1.2f), 1.0f, 0.0f, 0.0f, 0.0);  /* 1 + 1: even */
-    CHECK_V3(at(cb, 0.1f, 1.2f), 0.0f, 0.0f, 1.0f, 0.0);  /* 0 + 1: odd */
-    CHECK_V3(at(cb, -0.1f, 0.1f), 1.0f, 0.0f, 0.0f, 0.0); /* s 0.3 */
-    CHECK_V3(at(cb, -0.3f, 0.1f), 0.0f, 0.0f, 1.0f, 0.0); /* s -0.1: floor -1, odd */
+    CHECK_V3(at(cb, 0.1f, 0.1f), 1.0f, 0.0f, 0.0f, 0.0);   /* s 0.7, t 0.1: even */
+    CHECK_V3(at(cb, 0.3f, 0.1f), 0.0f, 0.0f, 1.0f, 0.0);   /* s 1.1: odd */
+    CHECK_V3(at(cb, 0.3f, 1.2f), 1.0f, 0.0f, 0.0f, 0.0);   /* 1 + 1: even */
+    CHECK_V3(at(cb, 0.1f, 1.2f), 0.0f, 0.0f, 1.0f, 0.0);   /* 0 + 1: odd */
+    CHECK_V3(at(cb, -0.1f, 0.1f), 1.0f, 0.0f, 0.0f, 0.0);  /* s 0.3 */
+    CHECK_V3(at(cb, -0.3f, 0.1f), 0.0f, 0.0f, 1.0f, 0.0);  /* s -0.1: floor -1, odd */
     CHECK_V3(at(cb, -0.3f, -0.5f), 1.0f, 0.0f, 0.0f, 0.0); /* -1 + -1: even */
     CHECK(!textures_is_constant(&F.s, cb, NULL));
 
@@ -247,8 +247,8 @@ static void test_named(void)
     CHECK(amt >= 0 && a >= 0 && mx >= 0);
     CHECK(F.tex[mx].tex1 == a);
     CHECK(F.tex[mx].amount == amt);
-    CHECK_V3(at(mx, 0.1f, 0.0f), 1.0f, 1.0f, 1.0f, 1e-6);  /* amount 1: tex2 */
-    CHECK_V3(at(mx, 0.3f, 0.0f), 0.2f, 0.4f, 0.6f, 1e-6);  /* amount 0: tex1 */
+    CHECK_V3(at(mx, 0.1f, 0.0f), 1.0f, 1.0f, 1.0f, 1e-6); /* amount 1: tex2 */
+    CHECK_V3(at(mx, 0.3f, 0.0f), 0.2f, 0.4f, 0.6f, 1e-6); /* amount 0: tex1 */
 
     /* a missing name and a name of the other namespace are errors */
     int errs = error_error_count();

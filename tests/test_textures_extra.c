@@ -48,8 +48,7 @@ static void add_bool(param_list *l, const char *name, bool v)
     add_nums(l, PARAM_BOOL, name, &d, 1);
 }
 
-static void add_vec(param_list *l, param_type type, const char *name, double x, double y,
-                    double z)
+static void add_vec(param_list *l, param_type type, const char *name, double x, double y, double z)
 {
     double v[3] = {x, y, z};
     add_nums(l, type, name, v, 3);
@@ -88,8 +87,8 @@ static int fake_input(void *user, param_list *params, const char *name, vec3 def
 {
     (void)user;
     texture t = {.kind = TEX_CONSTANT, .tex1 = -1, .tex2 = -1, .amount = -1};
-    t.value = is_float ? v3s(params_get_float(params, name, def.x))
-                       : params_get_rgb(params, name, def);
+    t.value =
+        is_float ? v3s(params_get_float(params, name, def.x)) : params_get_rgb(params, name, def);
     return fake_add(&t);
 }
 
@@ -124,12 +123,12 @@ static vec3 at_p(int tex, vec3 p)
     return textures_eval(&F.s, tex, &c);
 }
 
-#define CHECK_V3(a, r, g, b, tol)                                                        \
-    do {                                                                                 \
-        vec3 check_v_ = (a);                                                             \
-        CHECK_NEAR(check_v_.x, r, tol);                                                  \
-        CHECK_NEAR(check_v_.y, g, tol);                                                  \
-        CHECK_NEAR(check_v_.z, b, tol);                                                  \
+#define CHECK_V3(a, r, g, b, tol)                                                                  \
+    do {                                                                                           \
+        vec3 check_v_ = (a);                                                                       \
+        CHECK_NEAR(check_v_.x, r, tol);                                                            \
+        CHECK_NEAR(check_v_.y, g, tol);                                                            \
+        CHECK_NEAR(check_v_.z, b, tol);                                                            \
     } while (0)
 
 static const char *tmp_path(const char *name)
@@ -210,8 +209,8 @@ static void test_imagemap_basic(void)
     add_str(&l, "filename", "quad.pfm");
     int f = make("imagemap", true, &l);
     texture_ctx c = {.uv = v2(0.75f, 0.75f)};
-    CHECK_NEAR(textures_eval_float(&F.s, f, &c),
-               0.212671 * 0.2 + 0.715160 * 0.4 + 0.072169 * 0.8, 1e-6);
+    CHECK_NEAR(textures_eval_float(&F.s, f, &c), 0.212671 * 0.2 + 0.715160 * 0.4 + 0.072169 * 0.8,
+               1e-6);
 
     /* unknown wrap and filter names: warnings, defaults */
     params_init(&l);
@@ -231,8 +230,8 @@ static void test_imagemap_gamma(void)
     /* 1x1 PNG and TGA holding bytes (128, 255, 0) */
     unsigned char px[3] = {128, 255, 0};
     CHECK(pngio_write_rgb8(tmp_path("g.png"), 1, 1, px) == SL_OK);
-    unsigned char tga[18 + 3] = {0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 1, 0, 24, 0,
-                                 0, 255, 128}; /* BGR */
+    unsigned char tga[18 + 3] = {0, 0, 2, 0, 0, 0,  0, 0, 0,   0,  0,
+                                 0, 1, 0, 1, 0, 24, 0, 0, 255, 128}; /* BGR */
     FILE *fp = fopen(tmp_path("g.tga"), "wb");
     if (fp) {
         fwrite(tga, 1, sizeof tga, fp);
@@ -256,8 +255,8 @@ static void test_imagemap_gamma(void)
         add_str(&l, "filename", files[i]);
         t = make("imagemap", true, &l);
         texture_ctx c = {.uv = v2(0.5f, 0.5f)};
-        CHECK_NEAR(textures_eval_float(&F.s, t, &c),
-                   srgb_decode(0.212671 * 128 / 255.0 + 0.715160), 1e-5);
+        CHECK_NEAR(textures_eval_float(&F.s, t, &c), srgb_decode(0.212671 * 128 / 255.0 + 0.715160),
+                   1e-5);
     }
     /* encoding "linear" (pbrt-v4) turns the decoding off */
     param_list l;
@@ -508,16 +507,15 @@ static void test_noise(void)
     /* neighbouring samples are correlated: allow a generous 6 sigma of n / 4
      * effective samples */
     CHECK(fabs(mean) < 6 * sd / sqrt(n / 4.0));
-    printf("noise over %d points: mean %.4f, sd %.4f, range %.3f..%.3f\n", n, mean, sd,
-           (double)lo, (double)hi);
+    printf("noise over %d points: mean %.4f, sd %.4f, range %.3f..%.3f\n", n, mean, sd, (double)lo,
+           (double)hi);
 
     /* fbm and turbulence by their sums */
     vec3 p = v3(1.3f, -0.4f, 2.7f), z = v3s(0.0f);
     vec3 p2 = v3_scale(p, 1.99f), p3 = v3_scale(p2, 1.99f);
     CHECK_NEAR(textures_fbm(p, z, z, 0.5f, 1), textures_noise(p), 1e-7);
     CHECK_NEAR(textures_fbm(p, z, z, 0.5f, 2),
-               (double)textures_noise(p) + 0.5 * (double)textures_noise(p2),
-               1e-6);
+               (double)textures_noise(p) + 0.5 * (double)textures_noise(p2), 1e-6);
     CHECK_NEAR(textures_fbm(p, z, z, 0.25f, 3),
                (double)textures_noise(p) + 0.25 * (double)textures_noise(p2) +
                    0.0625 * (double)textures_noise(p3),
@@ -531,8 +529,7 @@ static void test_noise(void)
                fabs(textures_noise(p)) + 0.5 * fabs(textures_noise(p2)) + 0.05, 1e-6);
     /* footprint 1/4 with 4 octaves: |n1| + (0.5 * 0.2 partial) + 0.5*0.2 + 0.25*0.2 + 0.125*0.2 */
     CHECK_NEAR(textures_turbulence(p, d, z, 0.5f, 4),
-               fabs(textures_noise(p)) + 0.5 * 0.2 + 0.5 * 0.2 + 0.25 * 0.2 + 0.125 * 0.2,
-               1e-6);
+               fabs(textures_noise(p)) + 0.5 * 0.2 + 0.5 * 0.2 + 0.25 * 0.2 + 0.125 * 0.2, 1e-6);
     /* huge and non-finite points do not crash */
     (void)textures_noise(v3(1e30f, -1e30f, NAN));
     (void)textures_fbm(v3(INFINITY, 0, 0), z, z, 0.5f, 8);
@@ -576,7 +573,7 @@ static void test_noise_textures(void)
     int mb = make("marble", false, &l);
     CHECK_V3(at_p(mb, v3(0.3f, (float)(-M_PI / 4), 0)), 0.87, 0.87, 0.9, 1e-5); /* t = 0 */
     CHECK_V3(at_p(mb, v3(0.3f, (float)(M_PI / 4), 9)), 0.87, 0.87, 0.9, 1e-5);  /* t = 1 */
-    CHECK_V3(at_p(mb, v3(5.0f, 0.0f, 0)), 0.75, 0.75, 0.75, 1e-5);             /* t = 1/2 */
+    CHECK_V3(at_p(mb, v3(5.0f, 0.0f, 0)), 0.75, 0.75, 0.75, 1e-5);              /* t = 1/2 */
     /* t = 1/12: the middle of segment 0, (c0 + 3 c1 + 3 c2 + c3) / 8 * 1.5 */
     float y = (float)(asin(2.0 / 12.0 - 1.0) / 2.0);
     CHECK_V3(at_p(mb, v3(0, y, 0)), 0.855, 0.855, 0.88125, 1e-4);
@@ -659,8 +656,8 @@ int main(void)
     for (int i = 0; i < F.s.ntextures; i++)
         textures_release(&F.tex[i]);
     CHECK(textures_cache_size() == 0);
-    const char *names[] = {"quad.pfm", "g.png", "g.tga", "one.pfm", "bad.png", "fine.pfm",
-                           "lin.exr"};
+    const char *names[] = {"quad.pfm", "g.png",    "g.tga",  "one.pfm",
+                           "bad.png",  "fine.pfm", "lin.exr"};
     for (size_t i = 0; i < sizeof names / sizeof *names; i++)
         unlink(tmp_path(names[i]));
     rmdir(dir);

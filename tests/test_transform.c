@@ -73,7 +73,8 @@ int main(void)
 
     /* Perspective: a point on the edge of the field of view maps to screen 1. */
     transform p = transform_perspective(90, 0.01, 1000);
-    check_vec(transform_point(&p, v3(1, 0, 1)), v3(1, 0, (float)((1000.0 / 999.99) * (1 - 0.01))), 1e-4);
+    check_vec(transform_point(&p, v3(1, 0, 1)), v3(1, 0, (float)((1000.0 / 999.99) * (1 - 0.01))),
+              1e-4);
     CHECK(transform_is_identity(&(transform){0}) == false);
     transform ident = transform_identity();
     CHECK(transform_is_identity(&ident));

@@ -30,13 +30,15 @@ static int run(const char *cmd)
 static unsigned char *read_all(const char *path, size_t *len)
 {
     FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
+    if (!f)
+        return NULL;
     fseek(f, 0, SEEK_END);
     long n = ftell(f);
     fseek(f, 0, SEEK_SET);
     unsigned char *b = malloc((size_t)n + 1);
     *len = b ? fread(b, 1, (size_t)n, f) : 0;
-    if (b) b[*len] = 0;
+    if (b)
+        b[*len] = 0;
     fclose(f);
     return b;
 }
@@ -44,8 +46,10 @@ static unsigned char *read_all(const char *path, size_t *len)
 /* The preview encoding, in double: the page and pngio must agree with it to 1 code. */
 static double srgb8(double v)
 {
-    if (!(v > 0)) return 0;
-    if (v >= 1) return 255;
+    if (!(v > 0))
+        return 0;
+    if (v >= 1)
+        return 255;
     double e = v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1 / 2.4) - 0.055;
     return floor(e * 255 + 0.5);
 }
@@ -74,7 +78,8 @@ int main(void)
         return 77;
     }
     snprintf(dir, sizeof dir, "/tmp/sl_view_XXXXXX");
-    if (!mkdtemp(dir)) return 1;
+    if (!mkdtemp(dir))
+        return 1;
 
     /* Layers made here: an image with a range of values and three casters,
      * one with a sub-layer the page must leave out. */
@@ -143,7 +148,8 @@ int main(void)
     char *shown = (char *)read_all(p, &n_cmd);
     CHECK(before && after && n_before == NPIX * 4 && n_after == NPIX * 4);
     CHECK(shown && strstr(shown, edits));
-    if (shown && !strstr(shown, edits)) fprintf(stderr, "the page shows: %s\n", shown);
+    if (shown && !strstr(shown, edits))
+        fprintf(stderr, "the page shows: %s\n", shown);
 
     int wx, hx, ncx, wp, hp, ncp;
     float *expected = NULL, *plain = NULL;
