@@ -9,27 +9,7 @@
 
 #include "bsdf.h"
 #include "check.h"
-#include "rng.h"
-
-/* The project's PCG32 under the names these tests use. */
-typedef rng pcg32;
-
-static pcg32 pcg32_seeded(uint64_t seed, uint64_t seq)
-{
-    rng r;
-    rng_seed(&r, seq, seed);
-    return r;
-}
-
-static float rnd(pcg32 *r)
-{
-    return rng_float(r);
-}
-static vec2 rnd2(pcg32 *r)
-{
-    float a = rnd(r);
-    return v2(a, rnd(r));
-}
+#include "check_stats.h"
 
 static vec3 uniform_sphere(vec2 u)
 {
@@ -38,49 +18,6 @@ static vec3 uniform_sphere(vec2 u)
     return v3(s * cosf(phi), s * sinf(phi), z);
 }
 
-static vec3 dir_cos_phi(float c, float phi)
-{
-    float s = sqrtf(fmaxf(0.0f, 1.0f - c * c));
-    return v3(s * cosf(phi), s * sinf(phi), c);
-}
-
-/* Pearson chi-square with bins of expectation < 5 pooled. Samples in bins
- * whose numerically integrated expectation is 0 go to the pool too, but more
- * than max_stray of them fail: only slivers of support that the integration
- * grid misses may hold a few. Critical value: Wilson-Hilferty at z = 4.26. */
-static bool chi2_ok(const char *what, const double *obs, const double *expd, int k,
-                    double max_stray)
-{
-    double stat = 0.0, pool_o = 0.0, pool_e = 0.0, stray = 0.0;
-    int dof = -1;
-    for (int i = 0; i < k; i++) {
-        if (expd[i] <= 0.0)
-            stray += obs[i];
-        if (expd[i] < 5.0) {
-            pool_o += obs[i];
-            pool_e += expd[i];
-        } else {
-            stat += (obs[i] - expd[i]) * (obs[i] - expd[i]) / expd[i];
-            dof++;
-        }
-    }
-    if (stray > max_stray) {
-        fprintf(stderr, "%s: %g samples in bins of zero probability\n", what, stray);
-        return false;
-    }
-    if (pool_e > 0.0) {
-        stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-        dof++;
-    }
-    if (dof < 1)
-        return true;
-    double h = 2.0 / (9.0 * dof);
-    double c = 1.0 - h + 4.26 * sqrt(h);
-    double crit = dof * c * c * c;
-    if (stat > crit)
-        fprintf(stderr, "%s: chi2 %.1f > %.1f (dof %d)\n", what, stat, crit, dof);
-    return stat <= crit;
-}
 
 /* ---- configurations ---- */
 
@@ -397,7 +334,7 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
             }
         }
     }
-    CHECK(chi2_ok(name, obs, expd, NCOS * NPHI, 3.0));
+    CHECK(check_chi2(name, obs, expd, NCOS * NPHI, 3.0));
 }
 
 static void test_statistics(void)

@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "check_stats.h"
 #include "materials.h"
 #include "rng.h"
 
@@ -167,11 +168,6 @@ static surface_ctx tilted_sc(void)
     return sc;
 }
 
-static vec3 dir_cos_phi(float c, float phi)
-{
-    float s = sqrtf(fmaxf(0.0f, 1.0f - c * c));
-    return v3(s * cosf(phi), s * sinf(phi), c);
-}
 
 static vec3 uniform_sphere(vec2 u)
 {
@@ -225,41 +221,6 @@ static int dir_bin(vec3 w)
     return ic * NPHI + ip;
 }
 
-/* Pearson chi-square, bins of expectation < 5 pooled; at most max_stray
- * samples in bins the integration finds empty. Critical value:
- * Wilson-Hilferty at z = 4.26. */
-static bool chi2_ok(const char *what, const double *obs, const double *expd, int k,
-                    double max_stray)
-{
-    double stat = 0.0, pool_o = 0.0, pool_e = 0.0, stray = 0.0;
-    int dof = -1;
-    for (int i = 0; i < k; i++) {
-        if (expd[i] <= 0.0)
-            stray += obs[i];
-        if (expd[i] < 5.0) {
-            pool_o += obs[i];
-            pool_e += expd[i];
-        } else {
-            stat += (obs[i] - expd[i]) * (obs[i] - expd[i]) / expd[i];
-            dof++;
-        }
-    }
-    if (stray > max_stray) {
-        fprintf(stderr, "%s: %g samples in bins of zero probability\n", what, stray);
-        return false;
-    }
-    if (pool_e > 0.0) {
-        stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-        dof++;
-    }
-    if (dof < 1)
-        return true;
-    double z = 4.26, a = 2.0 / (9.0 * dof);
-    double crit = dof * pow(1.0 - a + z * sqrt(a), 3.0);
-    if (stat > crit)
-        fprintf(stderr, "%s: chi2 %g > %g (dof %d)\n", what, stat, crit, dof);
-    return stat <= crit;
-}
 
 typedef struct furnace {
     double albedo[3], se[3];
@@ -367,7 +328,7 @@ static furnace check_bsdf_max(const char *what, const bsdf *b, float cos_o, floa
             }
         }
     }
-    CHECK(chi2_ok(name, obs, expd, NCOS * NPHI, 3.0));
+    CHECK(check_chi2(name, obs, expd, NCOS * NPHI, 3.0));
     return out;
 }
 

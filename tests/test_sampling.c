@@ -6,64 +6,10 @@
 #include <string.h>
 
 #include "check.h"
-#include "rng.h"
+#include "check_stats.h"
 #include "error.h"
 #include "sampling.h"
 
-/* The project's PCG32 under the names these tests use. */
-typedef rng pcg32;
-
-static pcg32 pcg32_seeded(uint64_t seed, uint64_t seq)
-{
-    rng r;
-    rng_seed(&r, seq, seed);
-    return r;
-}
-
-static float rnd(pcg32 *r)
-{
-    return rng_float(r);
-}
-static vec2 rnd2(pcg32 *r)
-{
-    float a = rnd(r);
-    return v2(a, rnd(r));
-}
-
-/* Pearson chi-square of observed counts against expected counts (bins with
- * expected < 5 pooled). Fails on any sample in a bin of zero expectation.
- * The critical value is Wilson-Hilferty's approximation at z = 4.26
- * (p ~ 1e-5). Returns true if the histogram is consistent. */
-static bool chi2_ok(const char *what, const double *obs, const double *expd, int k)
-{
-    double stat = 0.0, pool_o = 0.0, pool_e = 0.0;
-    int dof = -1;
-    for (int i = 0; i < k; i++) {
-        if (expd[i] <= 0.0 && obs[i] > 0.0) {
-            fprintf(stderr, "%s: %g samples in bin %d of zero probability\n", what, obs[i], i);
-            return false;
-        }
-        if (expd[i] < 5.0) {
-            pool_o += obs[i];
-            pool_e += expd[i];
-        } else {
-            stat += (obs[i] - expd[i]) * (obs[i] - expd[i]) / expd[i];
-            dof++;
-        }
-    }
-    if (pool_e > 0.0) {
-        stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-        dof++;
-    }
-    if (dof < 1)
-        return true;
-    double h = 2.0 / (9.0 * dof);
-    double c = 1.0 - h + 4.26 * sqrt(h);
-    double crit = dof * c * c * c;
-    if (stat > crit)
-        fprintf(stderr, "%s: chi2 %.1f > %.1f (dof %d)\n", what, stat, crit, dof);
-    return stat <= crit;
-}
 
 /* ---- warps of directions ---- */
 
@@ -146,7 +92,7 @@ static void check_dir_warp(const char *name, dir_warp warp, dir_pdf pdf, float p
             total += s * area;
         }
     CHECK_NEAR(total, 1.0, 1e-3);
-    CHECK(chi2_ok(name, obs, expd, NCOS * NPHI));
+    CHECK(check_chi2(name, obs, expd, NCOS * NPHI, 0));
 }
 
 static void test_direction_warps(void)
@@ -204,7 +150,7 @@ static void test_disk(void)
     for (int i = 0; i < NR * NP; i++)
         expd[i] = (double)N / (NR * NP);
     CHECK(bad == 0);
-    CHECK(chi2_ok("concentric disk", obs, expd, NR * NP));
+    CHECK(check_chi2("concentric disk", obs, expd, NR * NP, 0));
     vec2 c = sampling_concentric_disk(v2(0.5f, 0.5f));
     CHECK(c.x == 0.0f && c.y == 0.0f);
     vec2 e = sampling_concentric_disk(v2(0x1.fffffep-1f, 0.5f));
@@ -233,7 +179,7 @@ static void test_triangle(void)
             expd[i0 * K + i1] = N * 2.0 * a / (K * K);
         }
     CHECK(bad == 0);
-    CHECK(chi2_ok("uniform triangle", obs, expd, K * K));
+    CHECK(check_chi2("uniform triangle", obs, expd, K * K, 0));
 }
 
 static void test_power_heuristic(void)
@@ -293,11 +239,11 @@ static void check_discrete(const char *name, const float *f, int n)
         psum += (double)distrib1d_discrete_pdf(&d, i);
     }
     CHECK_NEAR(psum, 1.0, 1e-5);
-    CHECK(chi2_ok(name, obs, expd, n));
+    CHECK(check_chi2(name, obs, expd, n, 0));
     /* The remapped sample is uniform again. */
     for (int i = 0; i < 10; i++)
         rem_exp[i] = N / 10.0;
-    CHECK(chi2_ok("remapped u", rem_obs, rem_exp, 10));
+    CHECK(check_chi2("remapped u", rem_obs, rem_exp, 10, 0));
     CHECK(distrib1d_discrete_pdf(&d, -1) == 0.0f && distrib1d_discrete_pdf(&d, n) == 0.0f);
     free(obs);
     free(expd);
@@ -332,7 +278,7 @@ static void check_continuous(const char *name, const float *f, int n)
     CHECK(bad == 0);
     for (int i = 0; i < nb; i++)
         expd[i] = (mean > 0.0 ? (double)f[i / SUB] / total : 1.0 / n) / SUB * N;
-    CHECK(chi2_ok(name, obs, expd, nb));
+    CHECK(check_chi2(name, obs, expd, nb, 0));
     /* Ends of the unit interval and bad u. */
     float lo = distrib1d_sample_continuous(&d, 0.0f, NULL, NULL);
     float hi = distrib1d_sample_continuous(&d, 1.0f, NULL, NULL);
@@ -440,7 +386,7 @@ static void test_distrib2d(void)
     CHECK_NEAR(pdf_int / N, 1.0, 0.02);
     for (int i = 0; i < NU * NV; i++)
         expd[i] = (double)f[i] / total * N;
-    CHECK(chi2_ok("distrib2d", obs, expd, NU * NV));
+    CHECK(check_chi2("distrib2d", obs, expd, NU * NV, 0));
     CHECK(distrib2d_pdf(&d, v2(NAN, 0.5f)) == 0.0f);
     CHECK(isfinite(distrib2d_pdf(&d, v2(2.0f, -1.0f))));
     distrib2d_free(&d);
