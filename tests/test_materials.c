@@ -7,56 +7,10 @@
 #include <string.h>
 
 #include "check.h"
+#define CHECK_PARAMS_FILE "test.pbrt"
+#include "check_params.h"
 #include "materials.h"
 #include "rng.h"
-
-/* ---- parameter lists built by hand ---- */
-
-static src_loc test_loc(int line)
-{
-    return (src_loc){error_intern("test.pbrt"), line, 1};
-}
-
-static void add_nums(param_list *l, param_type type, const char *name, const double *v, size_t n)
-{
-    param p = {0};
-    p.type = type;
-    p.name = strdup(name);
-    p.loc = test_loc(100 + (int)l->count);
-    p.count = n;
-    p.nums = malloc(n * sizeof *p.nums);
-    memcpy(p.nums, v, n * sizeof *p.nums);
-    params_add(l, &p);
-}
-
-static void add_float(param_list *l, const char *name, double v)
-{
-    add_nums(l, PARAM_FLOAT, name, &v, 1);
-}
-
-static void add_bool(param_list *l, const char *name, bool v)
-{
-    double d = v ? 1.0 : 0.0;
-    add_nums(l, PARAM_BOOL, name, &d, 1);
-}
-
-static void add_rgb(param_list *l, const char *name, double r, double g, double b)
-{
-    double v[3] = {r, g, b};
-    add_nums(l, PARAM_RGB, name, v, 3);
-}
-
-static void add_texture(param_list *l, const char *name, const char *value)
-{
-    param p = {0};
-    p.type = PARAM_TEXTURE;
-    p.name = strdup(name);
-    p.loc = test_loc(100 + (int)l->count);
-    p.count = 1;
-    p.strs = malloc(sizeof *p.strs);
-    p.strs[0] = strdup(value);
-    params_add(l, &p);
-}
 
 /* ---- a fake builder: texture and material arrays of a hand-made scene ---- */
 

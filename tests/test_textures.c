@@ -5,54 +5,9 @@
 #include <string.h>
 
 #include "check.h"
+#define CHECK_PARAMS_FILE "test.pbrt"
+#include "check_params.h"
 #include "textures.h"
-
-/* ---- parameter lists built by hand ---- */
-
-static src_loc test_loc(int line)
-{
-    return (src_loc){error_intern("test.pbrt"), line, 1};
-}
-
-static void add_nums(param_list *l, param_type type, const char *name, const double *v, size_t n)
-{
-    param p = {0};
-    p.type = type;
-    p.name = strdup(name);
-    p.loc = test_loc(100 + (int)l->count);
-    p.count = n;
-    p.nums = malloc(n * sizeof *p.nums);
-    memcpy(p.nums, v, n * sizeof *p.nums);
-    params_add(l, &p);
-}
-
-static void add_float(param_list *l, const char *name, double v)
-{
-    add_nums(l, PARAM_FLOAT, name, &v, 1);
-}
-
-static void add_int(param_list *l, const char *name, double v)
-{
-    add_nums(l, PARAM_INTEGER, name, &v, 1);
-}
-
-static void add_rgb(param_list *l, const char *name, double r, double g, double b)
-{
-    double v[3] = {r, g, b};
-    add_nums(l, PARAM_RGB, name, v, 3);
-}
-
-static void add_strs(param_list *l, param_type type, const char *name, const char *value)
-{
-    param p = {0};
-    p.type = type;
-    p.name = strdup(name);
-    p.loc = test_loc(100 + (int)l->count);
-    p.count = 1;
-    p.strs = malloc(sizeof *p.strs);
-    p.strs[0] = strdup(value);
-    params_add(l, &p);
-}
 
 /* ---- a fake builder: a scene's texture array plus the names of named ones ---- */
 
@@ -221,7 +176,7 @@ static void test_checkerboard(void)
     CHECK_V3(at(c3, 1.5f, 0.5f), 0.0f, 0.0f, 0.0f, 0.0);
 
     params_init(&l);
-    add_strs(&l, PARAM_STRING, "mapping", "bogus");
+    add_str(&l, PARAM_STRING, "mapping", "bogus");
     before = error_warning_count();
     int cm = make("cm", "checkerboard", false, &l);
     CHECK(cm >= 0);
@@ -240,9 +195,9 @@ static void test_named(void)
     add_rgb(&l, "value", 0.2, 0.4, 0.6);
     int a = make("a", "constant", false, &l);
     params_init(&l);
-    add_strs(&l, PARAM_TEXTURE, "tex1", "a");
+    add_str(&l, PARAM_TEXTURE, "tex1", "a");
     add_rgb(&l, "tex2", 1.0, 1.0, 1.0);
-    add_strs(&l, PARAM_TEXTURE, "amount", "amt");
+    add_str(&l, PARAM_TEXTURE, "amount", "amt");
     int mx = make("mx2", "mix", false, &l);
     CHECK(amt >= 0 && a >= 0 && mx >= 0);
     CHECK(F.tex[mx].tex1 == a);
@@ -253,11 +208,11 @@ static void test_named(void)
     /* a missing name and a name of the other namespace are errors */
     int errs = error_error_count();
     params_init(&l);
-    add_strs(&l, PARAM_TEXTURE, "tex1", "nosuch");
+    add_str(&l, PARAM_TEXTURE, "tex1", "nosuch");
     CHECK(make("bad", "scale", false, &l) == -1);
     CHECK(error_error_count() == errs + 1);
     params_init(&l);
-    add_strs(&l, PARAM_TEXTURE, "tex1", "amt"); /* float texture used as a colour */
+    add_str(&l, PARAM_TEXTURE, "tex1", "amt"); /* float texture used as a colour */
     CHECK(make("bad2", "scale", false, &l) == -1);
     CHECK(error_error_count() == errs + 2);
 }
@@ -266,7 +221,7 @@ static void test_unsupported(void)
 {
     param_list l;
     params_init(&l);
-    add_strs(&l, PARAM_STRING, "filename", "wood.png");
+    add_str(&l, PARAM_STRING, "filename", "wood.png");
     int before = error_warning_count();
     int im = make("img", "imagemap", false, &l);
     CHECK(im >= 0);
