@@ -7,28 +7,9 @@
 
 #include "builder.h"
 #include "check.h"
+#include "check_files.h"
 #include "render.h"
 #include "rng.h"
-
-static char *read_file(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = malloc((size_t)len + 1);
-    if (text && fread(text, 1, (size_t)len, f) != (size_t)len) {
-        free(text);
-        text = NULL;
-    }
-    fclose(f);
-    if (text)
-        text[len] = '\0';
-    *n = (size_t)len;
-    return text;
-}
 
 int main(void)
 {
@@ -36,7 +17,7 @@ int main(void)
     char path[4096];
     snprintf(path, sizeof path, "%s/scenes/demo.pbrt", src ? src : "..");
     size_t n;
-    char *text = read_file(path, &n);
+    char *text = (char *)read_all(path, &n);
     if (!text) {
         printf("cannot read %s; skipped\n", path);
         return 77;

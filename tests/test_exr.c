@@ -13,6 +13,7 @@
 #include "exr.h"
 
 #include "check.h"
+#include "check_files.h"
 
 #include <dirent.h>
 #include <stdint.h>
@@ -27,42 +28,6 @@ static char dir[256];
 static void path_in_dir(char *buf, size_t n, const char *name)
 {
     snprintf(buf, n, "%s/%s", dir, name);
-}
-
-/* Counts directory entries containing ".tmp." (leftover temporaries). */
-static int count_tmp_files(void)
-{
-    DIR *d = opendir(dir);
-    int n = 0;
-    if (!d)
-        return -1;
-    for (struct dirent *e; (e = readdir(d));)
-        n += strstr(e->d_name, ".tmp.") != NULL;
-    closedir(d);
-    return n;
-}
-
-static unsigned char *read_all(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *buf = malloc(n > 0 ? (size_t)n : 1);
-    *len = buf ? fread(buf, 1, (size_t)n, f) : 0;
-    fclose(f);
-    return buf;
-}
-
-static void write_all(const char *path, const unsigned char *buf, size_t len)
-{
-    FILE *f = fopen(path, "wb");
-    if (f) {
-        fwrite(buf, 1, len, f);
-        fclose(f);
-    }
 }
 
 /* A distinct value for every (layer, channel, pixel), with some awkward bit
@@ -104,7 +69,7 @@ static void round_trip(int w, int h)
     char path[300];
     snprintf(path, sizeof path, "%s/rt_%dx%d.exr", dir, w, h);
     CHECK(exr_write(path, w, h, layers, 4, attrs, 3) == SL_OK);
-    CHECK(count_tmp_files() == 0);
+    CHECK(count_tmp_files(dir) == 0);
 
     exr_image img;
     CHECK(exr_read(path, &img) == SL_OK);
@@ -224,7 +189,7 @@ static void failures(void)
 
     unsigned char *after = read_all(good, &len1);
     CHECK(after && len1 == len0 && memcmp(before, after, len0) == 0);
-    CHECK(count_tmp_files() == 0);
+    CHECK(count_tmp_files(dir) == 0);
 
     /* Reading: missing file, garbage, and truncations at many offsets. */
     exr_image img;

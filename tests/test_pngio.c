@@ -2,6 +2,7 @@
 #include "pngio.h"
 
 #include "check.h"
+#include "check_files.h"
 
 #include <png.h>
 #include <zlib.h>
@@ -16,42 +17,6 @@
 #include <unistd.h>
 
 static char dir[256];
-
-static int count_tmp_files(void)
-{
-    DIR *d = opendir(dir);
-    int n = 0;
-    if (!d)
-        return -1;
-    for (struct dirent *e; (e = readdir(d));)
-        n += strstr(e->d_name, ".tmp.") != NULL;
-    closedir(d);
-    return n;
-}
-
-static unsigned char *read_all(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    *len = 0;
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *buf = malloc(n > 0 ? (size_t)n : 1);
-    *len = buf ? fread(buf, 1, (size_t)n, f) : 0;
-    fclose(f);
-    return buf;
-}
-
-static void write_all(const char *path, const unsigned char *buf, size_t len)
-{
-    FILE *f = fopen(path, "wb");
-    if (f) {
-        fwrite(buf, 1, len, f);
-        fclose(f);
-    }
-}
 
 /* Independent reference: the sRGB OETF in double precision. */
 static int srgb_ref(double v)
@@ -127,7 +92,7 @@ static void preview(void)
     CHECK(px && lrintf(px[0] * 255) == srgb_ref(0.0625) && lrintf(px[3] * 255) == 188);
     free(px);
     CHECK(pngio_write_preview(path, 1, 2, two, NAN) == SL_ERROR);
-    CHECK(count_tmp_files() == 0);
+    CHECK(count_tmp_files(dir) == 0);
 }
 
 static void rgb8_and_failures(void)
@@ -167,7 +132,7 @@ static void rgb8_and_failures(void)
     CHECK(pngio_write_rgb8(path, W, H, NULL) == SL_ERROR);
     unsigned char *after = read_all(path, &len1);
     CHECK(before && after && len0 == len1 && memcmp(before, after, len0) == 0);
-    CHECK(count_tmp_files() == 0);
+    CHECK(count_tmp_files(dir) == 0);
     free(after);
 
     /* Missing file, non-PNG, truncations at many offsets, flipped bytes. */
