@@ -15,49 +15,7 @@
 /* ---- a fake builder: texture and material arrays of a hand-made scene ---- */
 
 #define FAKE_MAX 256
-
-static scene S;
-static texture TEX[FAKE_MAX];
-static const char *TEXNAME[FAKE_MAX];
-static bool TEXFLOAT[FAKE_MAX];
-static material MAT[FAKE_MAX];
-
-static int add_tex(texture t, const char *name, bool is_float)
-{
-    if (S.ntextures >= FAKE_MAX)
-        return -1;
-    TEX[S.ntextures] = t;
-    TEXNAME[S.ntextures] = name;
-    TEXFLOAT[S.ntextures] = is_float;
-    return S.ntextures++;
-}
-
-static int add_const(vec3 v, const char *name, bool is_float)
-{
-    texture t = {.kind = TEX_CONSTANT,
-                 .value = v,
-                 .tex1 = -1,
-                 .tex2 = -1,
-                 .amount = -1,
-                 .su = 1.0f,
-                 .sv = 1.0f};
-    return add_tex(t, name, is_float);
-}
-
-static int fake_input(void *user, param_list *params, const char *name, vec3 def, bool is_float)
-{
-    const char *tn = params_get_texture(params, name);
-    if (tn) {
-        for (int i = S.ntextures - 1; i >= 0; i--)
-            if (TEXNAME[i] && strcmp(TEXNAME[i], tn) == 0 && TEXFLOAT[i] == is_float)
-                return i;
-        error_at(params_find(params, name)->loc, "no texture named \"%s\"", tn);
-        return -1;
-    }
-    vec3 v =
-        is_float ? v3s(params_get_float(params, name, def.x)) : params_get_rgb(params, name, def);
-    return add_const(v, NULL, is_float);
-}
+#include "check_scene.h"
 
 static const texture_resolver RES = {NULL, fake_input};
 
