@@ -547,6 +547,35 @@ static float lobe_pdf(const bxdf *x, vec3 wo, vec3 wi)
 
 /* Samples wi for one lobe; returns f (for deltas the weight over |cos wi|,
  * without the lobe's scale) and sets *pdf (0: no sample). */
+/* The mirror direction of wo about the local normal; false at grazing
+ * incidence, where it carries nothing. *c is its |cos|. */
+static bool specular_mirror(vec3 wo, vec3 *wi, float *c)
+{
+    vec3 w = v3(-wo.x, -wo.y, wo.z);
+    *c = fabsf(w.z);
+    if (!(*c > 0.0f))
+        return false;
+    *wi = w;
+    return true;
+}
+
+/* The refracted direction of wo through x's interface (false on total
+ * internal reflection), its |cos| and the radiance factor (eta_i/eta_t)^2. */
+static bool specular_refract(const bxdf *x, vec3 wo, vec3 *wi, float *c, float *radiance)
+{
+    bool entering = wo.z > 0.0f;
+    float ei = entering ? x->eta_a : x->eta_b, et = entering ? x->eta_b : x->eta_a;
+    vec3 w;
+    if (!refract(wo, v3(0.0f, 0.0f, entering ? 1.0f : -1.0f), ei / et, &w))
+        return false;
+    *c = fabsf(w.z);
+    if (!(*c > 0.0f))
+        return false;
+    *wi = w;
+    *radiance = (ei * ei) / (et * et);
+    return true;
+}
+
 static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
 {
     *pdf = 0.0f;
@@ -597,51 +626,33 @@ static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf
         return lobe_f_raw(x, wo, w);
     }
     case BXDF_SPECULAR_REFLECTION: {
-        vec3 w = v3(-wo.x, -wo.y, wo.z);
-        float c = fabsf(w.z);
-        if (!(c > 0.0f))
+        float c;
+        if (!specular_mirror(wo, wi, &c))
             return v3s(0.0f);
-        *wi = w;
         *pdf = 1.0f;
-        return v3_scale(v3_mul(fresnel_eval(&x->fr, w.z), x->R), 1.0f / c);
+        return v3_scale(v3_mul(fresnel_eval(&x->fr, wi->z), x->R), 1.0f / c);
     }
     case BXDF_SPECULAR_TRANSMISSION: {
-        bool entering = wo.z > 0.0f;
-        float ei = entering ? x->eta_a : x->eta_b, et = entering ? x->eta_b : x->eta_a;
-        vec3 w;
-        if (!refract(wo, v3(0.0f, 0.0f, entering ? 1.0f : -1.0f), ei / et, &w))
+        float c, radiance;
+        if (!specular_refract(x, wo, wi, &c, &radiance))
             return v3s(0.0f);
-        float c = fabsf(w.z);
-        if (!(c > 0.0f))
-            return v3s(0.0f);
-        *wi = w;
         *pdf = 1.0f;
-        float t = tr_dielectric(w.z, x->eta_a, x->eta_b);
-        return v3_scale(x->T, t * (ei * ei) / (et * et) / c);
+        float t = tr_dielectric(wi->z, x->eta_a, x->eta_b);
+        return v3_scale(x->T, t * radiance / c);
     }
     case BXDF_FRESNEL_SPECULAR: {
-        float F = bsdf_fr_dielectric(wo.z, x->eta_a, x->eta_b);
+        float F = bsdf_fr_dielectric(wo.z, x->eta_a, x->eta_b), c, radiance;
         if (u.x < F) {
-            vec3 w = v3(-wo.x, -wo.y, wo.z);
-            float c = fabsf(w.z);
-            if (!(c > 0.0f))
+            if (!specular_mirror(wo, wi, &c))
                 return v3s(0.0f);
-            *wi = w;
             *pdf = F;
             return v3_scale(x->R, F / c);
         }
-        bool entering = wo.z > 0.0f;
-        float ei = entering ? x->eta_a : x->eta_b, et = entering ? x->eta_b : x->eta_a;
-        vec3 w;
-        if (!refract(wo, v3(0.0f, 0.0f, entering ? 1.0f : -1.0f), ei / et, &w))
+        if (!specular_refract(x, wo, wi, &c, &radiance))
             return v3s(0.0f);
-        float c = fabsf(w.z);
-        if (!(c > 0.0f))
-            return v3s(0.0f);
-        *wi = w;
         float t = tr_dielectric(wo.z, x->eta_a, x->eta_b);
         *pdf = t;
-        return v3_scale(x->T, t * (ei * ei) / (et * et) / c);
+        return v3_scale(x->T, t * radiance / c);
     }
     case BXDF_MICROFACET_REFLECTION: {
         if (wo.z == 0.0f)
