@@ -77,4 +77,30 @@ static inline bool check_chi2(const char *what, const double *obs, const double 
     return stat <= crit;
 }
 
+/* Running sums of an RGB estimator's samples: its mean and standard error. */
+typedef struct moments {
+    double s[3], s2[3];
+    long n;
+} moments;
+
+static inline void mom_add(moments *m, vec3 v)
+{
+    for (int i = 0; i < 3; i++) {
+        double x = (double)v3_get(v, i);
+        m->s[i] += x;
+        m->s2[i] += x * x;
+    }
+}
+
+static inline double mom_mean(const moments *m, int i)
+{
+    return m->s[i] / (double)m->n;
+}
+
+static inline double mom_se(const moments *m, int i)
+{
+    double mu = mom_mean(m, i);
+    return sqrt(fmax(0.0, m->s2[i] / (double)m->n - mu * mu) / (double)m->n);
+}
+
 #endif

@@ -18,7 +18,6 @@ static vec3 uniform_sphere(vec2 u)
     return v3(s * cosf(phi), s * sinf(phi), z);
 }
 
-
 /* ---- configurations ---- */
 
 static const vec3 copper_eta = {0.200438f, 0.924033f, 1.10221f};
@@ -143,31 +142,6 @@ static int dir_bin(vec3 w)
     int ip = (int)(phi * SL_INV_2PI * NPHI);
     ip = ip < 0 ? 0 : ip >= NPHI ? NPHI - 1 : ip;
     return ic * NPHI + ip;
-}
-
-typedef struct moments {
-    double s[3], s2[3];
-    long n;
-} moments;
-
-static void mom_add(moments *m, vec3 v)
-{
-    for (int i = 0; i < 3; i++) {
-        double x = (double)v3_get(v, i);
-        m->s[i] += x;
-        m->s2[i] += x * x;
-    }
-}
-
-static double mom_mean(const moments *m, int i)
-{
-    return m->s[i] / (double)m->n;
-}
-static double mom_se(const moments *m, int i)
-{
-    double mu = mom_mean(m, i);
-    double var = fmax(0.0, m->s2[i] / (double)m->n - mu * mu);
-    return sqrt(var / (double)m->n);
 }
 
 static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)

@@ -94,30 +94,6 @@ static bool rel_close(double a, double b, double rel, double abs_tol)
 
 /* ---- statistics ---- */
 
-typedef struct moments {
-    double s[3], s2[3];
-    long n;
-} moments;
-
-static void mom_add(moments *m, vec3 v)
-{
-    for (int i = 0; i < 3; i++) {
-        double x = (double)v3_get(v, i);
-        m->s[i] += x;
-        m->s2[i] += x * x;
-    }
-}
-
-static double mom_mean(const moments *m, int i)
-{
-    return m->s[i] / (double)m->n;
-}
-static double mom_se(const moments *m, int i)
-{
-    double mu = mom_mean(m, i);
-    return sqrt(fmax(0.0, m->s2[i] / (double)m->n - mu * mu) / (double)m->n);
-}
-
 #define NCOS 20
 #define NPHI 32
 
