@@ -127,13 +127,16 @@ section_overhead() {
     md "the time of \`--plain\` at equal spp, 2 threads; median of $REPEATS interleaved repeats"
     md "(min-max of the per-repeat ratios in brackets)."
     md ""
-    local s_cfg=("--plain" "--casters Glass" "--casters Glass,Mirror" "--casters Glass,Mirror,Plastic")
+    # The last entry of each list is the most casters again with --skip-mode both.
+    local s_cfg=("--plain" "--casters Glass" "--casters Glass,Mirror" "--casters Glass,Mirror,Plastic"
+        "--casters Glass,Mirror,Plastic --skip-mode both")
     local c_names=(Glass Metal Plastic_Orange Plastic_Black Floor)
     local c_cfg=("--plain") list="" i
     for i in 0 1 2 3 4; do
         list=${list:+$list,}${c_names[$i]}
         c_cfg+=("--casters $list")
     done
+    c_cfg+=("--casters $list --skip-mode both")
     local have_s=0 have_c=0 r
     [ -f "$SHADOW" ] && have_s=1
     [ -f "$COFFEE" ] && have_c=1
@@ -168,12 +171,16 @@ section_overhead() {
             local m rt
             m=$(med "s$i" 3)
             rt=$(ratio_med "s$i" s0)
-            md "| $i (\`${s_cfg[$i]}\`) | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "s$i" s0)) | ${paper[$i]:--} |"
-            echo "$i $rt" >>"$WORK/plot_s.dat"
+            local n=$i
+            [ $i = 4 ] && n=3
+            md "| $n (\`${s_cfg[$i]}\`) | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "s$i" s0)) | ${paper[$i]:--} |"
+            [ $i -le 3 ] && echo "$i $rt" >>"$WORK/plot_s.dat"
         done
         md ""
         S3=$(ratio_med s3 s0)
-        md "Goal: under 1.05 at 3 casters: $(fmt "$S3" %.3f), $(goal "$S3" 1.05 "<")."
+        md "Goal: under 1.05 at 3 casters: $(fmt "$S3" %.3f), $(goal "$S3" 1.05 "<"). With"
+        md "\`--skip-mode both\` the extra path tails cost $(fmt "$(ratio_med s4 s0)" %.3f) at equal spp, for"
+        md "less noise in every layer (section 2)."
         md ""
         local sp s3p
         sp=$(med s0 4)
@@ -199,13 +206,16 @@ section_overhead() {
             local m rt
             m=$(med "c$i" 3)
             rt=$(ratio_med "c$i" c0)
-            md "| $i | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "c$i" c0)) |"
-            echo "$i $rt" >>"$WORK/plot_c.dat"
+            local n=$i label=""
+            [ $i = 6 ] && n=5 label=", \`--skip-mode both\`"
+            md "| $n$label | $(fmt "$m" %.3f) | $(fmt "$rt" %.3f) ($(spread "c$i" c0)) |"
+            [ $i -le 5 ] && echo "$i $rt" >>"$WORK/plot_c.dat"
         done
         md ""
         local c5
         c5=$(ratio_med c5 c0)
-        md "Goal: under 1.10 at 5 casters (the paper: up to 1.37): $(fmt "$c5" %.3f), $(goal "$c5" 1.10 "<")."
+        md "Goal: under 1.10 at 5 casters (the paper: up to 1.37): $(fmt "$c5" %.3f), $(goal "$c5" 1.10 "<");"
+        md "$(fmt "$(ratio_med c6 c0)" %.3f) with \`--skip-mode both\`."
         md "Cycles' single shadow catcher costs about 1.5."
         md ""
     fi
@@ -262,17 +272,22 @@ section_naive() {
         echo "$WORK/ref_$1_invisible_1001.exr,$WORK/ref_$1_invisible_1002.exr-$WORK/ref_$1_blackbody_1001.exr,$WORK/ref_$1_blackbody_1002.exr"
     }
     # Interleaved repeats, a new seed per repeat; errors averaged over repeats.
+    # Layer errors are heavy-tailed (rare caustic paths), so this section takes
+    # more repeats than the timing sections and reports their standard error.
+    local R2=$((REPEATS * 3)) mode
     : >"$WORK/mse"
-    for r in $(seq "$REPEATS"); do
-        say "bench 2: repeat $r/$REPEATS"
+    for r in $(seq "$R2"); do
+        say "bench 2: repeat $r/$R2"
         for n in 1 2 3; do
             local list
             list=$(echo "${names[@]:0:$n}" | tr ' ' ',')
-            run_render "one$n" "$r" "$SHADOW" --casters "$list" $C --spp $SPP --seed "$r" \
-                -o "$WORK/one$n.exr"
-            for c in "${names[@]:0:$n}"; do
-                echo "one$n $c $("$WORK/exrmse" "$WORK/one$n.exr:Shadow.$c" "$(refspec "$c")" |
-                    awk '{ print $2 }')" >>"$WORK/mse"
+            for mode in random both; do
+                run_render "one${mode}$n" "$r" "$SHADOW" --casters "$list" --skip-mode $mode $C \
+                    --spp $SPP --seed "$r" -o "$WORK/one$n.exr"
+                for c in "${names[@]:0:$n}"; do
+                    echo "one${mode}$n $c $r $("$WORK/exrmse" "$WORK/one$n.exr:Shadow.$c" "$(refspec "$c")" |
+                        awk '{ print $2, $8 }')" >>"$WORK/mse"
+                done
             done
         done
         run_render "nmain" "$r" "$SHADOW" --plain $C --spp $SPP --seed "$r" -o "$WORK/nmain.exr"
@@ -281,51 +296,67 @@ section_naive() {
                 run_render "n_${c}_$k" "$r" "$SHADOW" --casters "$(IFS=,; echo "${names[*]}")" \
                     --reference "$k:$c" $C --spp $SPP --seed "$r" -o "$WORK/n_${c}_$k.exr"
             done
-            echo "naive $c $("$WORK/exrmse" "$WORK/n_${c}_invisible.exr-$WORK/n_${c}_blackbody.exr" \
+            echo "naive $c $r $("$WORK/exrmse" "$WORK/n_${c}_invisible.exr-$WORK/n_${c}_blackbody.exr" \
                 "$(refspec "$c")" | awk '{ print $2, $8 }')" >>"$WORK/mse"
         done
     done
-    msemean() { # msemean KIND: mean over its casters and repeats, reference noise removed
-        local kind=$1 cs=$2 tot=0 cc m
-        for cc in $cs; do
-            m=$(awk -v k="$kind" -v c="$cc" '$1 == k && $2 == c { s += $3; n++ } END { if (n) print s / n }' "$WORK/mse")
-            tot=$(awk -v t="$tot" -v m="$m" -v z="${refnoise[$cc]}" 'BEGIN { print t + m - z }')
-        done
-        awk -v t="$tot" -v n="$(echo $cs | wc -w)" 'BEGIN { print t / n }'
+    # msestat KIND "CASTERS": per repeat the mean over the casters of the MSE
+    # minus the reference's noise; prints the mean over repeats and its standard error.
+    msestat() {
+        local noise="" cc
+        for cc in $2; do noise="$noise $cc=${refnoise[$cc]}"; done
+        awk -v k="$1" -v cs="$2" -v noise="$noise" '
+            BEGIN { n = split(cs, c, " "); for (i = 1; i <= n; i++) want[c[i]] = 1
+                    m = split(noise, z, " "); for (i = 1; i <= m; i++) { split(z[i], kv, "="); nz[kv[1]] = kv[2] } }
+            $1 == k && ($2 in want) { v[$3] += ($4 - nz[$2]) / n }
+            END { for (r in v) { s += v[r]; q += v[r] * v[r]; t++ }
+                  if (t) { mu = s / t; var = t > 1 ? (q - t * mu * mu) / (t - 1) : 0
+                           printf "%g %g\n", mu, sqrt(var > 0 ? var / t : 0) } }' "$WORK/mse"
     }
     md "shadow.pbrt (casters Glass, Mirror, Plastic, its catchers), ${W}x${H}, $SPP spp per render;"
     md "reference \`T_c - B_c\` from \`--reference invisible|blackbody\` at 2 x $RSPP spp (its own"
     md "noise, estimated from its two seeds, is subtracted). Errors are means over the N layers"
-    md "and $REPEATS seeds; times are render seconds (medians). Naive time is the sum of its"
-    md "1 + 2N renders (\`--plain\`, then \`T_c\` and \`B_c\` per caster). Efficiency is"
-    md "1 / (MSE x time); equal-time MSE scales the naive error to the single pass's time."
+    md "and $R2 seeds (+- one standard error over the seeds); times are render seconds (medians)."
+    md "Naive time is the sum of its 1 + 2N renders (\`--plain\`, then \`T_c\` and \`B_c\` per"
+    md "caster). Efficiency is 1 / (MSE x time); equal-time MSE scales the naive error to the"
+    md "single pass's time. The single pass runs in both skip modes: \`random\` (METHOD.md's coin"
+    md "flip, p = 0.5, the default) and \`both\` (every skip decision followed both ways)."
     md ""
-    md "| N | single pass s | its MSE | naive s | naive MSE | naive MSE at equal time | efficiency ratio |"
-    md "|---|---:|---:|---:|---:|---:|---:|"
+    md "| N | skip mode | single pass s | its MSE | naive s | naive MSE | naive MSE at equal time | efficiency ratio |"
+    md "|---|---|---:|---:|---:|---:|---:|---:|"
     : >"$WORK/plot_e.dat"
     for n in 1 2 3; do
-        local cs ts tn ms mn eq eff
+        local cs ts tn ms mn eq eff line ms_se mn_se eff_se
         cs="${names[*]:0:$n}"
-        ts=$(med "one$n" 3)
-        tn=$(awk -v n=$n -v main="$(med nmain 3)" 'BEGIN { print main }')
+        tn=$(med nmain 3)
         for c in $cs; do
             tn=$(awk -v t="$tn" -v a="$(med "n_${c}_invisible" 3)" -v b="$(med "n_${c}_blackbody" 3)" \
                 'BEGIN { print t + a + b }')
         done
-        ms=$(msemean "one$n" "$cs")
-        mn=$(msemean naive "$cs")
-        eq=$(awk -v m="$mn" -v a="$tn" -v b="$ts" 'BEGIN { if (b > 0) print m * a / b }')
-        eff=$(awk -v ms="$ms" -v mn="$mn" -v ts="$ts" -v tn="$tn" \
-            'BEGIN { if (ms > 0 && ts > 0) print (mn * tn) / (ms * ts) }')
-        [ $n = 3 ] && EFF3=$eff
-        md "| $n | $(fmt "$ts" %.3f) | $(fmt "$ms" %.3e) | $(fmt "$tn" %.3f) | $(fmt "$mn" %.3e) | $(fmt "$eq" %.3e) | $(fmt "$eff" %.2f) |"
-        echo "$n $eff" >>"$WORK/plot_e.dat"
+        read -r mn mn_se <<<"$(msestat naive "$cs")"
+        line="$n"
+        for mode in random both; do
+            ts=$(med "one${mode}$n" 3)
+            read -r ms ms_se <<<"$(msestat "one${mode}$n" "$cs")"
+            eq=$(awk -v m="$mn" -v a="$tn" -v b="$ts" 'BEGIN { if (b > 0) print m * a / b }')
+            eff=$(awk -v ms="$ms" -v mn="$mn" -v ts="$ts" -v tn="$tn" \
+                'BEGIN { if (ms > 0 && ts > 0) print (mn * tn) / (ms * ts) }')
+            eff_se=$(awk -v e="$eff" -v ms="$ms" -v a="$ms_se" -v mn="$mn" -v b="$mn_se" \
+                'BEGIN { if (e != "" && ms > 0 && mn > 0) print e * sqrt((a / ms) ^ 2 + (b / mn) ^ 2) }')
+            [ $n = 3 ] && [ $mode = random ] && EFF3=$eff
+            [ $n = 3 ] && [ $mode = both ] && EFF3B=$eff
+            md "| $n | $mode | $(fmt "$ts" %.3f) | $(fmt "$ms" %.3e) +- $(fmt "$ms_se" %.1e) | $(fmt "$tn" %.3f) | $(fmt "$mn" %.3e) +- $(fmt "$mn_se" %.1e) | $(fmt "$eq" %.3e) | $(fmt "$eff" %.2f) +- $(fmt "$eff_se" %.2f) |"
+            line="$line $eff"
+        done
+        echo "$line" >>"$WORK/plot_e.dat"
     done
     md ""
     local bad
-    bad=$(awk '{ s += $4 } END { print s + 0 }' "$WORK/mse")
+    bad=$(awk '{ s += $5 } END { print s + 0 }' "$WORK/mse")
     [ "$bad" -gt 0 ] && md "Note: $bad non-finite pixel values in the test renders were counted as 0 (a renderer bug to fix)." && md ""
-    md "Goal: the single pass at least 3 times more efficient at N = 3: $(fmt "${EFF3:-}" %.2f), $(goal "${EFF3:-}" 3 ">=")."
+    md "Goal: the single pass at least 3 times more efficient at N = 3: $(fmt "${EFF3:-}" %.2f) with"
+    md "the default \`--skip-mode random\` (p = 0.5), $(goal "${EFF3:-}" 3 ">="); $(fmt "${EFF3B:-}" %.2f) with"
+    md "\`--skip-mode both\`, $(goal "${EFF3B:-}" 3 ">=")."
     md ""
     if command -v gnuplot >/dev/null && [ -s "$WORK/plot_e.dat" ]; then
         gnuplot <<EOF 2>>"$WORK/gp.log" && md "![efficiency](bench-naive.png)" && md ""
@@ -333,8 +364,10 @@ set terminal pngcairo size 720,400 font ',11'
 set output '$PLOTDIR/bench-naive.png'
 set title 'Single pass vs 1 + 2N renders: efficiency ratio (MSE x time)'
 set xlabel 'casters N'; set ylabel 'naive MSE x time / single-pass MSE x time'
-set xrange [0.5:3.5]; set yrange [0:*]; set grid; set boxwidth 0.5; set style fill solid 0.6
-plot '$WORK/plot_e.dat' w boxes lc rgb '#3b6fb6' t 'measured', 3 dt 2 lc rgb '#2a9d2a' t 'goal at N = 3'
+set xrange [0.5:3.5]; set yrange [0:*]; set grid; set boxwidth 0.3; set style fill solid 0.6
+plot '$WORK/plot_e.dat' u (\$1-0.16):2 w boxes lc rgb '#3b6fb6' t 'skip mode random (p = 0.5)', \
+     '' u (\$1+0.16):3 w boxes lc rgb '#e07b39' t 'skip mode both', \
+     3 dt 2 lc rgb '#2a9d2a' t 'goal at N = 3'
 EOF
     fi
 }

@@ -36,6 +36,8 @@ const char cli_render_usage[] =
     "  --catchers LIST        objects that catch shadows (default: every surface)\n"
     "  --noselfshadow LIST    casters whose own shadow stays in the image (\"*\": all)\n"
     "  --skip-prob P          probability of passing a caster, in [0,1] (default 0.5)\n"
+    "  --skip-mode MODE       random: pass or scatter at random with --skip-prob (default);\n"
+    "                         both: follow both, no random choice (less noise, more rays)\n"
     "  --max-skips N          compatibility limit on skip decisions per path\n"
     "  --split-lights         also one layer per caster and light: Shadow.C.Light<i>\n"
     "  --split-direct         also direct and indirect parts: Shadow.C[.Light<i>].Direct\n"
@@ -192,6 +194,11 @@ int cli_render(int argc, char **argv)
             if (!parse_float(v, &p) || !(p >= 0 && p <= 1))
                 return cli_usage_error("--skip-prob takes a number in [0, 1], not \"%s\"", v);
             o.shadow.skip_prob = p;
+        } else if (strcmp(a, "--skip-mode") == 0) {
+            NEED_VALUE();
+            if (strcmp(v, "random") != 0 && strcmp(v, "both") != 0)
+                return cli_usage_error("--skip-mode takes random or both, not \"%s\"", v);
+            o.shadow.skip_mode = v;
         } else if (strcmp(a, "--max-skips") == 0) {
             NEED_VALUE();
             if (!parse_int(v, 0, 1 << 20, &n))

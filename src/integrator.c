@@ -34,26 +34,53 @@ static int continuation_layer(const path *pa, bool *direct)
     return pa->sl.assigned >= 0 ? pa->sl.assigned : SL_MAIN;
 }
 
+/* Skip branches waiting to be traced (skipmode "both"): the path as it was at
+ * the caster, with its ray and sampler. When full, decisions fall back to
+ * the random choice, which is just as unbiased. */
+#define MAX_BRANCHES 8
+
+typedef struct branch {
+    path pa;
+    ray r;
+    sampler smp;
+} branch;
+
+typedef struct branches {
+    branch b[MAX_BRANCHES];
+    int n;
+} branches;
+
 /* Stage: the closest surface along the continuation ray, with the skip
  * decision when it is a caster. */
-static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit *h, rng *skip_rng,
-                              integrator_stats *st)
+static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit *h,
+                              const sampler *smp, rng *skip_rng, branches *br, integrator_stats *st)
 {
     st->rays++;
     if (!it->shadow)
         return accel_intersect(it->a, r, h, NULL);
     accel_filter f;
     shadow_filter_data d;
+    shadow_path_segment(&pa->sl);
     const accel_filter *pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
-    bool found = accel_intersect(it->a, r, h, pf);
-    pa->sl.skipped_here = false;
-    if (found && shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, &pa->beta)) {
-        /* Skipped: the same ray again, now passing all of the caster's surfaces. */
-        st->rays++;
-        pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
-        found = accel_intersect(it->a, r, h, pf);
+    if (!accel_intersect(it->a, r, h, pf))
+        return false;
+    switch (
+        shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, br->n < MAX_BRANCHES, &pa->beta)) {
+    case SHADOW_HIT_SCATTER:
+        return true;
+    case SHADOW_HIT_BOTH: {
+        branch *b = &br->b[br->n++];
+        *b = (branch){*pa, *r, *smp};
+        shadow_path_branch(it->shadow, &b->pa.sl, h->shape);
+        return true;
     }
-    return found;
+    case SHADOW_HIT_SKIP:
+        break;
+    }
+    /* Skipped: the same ray again, now passing all of the caster's surfaces. */
+    st->rays++;
+    pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
+    return accel_intersect(it->a, r, h, pf);
 }
 
 /* Stage: a ray that left the scene sees the infinite light. */
@@ -163,34 +190,32 @@ static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
     return true;
 }
 
-void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
-                      film_sample *fs, integrator_stats *st)
+/* Follows one path (the camera's or a skip branch) to its end. */
+static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
+                       branches *br, film_sample *fs, integrator_stats *st)
 {
     const scene *s = it->s;
-    path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
-    shadow_path_init(&pa.sl);
-    st->paths++;
     int passes = 0; /* surfaces without material crossed, bounded against loops */
     for (;;) {
         hit h;
-        if (!intersect_closest(it, &pa, &r, &h, skip_rng, st)) {
-            shade_background(it, &pa, &r, fs);
+        if (!intersect_closest(it, pa, &r, &h, smp, skip_rng, br, st)) {
+            shade_background(it, pa, &r, fs);
             break;
         }
-        if (pa.sl.absorbed)
+        if (pa->sl.absorbed)
             break; /* blackbody reference: the caster takes the path */
         surface sf;
         surface_from_hit(s, &r, &h, &sf);
-        shade_emission(it, &pa, &sf, &r, fs);
-        if (pa.depth >= it->maxdepth)
+        shade_emission(it, pa, &sf, &r, fs);
+        if (pa->depth >= it->maxdepth)
             break;
         bsdf b;
         vec3 wo = v3_neg(r.d);
         /* Normals keep the shape's orientation: refraction needs to know the inside. */
         /* A ray cone grows by the pixel's spread along every segment; enough for
          * texture filtering without full ray differentials. */
-        pa.cone += it->pixel_spread * h.t;
-        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa.cone};
+        pa->cone += it->pixel_spread * h.t;
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
         if (!materials_bsdf(s, sf.material, &sc, &b)) {
             if (++passes > 64)
                 break;
@@ -198,14 +223,33 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
             continue;
         }
         if (it->shadow)
-            shadow_path_vertex(it->shadow, &pa.sl, sf.shape);
+            shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
         if (bsdf_has_nonspecular(&b))
-            shade_direct(it, &pa, &sf, &b, wo, smp, fs, st);
-        if (!sample_continuation(it, &pa, &sf, &b, wo, smp, &r))
+            shade_direct(it, pa, &sf, &b, wo, smp, fs, st);
+        if (!sample_continuation(it, pa, &sf, &b, wo, smp, &r))
             break;
-        pa.depth++;
-        if (!survive_roulette(it, &pa, smp))
+        pa->depth++;
+        if (!survive_roulette(it, pa, smp))
             break;
     }
+}
+
+void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
+                      film_sample *fs, integrator_stats *st)
+{
+    path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
+    shadow_path_init(&pa.sl);
+    st->paths++;
+    branches br;
+    br.n = 0;
+    trace_path(it, &pa, r, smp, skip_rng, &br, fs, st);
     st->length_hist[pa.depth < 31 ? pa.depth : 31]++;
+    /* Skip branches, last first; they may not branch again (they have a caster
+     * assigned), so this ends. */
+    while (br.n > 0) {
+        branch *b = &br.b[--br.n];
+        path bp = b->pa;
+        sampler bs = b->smp;
+        trace_path(it, &bp, b->r, &bs, skip_rng, &br, fs, st);
+    }
 }

@@ -275,8 +275,8 @@ static char *settings_text(const scene *s, const render_options *o, const render
     fprintf(m, "mode %s\n", mode);
     if (r->has_shadow) {
         const shadow_config *c = &r->shadow;
-        fprintf(m, "skip %a max-skips %d noselfshadow %llx\n", (double)c->skip_prob, c->max_skips,
-                (unsigned long long)c->noself);
+        fprintf(m, "skip %a %s max-skips %d noselfshadow %llx\n", (double)c->skip_prob,
+                c->skip_both ? "both" : "random", c->max_skips, (unsigned long long)c->noself);
         fprintf(m, "caster-of-objects");
         for (int i = 0; i < s->nobjects; i++)
             fprintf(m, " %d", c->object_caster[i]);
@@ -702,6 +702,8 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
         {"shadowlayers.catchers", EXR_ATTR_STRING, catchers, 0, 0},
         {"shadowlayers.skipProbability", EXR_ATTR_FLOAT, NULL, 0,
          r->has_shadow ? r->shadow.skip_prob : 0},
+        {"shadowlayers.skipMode", EXR_ATTR_STRING,
+         r->has_shadow && r->shadow.skip_both ? "both" : "random", 0, 0},
         {"shadowlayers.sppMin", EXR_ATTR_INT, NULL, (int)r->spp_min, 0},
         {"shadowlayers.interrupted", EXR_ATTR_INT, NULL, (int)r->interrupted, 0},
         {"shadowlayers.targetNoise", EXR_ATTR_FLOAT, NULL, 0, r->adaptive ? o->target_noise : 0},

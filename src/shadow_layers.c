@@ -138,6 +138,8 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
     char *scene_catchers = from_scene ? param_joined(ip, "catchers") : NULL;
     char *scene_noself = from_scene ? param_joined(ip, "noselfshadow") : NULL;
     float skip = from_scene && ip ? params_get_float(ip, "skipprob", 0.5f) : 0.5f;
+    const char *skip_mode =
+        from_scene && ip ? params_get_string(ip, "skipmode", "random") : "random";
     int maxskips = from_scene && ip ? params_get_int(ip, "maxskips", s->integrator.maxdepth)
                                     : s->integrator.maxdepth;
     bool split_lights = from_scene && ip ? params_get_bool(ip, "splitlights", false) : false;
@@ -149,11 +151,16 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
         free(scene_casters), free(scene_catchers), free(scene_noself);
         return error_at(loc, "skipprob must lie in [0, 1], not %g", (double)skip);
     }
+    if (strcmp(skip_mode, "random") != 0 && strcmp(skip_mode, "both") != 0) {
+        free(scene_casters), free(scene_catchers), free(scene_noself);
+        return error_at(loc, "skipmode must be \"random\" or \"both\", not \"%s\"", skip_mode);
+    }
     /* The command line overrides the scene. */
     const char *casters = o->casters ? o->casters : scene_casters;
     const char *catchers = o->catchers ? o->catchers : scene_catchers;
     const char *noself = o->noselfshadow ? o->noselfshadow : scene_noself;
     c->skip_prob = o->skip_prob >= 0 ? o->skip_prob : skip;
+    c->skip_both = strcmp(o->skip_mode ? o->skip_mode : skip_mode, "both") == 0;
     c->max_skips = o->max_skips >= 0 ? o->max_skips : maxskips;
     c->split_lights = o->split_lights >= 0 ? o->split_lights : split_lights;
     c->split_direct = o->split_direct >= 0 ? o->split_direct : split_direct;
@@ -164,6 +171,9 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
     sl_status st = SL_OK;
     if (!(c->skip_prob >= 0 && c->skip_prob <= 1))
         st = error_msg("--skip-prob must lie in [0, 1], not %g", (double)c->skip_prob);
+    if (st == SL_OK && o->skip_mode && strcmp(o->skip_mode, "random") != 0 &&
+        strcmp(o->skip_mode, "both") != 0)
+        st = error_msg("--skip-mode must be \"random\" or \"both\", not \"%s\"", o->skip_mode);
     if (st == SL_OK && casters)
         st = add_casters(c, s, casters, cl_loc);
 
@@ -360,34 +370,42 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
     return storage;
 }
 
-bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
-                     vec3 *beta)
+shadow_hit shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
+                           bool can_branch, vec3 *beta)
 {
-    p->skipped_here = false;
     if (!p->altered)
-        return false;
+        return SHADOW_HIT_SCATTER;
     int cs = shadow_caster_of_shape(c, c->s, shape_idx);
     if (cs < 0)
-        return false;
+        return SHADOW_HIT_SCATTER;
     if (c->reference == REFERENCE_BLACKBODY) {
         if (cs == c->reference_caster && !(p->encountered & bit(cs)))
             p->absorbed = true;
-        return false;
+        return SHADOW_HIT_SCATTER;
     }
     if (c->reference != REFERENCE_NONE || p->assigned >= 0 || (p->encountered & bit(cs)))
-        return false;
+        return SHADOW_HIT_SCATTER;
     p->encountered |= bit(cs);
     if (p->skips >= c->max_skips)
-        return false; /* a deterministic scatter: no weight */
+        return SHADOW_HIT_SCATTER; /* a deterministic scatter: no weight */
+    if (c->skip_both && can_branch)
+        return SHADOW_HIT_BOTH;
     if (rng_float(skip_rng) < c->skip_prob) {
         p->assigned = cs;
         p->skips++;
         p->skipped_here = true;
         *beta = v3_scale(*beta, 1.0f / c->skip_prob);
-        return true;
+        return SHADOW_HIT_SKIP;
     }
     *beta = v3_scale(*beta, 1.0f / (1.0f - c->skip_prob));
-    return false;
+    return SHADOW_HIT_SCATTER;
+}
+
+void shadow_path_branch(const shadow_config *c, shadow_path *p, int shape_idx)
+{
+    p->assigned = shadow_caster_of_shape(c, c->s, shape_idx);
+    p->skips++;
+    p->resumed = true;
 }
 
 /* Shadow rays of an altered path with no assigned caster: pass one caster

@@ -21,8 +21,9 @@
  * command line ("Boxes=TallBox+ShortBox,Glass"). NULL: take the scene's. */
 typedef struct shadow_options {
     const char *casters, *catchers, *noselfshadow;
-    float skip_prob;                                        /* < 0: the scene's (default 0.5) */
-    int max_skips;                                          /* < 0: the scene's */
+    float skip_prob;       /* < 0: the scene's (default 0.5) */
+    const char *skip_mode; /* "random", "both"; NULL: the scene's */
+    int max_skips;         /* < 0: the scene's */
     int split_lights, split_direct, scattered, single_file; /* -1: the scene's */
     /* --reference invisible:NAME or blackbody:NAME */
     const char *reference;
@@ -42,6 +43,7 @@ typedef struct shadow_config {
     bool all_catchers;
     uint64_t noself; /* casters that do not separate their own shadow */
     float skip_prob;
+    bool skip_both; /* follow both outcomes of a skip decision instead of choosing */
     int max_skips;
     bool split_lights, split_direct, scattered, single_file;
     reference_kind reference;
@@ -76,6 +78,7 @@ typedef struct shadow_path {
     uint64_t scattered; /* casters the altered path scattered on */
     int skips;
     bool skipped_here; /* the current segment passed the assigned caster first */
+    bool resumed;      /* a skip branch waits to trace its first segment */
     bool absorbed;     /* blackbody reference: the path ended on the caster */
 } shadow_path;
 
@@ -86,7 +89,16 @@ static inline void shadow_path_init(shadow_path *p)
     p->encountered = p->scattered = 0;
     p->skips = 0;
     p->skipped_here = false;
+    p->resumed = false;
     p->absorbed = false;
+}
+
+/* A continuation ray is about to be traced: its segment passed the assigned
+ * caster first only if it is a skip branch's first segment. */
+static inline void shadow_path_segment(shadow_path *p)
+{
+    p->skipped_here = p->resumed;
+    p->resumed = false;
 }
 
 /* A path vertex where the path scatters, on object `object` of shape `shape`:
@@ -107,12 +119,25 @@ typedef struct shadow_filter_data {
 const accel_filter *shadow_continuation_filter(const shadow_config *c, const shadow_path *p,
                                                accel_filter *storage, shadow_filter_data *data);
 
+/* What the continuation ray's hit on a caster means for the path. */
+typedef enum shadow_hit {
+    SHADOW_HIT_SCATTER, /* the path goes on from the hit */
+    SHADOW_HIT_SKIP,    /* trace the same ray again: the assigned caster's surfaces pass */
+    SHADOW_HIT_BOTH     /* scatter here, and also follow a skip branch (shadow_path_branch) */
+} shadow_hit;
+
 /* After the continuation ray found its closest hit on `shape`: the skip
- * decision of METHOD.md. Returns true if the ray must be traced again past
- * the newly assigned caster (its surfaces then pass), and scales *beta by
- * 1/p or 1/(1-p). For the blackbody reference, marks the path absorbed. */
-bool shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
-                     vec3 *beta);
+ * decision of METHOD.md. At random (skipmode "random"), SKIP or SCATTER
+ * with *beta scaled by 1/p or 1/(1-p). With skipmode "both" and can_branch,
+ * BOTH and no weight: both outcomes are estimated, the skip one by a copy of
+ * the path made with shadow_path_branch. For the blackbody reference, marks
+ * the path absorbed. */
+shadow_hit shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
+                           bool can_branch, vec3 *beta);
+
+/* Turns a copy of a path that got SHADOW_HIT_BOTH on `shape_idx` into its
+ * skip branch: it passes that caster, from the same ray on. */
+void shadow_path_branch(const shadow_config *c, shadow_path *p, int shape_idx);
 
 /* Tests a light connection. Returns the caster whose layer receives it
  * (SL_MAIN = -1 for the main layer, SL_NONE = -2 if occluded) and sets

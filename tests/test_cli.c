@@ -81,6 +81,8 @@ int main(void)
     CHECK(run("render x.pbrt --spp -3", err, sizeof err) == 2 && strstr(err, "--spp"));
     CHECK(run("render x.pbrt --bogus", err, sizeof err) == 2 && strstr(err, "unknown option"));
     CHECK(run("render x.pbrt --skip-prob 1.5", err, sizeof err) == 2);
+    CHECK(run("render x.pbrt --skip-mode half", err, sizeof err) == 2 &&
+          strstr(err, "--skip-mode"));
     CHECK(run("render missing.pbrt", err, sizeof err) == 1);
 
     /* A good scene: default output name from the Film's filename, a preview beside it. */

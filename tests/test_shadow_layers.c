@@ -154,6 +154,7 @@ typedef struct spec {
     const char *reference;
     const char *casters, *catchers, *noself;
     float skip;
+    const char *skip_mode;
     int split_lights, split_direct, scattered;
 } spec;
 
@@ -184,6 +185,7 @@ static sl_status render(const scene *s, spec sp, render_result *r)
     o.shadow.catchers = sp.catchers;
     o.shadow.noselfshadow = sp.noself;
     o.shadow.skip_prob = sp.skip;
+    o.shadow.skip_mode = sp.skip_mode;
     o.shadow.split_lights = sp.split_lights;
     o.shadow.split_direct = sp.split_direct;
     o.shadow.scattered = sp.scattered;
@@ -455,6 +457,74 @@ typedef struct scene_test {
     const bool *focus; /* pixels compared again on their own (small effects there) */
 } scene_test;
 
+/* Pixel by pixel, layer a of fa equals t - b (the same samples, summed in
+ * another order: only float rounding separates them). */
+static void check_difference_exact(const char *label, const film *fa, int a, const film *ft,
+                                   const film *fb)
+{
+    int bad = 0;
+    double worst = 0, sum = 0;
+    for (int y = 0; y < fa->height; y++)
+        for (int x = 0; x < fa->width; x++)
+            for (int c = 0; c < 3; c++) {
+                double s = (double)v3_get(film_value(fa, a, x, y), c);
+                double t = (double)v3_get(film_value(ft, 0, x, y), c);
+                double b = (double)v3_get(film_value(fb, 0, x, y), c);
+                double d = fabs(s - (t - b));
+                if (d > 1e-4 * (fabs(s) + fabs(t) + fabs(b)) + 1e-6)
+                    bad++;
+                worst = d > worst ? d : worst;
+                sum += s;
+            }
+    if (verbose || bad)
+        printf("%-44s %d pixel-channels off, worst %.3g (layer sum %.4f)\n", label, bad, worst,
+               sum);
+    CHECK(bad == 0);
+    CHECK(sum > 0); /* not vacuous */
+}
+
+/* Skip mode "both" follows both outcomes of every skip decision with the
+ * same sample values, so each Shadow.c is exactly the naive T_c - B_c of the
+ * same seed, and the main layer is still an ordinary render. */
+static void test_skip_both(const scene_test *ts, const scene *s, const render_result *P, bool okp,
+                           int spp)
+{
+    char label[128], ref[128], layer[128];
+    render_result L;
+    /* Half the samples: the identity is exact, and I - plain stays sensitive. */
+    spec sl = spec_make(spp / 2, 44);
+    sl.skip_mode = "both";
+    if (!render_ok(s, sl, &L, ts->name))
+        return;
+    CHECK(L.has_shadow && L.shadow.skip_both);
+    if (okp) {
+        expr e = {{{&L.film, 0, 1}, {&P->film, 0, -1}}, 2, NULL, NULL};
+        snprintf(label, sizeof label, "%s: both: I - plain", ts->name);
+        check_zero(label, &e);
+    }
+    for (int c = 0; c < ts->ncasters; c++) {
+        render_result T, B;
+        spec st = spec_make(spp / 2, 44), sb = spec_make(spp / 2, 44);
+        snprintf(ref, sizeof ref, "invisible:%s", ts->casters[c]);
+        st.reference = ref;
+        bool okt = render_ok(s, st, &T, ref);
+        char ref_b[128];
+        snprintf(ref_b, sizeof ref_b, "blackbody:%s", ts->casters[c]);
+        sb.reference = ref_b;
+        bool okb = render_ok(s, sb, &B, ref_b);
+        snprintf(layer, sizeof layer, "Shadow.%s", ts->casters[c]);
+        int ls = layer_of(&L, layer);
+        if (okt && okb && ls >= 0) {
+            snprintf(label, sizeof label, "%s: both: %s == T - B, same seed", ts->name,
+                     ts->casters[c]);
+            check_difference_exact(label, &L.film, ls, &T.film, &B.film);
+        }
+        render_result_free(&T);
+        render_result_free(&B);
+    }
+    render_result_free(&L);
+}
+
 /* For each caster: Shadow.c == T_c - B_c; the main layer == a plain render;
  * with scattered, Scattered.c == I - B_c. */
 static void test_scene(const scene_test *ts, int spp)
@@ -524,6 +594,7 @@ static void test_scene(const scene_test *ts, int spp)
         render_result_free(&T);
         render_result_free(&B);
     }
+    test_skip_both(ts, &s, &P, okp, spp);
     render_result_free(&L);
     render_result_free(&P);
     scene_free(&s);
@@ -1130,6 +1201,9 @@ static void test_errors(void)
         sp.skip = 1.5f;
         CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
+        sp.skip_mode = "sometimes";
+        CHECK(render_fails(&s, sp));
+        sp = spec_make(4, 1);
         sp.noself = "Nope";
         CHECK(render_fails(&s, sp));
         sp = spec_make(4, 1);
@@ -1149,6 +1223,8 @@ static void test_errors(void)
         CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"] \"float skipprob\" [1.5]\n"
                "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
         CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"] \"float skipprob\" [-0.25]\n"
+               "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
+        CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"] \"string skipmode\" [\"all\"]\n"
                "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
         CAMERA "Integrator \"shadow\" \"string casters\" [\"Ball\"]\n"
                "  \"string catchers\" [\"Nope\"]\n"
