@@ -99,8 +99,8 @@ static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double 
         double c = o[0] * o[0] + o[1] * o[1] + o[2] * o[2] - r * r;
         /* The discriminant in the form of Hearn and Baker, which loses less
          * precision when the ray starts far away. */
-        double len = sqrt(a);
-        double dn[3] = {d[0] / len, d[1] / len, d[2] / len};
+        double inv_len = 1 / sqrt(a);
+        double dn[3] = {d[0] * inv_len, d[1] * inv_len, d[2] * inv_len};
         double proj = o[0] * dn[0] + o[1] * dn[1] + o[2] * dn[2];
         double f[3] = {o[0] - proj * dn[0], o[1] - proj * dn[1], o[2] - proj * dn[2]};
         double disc = 4 * a * (r * r - (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]));
@@ -118,6 +118,8 @@ static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double 
         }
         t[0] = t0;
         t[1] = t1;
+        if (sh->zmin <= -sh->radius && sh->zmax >= sh->radius && sh->phimax >= 2 * SL_PI)
+            return 2; /* a whole sphere: both roots lie on it */
         int n = 0;
         for (int k = 0; k < 2; k++) {
             double p[3] = {o[0] + t[k] * d[0], o[1] + t[k] * d[1], o[2] + t[k] * d[2]};

@@ -104,9 +104,9 @@ static float fr_conductor1(float ci, float eta_i, float eta, float k)
     float cos2 = ci * ci, sin2 = 1.0f - cos2;
     float e2 = e * e, ek2 = ek * ek;
     float t0 = e2 - ek2 - sin2;
-    float a2b2 = sqrtf(fmaxf(0.0f, t0 * t0 + 4.0f * e2 * ek2));
+    float a2b2 = sqrtf(sl_maxf(0.0f, t0 * t0 + 4.0f * e2 * ek2));
     float t1 = a2b2 + cos2;
-    float a = sqrtf(fmaxf(0.0f, 0.5f * (a2b2 + t0)));
+    float a = sqrtf(sl_maxf(0.0f, 0.5f * (a2b2 + t0)));
     float t2 = 2.0f * ci * a;
     float t3 = cos2 * a2b2 + sin2 * sin2;
     float t4 = t2 * sin2;
@@ -120,7 +120,7 @@ static float fr_conductor1(float ci, float eta_i, float eta, float k)
 
 vec3 bsdf_fr_conductor(float cos_theta_i, vec3 eta_i, vec3 eta, vec3 k)
 {
-    float ci = fminf(fabsf(cos_theta_i), 1.0f);
+    float ci = sl_minf(fabsf(cos_theta_i), 1.0f);
     if (!(ci == ci))
         ci = 0.0f;
     return v3(fr_conductor1(ci, eta_i.x, eta.x, k.x), fr_conductor1(ci, eta_i.y, eta.y, k.y),
@@ -164,7 +164,7 @@ static bool finite_pos(float x)
 static bool refract(vec3 w, vec3 n, float eta, vec3 *wt)
 {
     float ci = v3_dot(n, w);
-    float sin2_i = fmaxf(0.0f, 1.0f - ci * ci);
+    float sin2_i = sl_maxf(0.0f, 1.0f - ci * ci);
     float sin2_t = eta * eta * sin2_i;
     if (sin2_t >= 1.0f)
         return false;
@@ -236,10 +236,10 @@ static vec3 tr_sample_visible(const bxdf *x, vec3 wo, vec2 u)
     float r = sqrtf(u.x), phi = 2.0f * SL_PI * u.y;
     float p1 = r * cosf(phi), p2 = r * sinf(phi);
     float s = 0.5f * (1.0f + vh.z);
-    p2 = (1.0f - s) * sqrtf(fmaxf(0.0f, 1.0f - p1 * p1)) + s * p2;
-    float p3 = sqrtf(fmaxf(0.0f, 1.0f - p1 * p1 - p2 * p2));
+    p2 = (1.0f - s) * sqrtf(sl_maxf(0.0f, 1.0f - p1 * p1)) + s * p2;
+    float p3 = sqrtf(sl_maxf(0.0f, 1.0f - p1 * p1 - p2 * p2));
     vec3 nh = v3_add(v3_add(v3_scale(t1, p1), v3_scale(t2, p2)), v3_scale(vh, p3));
-    return v3_norm(v3(x->alpha_x * nh.x, x->alpha_y * nh.y, fmaxf(0.0f, nh.z)));
+    return v3_norm(v3(x->alpha_x * nh.x, x->alpha_y * nh.y, sl_maxf(0.0f, nh.z)));
 }
 
 /* pbrt's Sample_wh: the normal lies in wo's hemisphere. */
@@ -283,15 +283,15 @@ static bool kind_transmits(bxdf_kind k)
 
 static vec3 oren_nayar_f(const bxdf *x, vec3 wo, vec3 wi)
 {
-    float sin_i = sqrtf(fmaxf(0.0f, 1.0f - wi.z * wi.z));
-    float sin_o = sqrtf(fmaxf(0.0f, 1.0f - wo.z * wo.z));
+    float sin_i = sqrtf(sl_maxf(0.0f, 1.0f - wi.z * wi.z));
+    float sin_o = sqrtf(sl_maxf(0.0f, 1.0f - wo.z * wo.z));
     float max_cos = 0.0f;
     if (sin_i > 1e-4f && sin_o > 1e-4f) {
         float cpi = sl_clampf(wi.x / sin_i, -1.0f, 1.0f),
               spi = sl_clampf(wi.y / sin_i, -1.0f, 1.0f);
         float cpo = sl_clampf(wo.x / sin_o, -1.0f, 1.0f),
               spo = sl_clampf(wo.y / sin_o, -1.0f, 1.0f);
-        max_cos = fmaxf(0.0f, cpi * cpo + spi * spo);
+        max_cos = sl_maxf(0.0f, cpi * cpo + spi * spo);
     }
     float ci = fabsf(wi.z), co = fabsf(wo.z);
     float sin_alpha, tan_beta;
@@ -405,7 +405,7 @@ static vec3 fresnel_blend_f(const bxdf *x, vec3 wo, vec3 wi)
     float kd =
         28.0f / (23.0f * SL_PI) * (1.0f - pow5(1.0f - 0.5f * ci)) * (1.0f - pow5(1.0f - 0.5f * co));
     vec3 diffuse = v3_scale(v3_mul(x->R, v3_sub(v3s(1.0f), x->T)), kd);
-    float dih = v3_absdot(wi, h), den = 4.0f * dih * fmaxf(ci, co);
+    float dih = v3_absdot(wi, h), den = 4.0f * dih * sl_maxf(ci, co);
     if (!(den > 0.0f))
         return diffuse;
     vec3 spec = v3_scale(schlick(x->T, dih), tr_d(x, h) / den);
@@ -424,7 +424,7 @@ static float gtr1(float cos_h, float alpha)
 static float smith_g_ggx(float c, float alpha)
 {
     float a2 = alpha * alpha, c2 = c * c;
-    float d = c + sqrtf(fmaxf(0.0f, a2 + c2 - a2 * c2));
+    float d = c + sqrtf(sl_maxf(0.0f, a2 + c2 - a2 * c2));
     return d > 0.0f ? 1.0f / d : 0.0f;
 }
 
@@ -593,13 +593,13 @@ static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf
     case BXDF_FRESNEL_BLEND: {
         vec3 w;
         if (u.x < 0.5f) {
-            w = sampling_cosine_hemisphere(v2(fminf(2.0f * u.x, 0x1.fffffep-1f), u.y));
+            w = sampling_cosine_hemisphere(v2(sl_minf(2.0f * u.x, 0x1.fffffep-1f), u.y));
             if (wo.z < 0.0f)
                 w.z = -w.z;
         } else {
             if (wo.z == 0.0f)
                 return v3s(0.0f);
-            vec3 h = tr_sample_wh(x, wo, v2(fminf(2.0f * (u.x - 0.5f), 0x1.fffffep-1f), u.y));
+            vec3 h = tr_sample_wh(x, wo, v2(sl_minf(2.0f * (u.x - 0.5f), 0x1.fffffep-1f), u.y));
             w = reflect(wo, h);
             if (!same_hemisphere(wo, w))
                 return v3s(0.0f);
@@ -613,7 +613,7 @@ static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf
             return v3s(0.0f);
         float a2 = x->alpha_x * x->alpha_x;
         float c2 = (1.0f - powf(a2, 1.0f - u.x)) / (1.0f - a2);
-        float ct = sqrtf(sl_clampf(c2, 0.0f, 1.0f)), st = sqrtf(fmaxf(0.0f, 1.0f - ct * ct));
+        float ct = sqrtf(sl_clampf(c2, 0.0f, 1.0f)), st = sqrtf(sl_maxf(0.0f, 1.0f - ct * ct));
         float phi = 2.0f * SL_PI * u.y;
         vec3 h = v3(st * cosf(phi), st * sinf(phi), ct);
         if (wo.z < 0.0f)
@@ -797,15 +797,15 @@ void bsdf_add_microfacet_reflection(bsdf *b, vec3 R, float alpha_x, float alpha_
 {
     alpha_x = sane_alpha(alpha_x);
     alpha_y = sane_alpha(alpha_y);
-    if (fmaxf(alpha_x, alpha_y) < SMOOTH_ALPHA) {
+    if (sl_maxf(alpha_x, alpha_y) < SMOOTH_ALPHA) {
         bsdf_add_specular_reflection(b, R, fr);
         return;
     }
     bxdf *x;
     if (usable_color(R) && (x = add_lobe(b, BXDF_MICROFACET_REFLECTION))) {
         x->R = R;
-        x->alpha_x = fmaxf(alpha_x, MIN_ALPHA);
-        x->alpha_y = fmaxf(alpha_y, MIN_ALPHA);
+        x->alpha_x = sl_maxf(alpha_x, MIN_ALPHA);
+        x->alpha_y = sl_maxf(alpha_y, MIN_ALPHA);
         x->fr = fr;
     }
 }
@@ -815,7 +815,7 @@ void bsdf_add_microfacet_transmission(bsdf *b, vec3 T, float alpha_x, float alph
 {
     alpha_x = sane_alpha(alpha_x);
     alpha_y = sane_alpha(alpha_y);
-    if (fmaxf(alpha_x, alpha_y) < SMOOTH_ALPHA || eta_a == eta_b) {
+    if (sl_maxf(alpha_x, alpha_y) < SMOOTH_ALPHA || eta_a == eta_b) {
         bsdf_add_specular_transmission(b, T, eta_a, eta_b);
         return;
     }
@@ -823,8 +823,8 @@ void bsdf_add_microfacet_transmission(bsdf *b, vec3 T, float alpha_x, float alph
     if (usable_color(T) && usable_etas(eta_a, eta_b) &&
         (x = add_lobe(b, BXDF_MICROFACET_TRANSMISSION))) {
         x->T = T;
-        x->alpha_x = fmaxf(alpha_x, MIN_ALPHA);
-        x->alpha_y = fmaxf(alpha_y, MIN_ALPHA);
+        x->alpha_x = sl_maxf(alpha_x, MIN_ALPHA);
+        x->alpha_y = sl_maxf(alpha_y, MIN_ALPHA);
         x->eta_a = eta_a;
         x->eta_b = eta_b;
         x->fr = bsdf_fresnel_dielectric(eta_a, eta_b);
@@ -840,8 +840,8 @@ void bsdf_add_fresnel_blend(bsdf *b, vec3 Rd, vec3 Rs, float alpha_x, float alph
         return;
     x->R = v3_max(Rd, v3s(0.0f));
     x->T = v3_min(v3_max(Rs, v3s(0.0f)), v3s(1.0f));
-    x->alpha_x = fmaxf(sane_alpha(alpha_x), MIN_ALPHA);
-    x->alpha_y = fmaxf(sane_alpha(alpha_y), MIN_ALPHA);
+    x->alpha_x = sl_maxf(sane_alpha(alpha_x), MIN_ALPHA);
+    x->alpha_y = sl_maxf(sane_alpha(alpha_y), MIN_ALPHA);
 }
 
 float bsdf_fresnel_diffuse_norm(float eta)
@@ -947,7 +947,7 @@ void bsdf_scale_lobes(bsdf *b, int first, vec3 s)
 
 float bsdf_roughness_to_alpha(float roughness)
 {
-    float r = fmaxf(roughness, 1e-3f);
+    float r = sl_maxf(roughness, 1e-3f);
     if (!isfinite(r))
         r = 1e-3f;
     float x = logf(r);
@@ -1000,7 +1000,7 @@ bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *ou
     memset(out, 0, sizeof *out);
     if (b->n == 0)
         return false;
-    int comp = u_lobe >= 0.0f ? (int)fminf(u_lobe * (float)b->n, (float)(b->n - 1)) : 0;
+    int comp = u_lobe >= 0.0f ? (int)sl_minf(u_lobe * (float)b->n, (float)(b->n - 1)) : 0;
     const bxdf *x = &b->b[comp];
     vec3 lo = frame_to_local(&b->shading, wo);
     if (lo.z == 0.0f)

@@ -1148,6 +1148,8 @@ static sl_status finish(builder *b)
                     areas[t] = tri_area(sh, t);
                 sl_status st = distrib1d_init(&l->tris, areas, (int)sh->ntris);
                 free(areas);
+                if (st == SL_OK)
+                    st = lights_cache_normals(l, sh);
                 if (st != SL_OK) {
                     free(power);
                     return SL_ERROR;

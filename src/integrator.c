@@ -183,7 +183,7 @@ static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
     float m = v3_max_comp(pa->beta);
     if (pa->depth <= 3 || !(m < it->rrthreshold))
         return true;
-    float q = fmaxf(0.05f, 1 - m);
+    float q = sl_maxf(0.05f, 1 - m);
     if (u < q)
         return false;
     pa->beta = v3_scale(pa->beta, 1 / (1 - q));

@@ -175,7 +175,7 @@ static sl_status build_env_distribution(light *l)
                     sum += wt[a + 1] * wt[b + 1] *
                            lum[(size_t)yy * (size_t)w + (size_t)wrap_index(x + a, w)];
             }
-            f[(size_t)y * (size_t)w + (size_t)x] = fmaxf(sum, 0.0f) * sin_theta;
+            f[(size_t)y * (size_t)w + (size_t)x] = sl_maxf(sum, 0.0f) * sin_theta;
         }
     }
     free(lum);
@@ -206,6 +206,8 @@ static transform dir_to_z(vec3 dir)
 void lights_free(light *l)
 {
     distrib1d_free(&l->tris);
+    free(l->tri_n);
+    l->tri_n = NULL;
     distrib2d_free(&l->map_distrib);
     free(l->map);
     l->map = NULL;
@@ -462,6 +464,34 @@ bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pd
     return !v3_is_black(*L);
 }
 
+sl_status lights_cache_normals(light *l, const shape *sh)
+{
+    free(l->tri_n);
+    l->tri_n = malloc((sh->ntris ? sh->ntris : 1) * sizeof *l->tri_n);
+    if (!l->tri_n)
+        return error_msg("out of memory");
+    for (size_t t = 0; t < sh->ntris; t++) {
+        /* surface_triangle_normal turns the face normal towards the
+         * interpolated shading normal; that side is fixed over the triangle
+         * when all three vertex normals lie on it. */
+        vec3 ng = surface_triangle_normal(sh, t, 1.0f / 3, 1.0f / 3, NULL);
+        bool fixed = true;
+        if (sh->N) {
+            const uint32_t *idx = &sh->indices[3 * t];
+            int pos = 0, neg = 0;
+            for (int k = 0; k < 3; k++) {
+                const float *n = &sh->N[3 * idx[k]];
+                float d = v3_dot(ng, v3(n[0], n[1], n[2]));
+                pos += d > 0;
+                neg += d < 0;
+            }
+            fixed = pos == 3 || neg == 3;
+        }
+        l->tri_n[t] = fixed ? ng : v3(NAN, 0, 0);
+    }
+    return SL_OK;
+}
+
 /* A point on an area light, uniform by area, with its outside normal. */
 static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
 {
@@ -476,7 +506,8 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
         vec3 p1 = v3(sh->P[3 * idx[1]], sh->P[3 * idx[1] + 1], sh->P[3 * idx[1] + 2]);
         vec3 p2 = v3(sh->P[3 * idx[2]], sh->P[3 * idx[2] + 1], sh->P[3 * idx[2] + 2]);
         *p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
-        *n = surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
+        vec3 cached = li->tri_n ? li->tri_n[t] : v3(NAN, 0, 0);
+        *n = cached.x == cached.x ? cached : surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
         return;
     }
     vec3 po, no;

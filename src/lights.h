@@ -31,6 +31,11 @@ typedef struct light_sample {
  * light's triangle table; zeroes those fields, so a second call is harmless. */
 void lights_free(light *l);
 
+/* Area mesh lights: caches each triangle's outside normal where it is the
+ * same over the whole triangle (the usual case), so that sampling a point
+ * needs no cross product or normal interpolation. */
+sl_status lights_cache_normals(light *l, const shape *sh);
+
 /* Samples light l as seen from sf with u. Returns false if it gives nothing. */
 bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out);
 

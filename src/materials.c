@@ -363,7 +363,7 @@ static bool mat_valid(const scene *s, int m)
 static vec3 clamp0(vec3 c)
 {
     /* fmaxf also turns NaN into 0. */
-    return v3(fmaxf(c.x, 0.0f), fmaxf(c.y, 0.0f), fmaxf(c.z, 0.0f));
+    return v3(sl_maxf(c.x, 0.0f), sl_maxf(c.y, 0.0f), sl_maxf(c.z, 0.0f));
 }
 
 static float alpha_of(float roughness, bool remap)
@@ -491,10 +491,11 @@ static void add_disney(const scene *s, const material *mt, const texture_ctx *tc
             bsdf_add_disney_sheen(b, v3_scale(csheen, diffuse_w * sheen_w));
     }
 
-    float aspect = sqrtf(fmaxf(0.0f, 1.0f - F(anisotropic) * 0.9f));
+    float aspect = sqrtf(sl_maxf(0.0f, 1.0f - F(anisotropic) * 0.9f));
     if (!(aspect > 0.0f))
         aspect = 1.0f;
-    float ax = fmaxf(0.001f, rough * rough / aspect), ay = fmaxf(0.001f, rough * rough * aspect);
+    float ax = sl_maxf(0.001f, rough * rough / aspect),
+          ay = sl_maxf(0.001f, rough * rough * aspect);
     float r0 = (e - 1.0f) * (e - 1.0f) / ((e + 1.0f) * (e + 1.0f));
     vec3 cspec0 = lerp3(metallic, v3_scale(lerp3(F(speculartint), v3s(1.0f), ctint), r0), c);
     bsdf_add_disney_specular(b, v3s(1.0f), ax, ay, bsdf_fresnel_disney(cspec0, metallic, e));
@@ -509,7 +510,7 @@ static void add_disney(const scene *s, const material *mt, const texture_ctx *tc
         if (mt->thin) {
             /* Roughness scaled with the index (Burley 2015, figure 15). */
             float rs = (0.65f * e - 0.35f) * rough;
-            float tx = fmaxf(0.001f, rs * rs / aspect), ty = fmaxf(0.001f, rs * rs * aspect);
+            float tx = sl_maxf(0.001f, rs * rs / aspect), ty = sl_maxf(0.001f, rs * rs * aspect);
             bsdf_add_microfacet_transmission(b, T, tx, ty, 1.0f, e);
         } else {
             bsdf_add_disney_transmission(b, T, ax, ay, 1.0f, e);

@@ -36,7 +36,7 @@ vec2 sampling_concentric_disk(vec2 u)
 vec3 sampling_cosine_hemisphere(vec2 u)
 {
     vec2 d = sampling_concentric_disk(u);
-    float z = sqrtf(fmaxf(0.0f, 1.0f - d.x * d.x - d.y * d.y));
+    float z = sqrtf(sl_maxf(0.0f, 1.0f - d.x * d.x - d.y * d.y));
     return v3(d.x, d.y, z);
 }
 
@@ -48,7 +48,7 @@ float sampling_cosine_hemisphere_pdf(float cos_theta)
 vec3 sampling_uniform_sphere(vec2 u)
 {
     float z = 1.0f - 2.0f * clamp_unit(u.x);
-    float r = sqrtf(fmaxf(0.0f, 1.0f - z * z));
+    float r = sqrtf(sl_maxf(0.0f, 1.0f - z * z));
     float phi = 2.0f * SL_PI * clamp_unit(u.y);
     return v3(r * cosf(phi), r * sinf(phi), z);
 }
@@ -65,7 +65,7 @@ vec3 sampling_uniform_cone(vec2 u, float cos_theta_max)
         c = 1.0f;
     float ux = clamp_unit(u.x);
     float z = (1.0f - ux) + ux * c;
-    float r = sqrtf(fmaxf(0.0f, 1.0f - z * z));
+    float r = sqrtf(sl_maxf(0.0f, 1.0f - z * z));
     float phi = 2.0f * SL_PI * clamp_unit(u.y);
     return v3(r * cosf(phi), r * sinf(phi), z);
 }
@@ -96,7 +96,7 @@ float sampling_power_heuristic(float nf, float f_pdf, float ng, float g_pdf)
     if (isinf(g) || f == 0.0f)
         return 0.0f;
     /* Scale by the larger so f*f cannot overflow. */
-    float m = fmaxf(f, g);
+    float m = sl_maxf(f, g);
     f /= m;
     g /= m;
     return f * f / (f * f + g * g);

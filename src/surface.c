@@ -83,7 +83,7 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
         sf->uv = v2(phi / sh->phimax, (acosf(ct) - th0) / (th1 - th0));
         sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
         float rxy = sqrtf(po.x * po.x + po.y * po.y);
-        float sin_t = sqrtf(fmaxf(0.0f, 1 - ct * ct));
+        float sin_t = sqrtf(sl_maxf(0.0f, 1 - ct * ct));
         float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
         sf->dpdv = v3_scale(v3(po.z * cphi, po.z * sphi, -sh->radius * sin_t), th1 - th0);
     } else {
@@ -139,8 +139,8 @@ void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
  * of the hit point lives. */
 static float offset_scale(vec3 p)
 {
-    float m = fmaxf(fabsf(p.x), fmaxf(fabsf(p.y), fabsf(p.z)));
-    return 2e-5f * fmaxf(1.0f, m);
+    float m = sl_maxf(fabsf(p.x), sl_maxf(fabsf(p.y), fabsf(p.z)));
+    return 2e-5f * sl_maxf(1.0f, m);
 }
 
 static vec3 offset_point(vec3 p, vec3 n, vec3 d)

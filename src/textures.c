@@ -123,7 +123,7 @@ static float smooth_step(float lo, float hi, float v)
  * length below 1/2 (pbrt-v3); all of them without a footprint. */
 static float octaves_for(vec3 dpdx, vec3 dpdy, int octaves)
 {
-    float len2 = fmaxf(v3_len2(dpdx), v3_len2(dpdy));
+    float len2 = sl_maxf(v3_len2(dpdx), v3_len2(dpdy));
     float n = len2 > 0.0f ? -1.0f - 0.5f * log2f(len2) : (float)octaves;
     return sl_clampf(n, 0.0f, (float)octaves);
 }
@@ -209,7 +209,7 @@ static float seam(float d)
 
 static float max_abs4(vec2 a, vec2 b)
 {
-    return fmaxf(fmaxf(fabsf(a.x), fabsf(a.y)), fmaxf(fabsf(b.x), fabsf(b.y)));
+    return sl_maxf(sl_maxf(fabsf(a.x), fabsf(a.y)), sl_maxf(fabsf(b.x), fabsf(b.y)));
 }
 
 /* (s, t) of a 2D-mapped texture at ctx and, if width is not NULL, the
@@ -262,7 +262,7 @@ static vec2 map2d(const texture *t, const texture_ctx *c, float *width)
             float lu = v3_len(c->dpdu), lv = v3_len(c->dpdv);
             float ds = lu > 0.0f ? fabsf(t->su) * fp / lu : 0.0f;
             float dt = lv > 0.0f ? fabsf(t->sv) * fp / lv : 0.0f;
-            *width = 2.0f * fmaxf(ds, dt);
+            *width = 2.0f * sl_maxf(ds, dt);
         }
         break;
     }
@@ -289,8 +289,10 @@ static vec3 map3d(const texture *t, const texture_ctx *c, vec3 *dpdx, vec3 *dpdy
  * separately so that huge coordinates need no integer conversion. */
 static bool checker_even(float s, float t)
 {
-    bool odd_s = fmodf(floorf(s), 2.0f) != 0.0f;
-    bool odd_t = fmodf(floorf(t), 2.0f) != 0.0f;
+    /* Parity of floor(x) without fmodf: the fraction of x / 2 is >= 1/2. */
+    float hs = 0.5f * s, ht = 0.5f * t;
+    bool odd_s = hs - floorf(hs) >= 0.5f;
+    bool odd_t = ht - floorf(ht) >= 0.5f;
     return odd_s == odd_t;
 }
 

@@ -23,6 +23,17 @@ typedef struct vec3 {
     float x, y, z;
 } vec3;
 
+/* fmaxf and fminf, inlined: GCC calls libm for them (their NaN rule has no
+ * single instruction). The same rule: a NaN argument yields the other one. */
+static inline float sl_maxf(float a, float b)
+{
+    return a > b || b != b ? a : b;
+}
+static inline float sl_minf(float a, float b)
+{
+    return a < b || b != b ? a : b;
+}
+
 static inline vec2 v2(float x, float y)
 {
     return (vec2){x, y};
@@ -94,15 +105,15 @@ static inline vec3 v3_lerp(vec3 a, vec3 b, float t)
 }
 static inline vec3 v3_min(vec3 a, vec3 b)
 {
-    return v3(fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z));
+    return v3(sl_minf(a.x, b.x), sl_minf(a.y, b.y), sl_minf(a.z, b.z));
 }
 static inline vec3 v3_max(vec3 a, vec3 b)
 {
-    return v3(fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z));
+    return v3(sl_maxf(a.x, b.x), sl_maxf(a.y, b.y), sl_maxf(a.z, b.z));
 }
 static inline float v3_max_comp(vec3 a)
 {
-    return fmaxf(a.x, fmaxf(a.y, a.z));
+    return sl_maxf(a.x, sl_maxf(a.y, a.z));
 }
 static inline float v3_avg(vec3 a)
 {
