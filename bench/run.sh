@@ -261,6 +261,9 @@ section_naive() {
             done
         done
     done
+    for sd in 1001 1002; do
+        run_render "ref" 0 "$SHADOW" --plain $C --spp $RSPP --seed $sd -o "$WORK/ref_plain_$sd.exr"
+    done
     declare -A refnoise
     for c in "${names[@]}"; do
         local d
@@ -268,6 +271,8 @@ section_naive() {
             "$WORK/ref_${c}_invisible_1002.exr-$WORK/ref_${c}_blackbody_1002.exr" | awk '{ print $2 }')
         refnoise[$c]=$(awk -v d="$d" 'BEGIN { print d / 4 }') # var of the 2-seed mean
     done
+    refnoise[I]=$("$WORK/exrmse" "$WORK/ref_plain_1001.exr" "$WORK/ref_plain_1002.exr" |
+        awk '{ print $2 / 4 }')
     refspec() {
         echo "$WORK/ref_$1_invisible_1001.exr,$WORK/ref_$1_invisible_1002.exr-$WORK/ref_$1_blackbody_1001.exr,$WORK/ref_$1_blackbody_1002.exr"
     }
@@ -288,6 +293,8 @@ section_naive() {
                     echo "one${mode}$n $c $r $("$WORK/exrmse" "$WORK/one$n.exr:Shadow.$c" "$(refspec "$c")" |
                         awk '{ print $2, $8 }')" >>"$WORK/mse"
                 done
+                [ $n = 3 ] && echo "main$mode I $r $("$WORK/exrmse" "$WORK/one$n.exr" \
+                    "$WORK/ref_plain_1001.exr,$WORK/ref_plain_1002.exr" | awk '{ print $2, $8 }')" >>"$WORK/mse"
             done
         done
         run_render "nmain" "$r" "$SHADOW" --plain $C --spp $SPP --seed "$r" -o "$WORK/nmain.exr"
@@ -354,6 +361,19 @@ section_naive() {
     local bad
     bad=$(awk '{ s += $5 } END { print s + 0 }' "$WORK/mse")
     [ "$bad" -gt 0 ] && md "Note: $bad non-finite pixel values in the test renders were counted as 0 (a renderer bug to fix)." && md ""
+    local mr mr_se mb mb_se
+    read -r mr mr_se <<<"$(msestat mainrandom I)"
+    read -r mb mb_se <<<"$(msestat mainboth I)"
+    md "The main layer \`I\` of the same N = 3 renders, against a plain render at 2 x $RSPP spp:"
+    md "MSE $(fmt "$mr" %.3e) +- $(fmt "$mr_se" %.1e) with \`random\`, $(fmt "$mb" %.3e) +- $(fmt "$mb_se" %.1e)"
+    md "with \`both\` (ratio $(awk -v a="$mr" -v b="$mb" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'); per sample \`both\` cannot be noisier, since the coin flip"
+    md "multiplies the second moment of the paths that meet a caster by 1/p or 1/(1-p), but caustic"
+    md "fireflies through the Glass make this MSE heavy-tailed: read the standard errors)."
+    md "With \`both\` each layer's MSE equals the naive one seed by seed (the layer is exactly"
+    md "\`T_c - B_c\` of the same seed, tests/test_shadow_layers.c), so its efficiency ratio is the"
+    md "time ratio alone; \`random\`'s is noisier to measure, being dominated by a few seeds"
+    md "with a caustic firefly that it finds half as often and weighs twice."
+    md ""
     md "Goal: the single pass at least 3 times more efficient at N = 3: $(fmt "${EFF3:-}" %.2f) with"
     md "the default \`--skip-mode random\` (p = 0.5), $(goal "${EFF3:-}" 3 ">="); $(fmt "${EFF3B:-}" %.2f) with"
     md "\`--skip-mode both\`, $(goal "${EFF3B:-}" 3 ">=")."
