@@ -10,7 +10,8 @@
 #   BENCH_REPEATS=N repeats (default 5; 3 when quick)
 #   BENCH_BUILD=DIR the build directory with shadowlayers and libslcore.a (default build)
 #   BENCH_OUT=FILE  the report (default docs/BENCHMARKS.md)
-#   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory)
+#   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory,
+#                   5 adaptive sampling)
 set -u
 cd "$(dirname "$0")/.."
 QUICK=${BENCH_QUICK:-0}
@@ -18,7 +19,7 @@ if [ "$QUICK" = 1 ]; then REPEATS=${BENCH_REPEATS:-3}; else REPEATS=${BENCH_REPE
 BUILD=${BENCH_BUILD:-build}
 BIN=$BUILD/shadowlayers
 REPORT=${BENCH_OUT:-docs/BENCHMARKS.md}
-ONLY=${BENCH_ONLY:-1 2 3 4}
+ONLY=${BENCH_ONLY:-1 2 3 4 5}
 PLOTDIR=$(dirname "$REPORT")
 mkdir -p "$PLOTDIR"
 SCENES=../shared/scenes
@@ -55,7 +56,7 @@ HAVE_TIME=0
 # ---- the helper programs in bench/, against the built core library ----
 CFLAGS="-std=c17 -O2 -march=x86-64-v2 -Isrc"
 LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lpthread -lm"
-for t in embree_raw exrmse; do
+for t in embree_raw exrmse pixelnoise; do
     gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
         say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
 done
@@ -516,10 +517,93 @@ EOF
     fi
 }
 
+# ======================= 5. adaptive sampling =======================
+# Not one of the performance goals: the savings of --target-noise at equal
+# noise (long-renders issue), measured where the tail of the noise is, with
+# independent seeds against an independent high-spp reference.
+section_adaptive() {
+    md "## 5. Adaptive sampling: samples saved at equal noise"
+    md ""
+    if [ ! -f "$SHADOW" ] || [ ! -x "$WORK/pixelnoise" ]; then
+        md "(No $SHADOW or no pixelnoise: not measured.)"
+        md ""
+        return
+    fi
+    local W=96 H=54 K=16 RSPP=16384 V=0.1 MAX=1024 sd n
+    [ "$QUICK" = 1 ] && K=8 RSPP=4096
+    local C="--width $W --height $H --threads 2 --quiet --no-preview"
+    local dir=$WORK/adaptive
+    mkdir -p "$dir"
+    say "bench 5: references (2 x $RSPP spp)"
+    for sd in 1000001 1000002; do
+        "$BIN" render "$SHADOW" $C --spp $RSPP --seed $sd -o "$dir/ref_$sd.exr"
+    done
+    say "bench 5: adaptive and uniform renders, $K seeds each"
+    for sd in $(seq "$K"); do
+        "$BIN" render "$SHADOW" $C --target-noise $V --min-spp 16 --max-spp $MAX --seed "$sd" \
+            -o "$dir/adaptive_$sd.exr"
+        for n in 256 512 1024 2048; do
+            "$BIN" render "$SHADOW" $C --spp $n --seed "$sd" -o "$dir/uniform${n}_$sd.exr"
+        done
+    done
+    local refs="$dir/ref_1000001.exr $dir/ref_1000002.exr"
+    "$WORK/pixelnoise" $V $refs "$dir"/adaptive_*.exr >"$dir/adaptive.txt"
+    : >"$dir/uniform.txt"
+    for n in 256 512 1024 2048; do
+        echo "$n $("$WORK/pixelnoise" $V $refs "$dir"/uniform${n}_*.exr)" >>"$dir/uniform.txt"
+    done
+    md "shadow.pbrt (its casters), ${W}x${H}; \`--target-noise $V --min-spp 16 --max-spp $MAX\`"
+    md "against uniform sampling, $K seeds of each. Noise per pixel: the RMS error over the seeds"
+    md "against two independent ${RSPP}-spp references (their own variance subtracted), relative as"
+    md "the criterion says (the image to |I|, each shadow layer to |I| + |S|; denominators at least"
+    md "1e-3 x the image mean), the largest over the pixel's layers, in units of V. Uniform spp at"
+    md "equal noise: log-log interpolation between the uniform rows (extrapolated past them)."
+    md ""
+    md "| configuration | samples per render | worst pixel | 99th percentile | 99.9th percentile |"
+    md "|---|---:|---:|---:|---:|"
+    local px=$((W * H)) row
+    read -r _ as _ aw _ a99 _ a999 <"$dir/adaptive.txt"
+    md "| adaptive | $(fmt "$as" %.0f) ($(awk -v s="$as" -v p=$px 'BEGIN { printf "%.0f", s / p }') spp on average) | $(fmt "$aw" %.2f) | $(fmt "$a99" %.2f) | $(fmt "$a999" %.2f) |"
+    while read -r row; do
+        set -- $row
+        md "| uniform $1 spp | $(fmt "$3" %.0f) | $(fmt "$5" %.2f) | $(fmt "$7" %.2f) | $(fmt "$9" %.2f) |"
+    done <"$dir/uniform.txt"
+    md ""
+    # spp_at COLUMN NOISE: uniform spp with that noise (log-log, end segments extended).
+    spp_at() {
+        awk -v col="$1" -v e="$2" '{ x[NR] = log($1); y[NR] = log($col > 0 ? $col : 1e-12) }
+            END { le = log(e > 0 ? e : 1e-12)
+                  for (i = 1; i < NR; i++)
+                      if ((y[i] - le) * (y[i + 1] - le) <= 0 && y[i] != y[i + 1]) {
+                          print exp(x[i] + (le - y[i]) / (y[i + 1] - y[i]) * (x[i + 1] - x[i])); exit }
+                  i = le > y[1] ? 1 : NR - 1
+                  s = (y[i + 1] - y[i]) / (x[i + 1] - x[i]); if (s > -0.5) s = -0.5
+                  j = le > y[1] ? 1 : NR
+                  print exp(x[j] + (le - y[j]) / s) }' "$dir/uniform.txt"
+    }
+    local uw u99 u999
+    uw=$(spp_at 5 "$aw")
+    u99=$(spp_at 7 "$a99")
+    u999=$(spp_at 9 "$a999")
+    saving() { awk -v u="$1" -v p=$px -v s="$as" 'BEGIN { if (s > 0) printf "%.2f", u * p / s }'; }
+    md "| at equal noise | worst pixel | 99th percentile | 99.9th percentile |"
+    md "|---|---:|---:|---:|"
+    md "| uniform spp needed | $(fmt "$uw" %.0f) | $(fmt "$u99" %.0f) | $(fmt "$u999" %.0f) |"
+    md "| samples saved by adaptive sampling | **$(saving "$uw")x** | $(saving "$u99")x | $(saving "$u999")x |"
+    md ""
+    md "The worst pixels are caustic pixels in the Glass sphere's shadow, whose error comes from"
+    md "single rare samples (uniform's worst value falls as 1/spp, as one sample's does); they"
+    md "reach the $MAX-spp cap, so at the worst pixel uniform sampling needs the cap everywhere."
+    md "The percentiles are less tied to the cap but noisier to measure (a few seeds with a"
+    md "firefly dominate them); \`--max-spp\` higher than $MAX saves more at the worst pixel."
+    md ""
+}
+
 want 1 && section_overhead
 want 2 && section_naive
 want 3 && section_rays
 want 4 && section_memory
+want 5 && section_adaptive
 
 # ======================= the report =======================
 cpu=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)
