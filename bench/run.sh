@@ -321,6 +321,13 @@ section_naive() {
                   if (t) { mu = s / t; var = t > 1 ? (q - t * mu * mu) / (t - 1) : 0
                            printf "%g %g\n", mu, sqrt(var > 0 ? var / t : 0) } }' "$WORK/mse"
     }
+    # paired_equal KIND_A KIND_B: every (caster, seed) MSE of A equals B's to 1e-3.
+    paired_equal() {
+        awk -v a="$1" -v b="$2" '$1 == a { x[$2 " " $3] = $4 } $1 == b { y[$2 " " $3] = $4 }
+            END { n = 0; for (k in x) { if (!(k in y)) exit 1; d = x[k] - y[k]; if (d < 0) d = -d
+                  if (d > 1e-3 * (y[k] > 0 ? y[k] : -y[k]) + 1e-30) exit 1; n++ }
+                  exit n > 0 ? 0 : 1 }' "$WORK/mse"
+    }
     md "shadow.pbrt (casters Glass, Mirror, Plastic, its catchers), ${W}x${H}, $SPP spp per render;"
     md "reference \`T_c - B_c\` from \`--reference invisible|blackbody\` at 2 x $RSPP spp (its own"
     md "noise, estimated from its two seeds, is subtracted). Errors are means over the N layers"
@@ -350,10 +357,12 @@ section_naive() {
             eff=$(awk -v ms="$ms" -v mn="$mn" -v ts="$ts" -v tn="$tn" \
                 'BEGIN { if (ms > 0 && ts > 0) print (mn * tn) / (ms * ts) }')
             eff_se=$(awk -v e="$eff" -v ms="$ms" -v a="$ms_se" -v mn="$mn" -v b="$mn_se" \
-                'BEGIN { if (e != "" && ms > 0 && mn > 0) print e * sqrt((a / ms) ^ 2 + (b / mn) ^ 2) }')
+                'BEGIN { if (e != "" && ms > 0 && mn > 0) printf "%.2f", e * sqrt((a / ms) ^ 2 + (b / mn) ^ 2) }')
+            # Seed by seed equal errors (skip mode both): the MSE ratio is exactly 1.
+            paired_equal "one${mode}$n" naive && eff_se="0 (MSE equal seed by seed)"
             [ $n = 3 ] && [ $mode = random ] && EFF3=$eff
             [ $n = 3 ] && [ $mode = both ] && EFF3B=$eff
-            md "| $n | $mode | $(fmt "$ts" %.3f) | $(fmt "$ms" %.3e) +- $(fmt "$ms_se" %.1e) | $(fmt "$tn" %.3f) | $(fmt "$mn" %.3e) +- $(fmt "$mn_se" %.1e) | $(fmt "$eq" %.3e) | $(fmt "$eff" %.2f) +- $(fmt "$eff_se" %.2f) |"
+            md "| $n | $mode | $(fmt "$ts" %.3f) | $(fmt "$ms" %.3e) +- $(fmt "$ms_se" %.1e) | $(fmt "$tn" %.3f) | $(fmt "$mn" %.3e) +- $(fmt "$mn_se" %.1e) | $(fmt "$eq" %.3e) | $(fmt "$eff" %.2f) +- ${eff_se:-n/a} |"
             line="$line $eff"
         done
         echo "$line" >>"$WORK/plot_e.dat"

@@ -457,30 +457,37 @@ typedef struct scene_test {
     const bool *focus; /* pixels compared again on their own (small effects there) */
 } scene_test;
 
-/* Pixel by pixel, layer a of fa equals t - b (the same samples, summed in
- * another order: only float rounding separates them). */
-static void check_difference_exact(const char *label, const film *fa, int a, const film *ft,
-                                   const film *fb)
+/* The expression is 0 pixel by pixel up to float rounding (its terms sum the
+ * same samples in another order): |sum| <= 1e-4 sum |terms| + abs_tol. */
+static void check_exact(const char *label, const expr *e, double abs_tol)
 {
+    for (int i = 0; i < e->n; i++)
+        if (e->t[i].layer < 0)
+            return;
+    const film *f0 = e->t[0].f;
     int bad = 0;
-    double worst = 0, sum = 0;
-    for (int y = 0; y < fa->height; y++)
-        for (int x = 0; x < fa->width; x++)
+    double worst = 0, sum_first = 0;
+    for (int y = 0; y < f0->height; y++)
+        for (int x = 0; x < f0->width; x++)
             for (int c = 0; c < 3; c++) {
-                double s = (double)v3_get(film_value(fa, a, x, y), c);
-                double t = (double)v3_get(film_value(ft, 0, x, y), c);
-                double b = (double)v3_get(film_value(fb, 0, x, y), c);
-                double d = fabs(s - (t - b));
-                if (d > 1e-4 * (fabs(s) + fabs(t) + fabs(b)) + 1e-6)
+                double s = 0, a = 0;
+                for (int i = 0; i < e->n; i++) {
+                    double v =
+                        e->t[i].k * (double)v3_get(film_value(e->t[i].f, e->t[i].layer, x, y), c);
+                    s += v;
+                    a += fabs(v);
+                    if (i == 0)
+                        sum_first += v;
+                }
+                if (fabs(s) > 1e-4 * a + abs_tol)
                     bad++;
-                worst = d > worst ? d : worst;
-                sum += s;
+                worst = fabs(s) > worst ? fabs(s) : worst;
             }
     if (verbose || bad)
         printf("%-44s %d pixel-channels off, worst %.3g (layer sum %.4f)\n", label, bad, worst,
-               sum);
+               sum_first);
     CHECK(bad == 0);
-    CHECK(sum > 0); /* not vacuous */
+    CHECK(sum_first > 0); /* not vacuous */
 }
 
 /* Skip mode "both" follows both outcomes of every skip decision with the
@@ -517,7 +524,8 @@ static void test_skip_both(const scene_test *ts, const scene *s, const render_re
         if (okt && okb && ls >= 0) {
             snprintf(label, sizeof label, "%s: both: %s == T - B, same seed", ts->name,
                      ts->casters[c]);
-            check_difference_exact(label, &L.film, ls, &T.film, &B.film);
+            expr e = {{{&L.film, ls, 1}, {&T.film, 0, -1}, {&B.film, 0, 1}}, 3, NULL, NULL};
+            check_exact(label, &e, 1e-6);
         }
         render_result_free(&T);
         render_result_free(&B);
@@ -602,39 +610,14 @@ static void test_scene(const scene_test *ts, int spp)
 
 /* ---- identities ---- */
 
+/* Each sample adds the same value to the total and to one part. */
 static void check_sum_exact(const char *label, const film *f, int total, const int *parts,
                             int nparts)
 {
-    if (total < 0)
-        return;
-    for (int i = 0; i < nparts; i++)
-        if (parts[i] < 0)
-            return;
-    int bad = 0;
-    double worst = 0, sum_total = 0;
-    for (int y = 0; y < f->height; y++)
-        for (int x = 0; x < f->width; x++)
-            for (int c = 0; c < 3; c++) {
-                double t = (double)v3_get(film_value(f, total, x, y), c), s = 0, a = fabs(t);
-                for (int i = 0; i < nparts; i++) {
-                    double v = (double)v3_get(film_value(f, parts[i], x, y), c);
-                    s += v;
-                    a += fabs(v);
-                }
-                sum_total += t;
-                /* Each sample adds the same value to the total and to one
-                 * part: only float rounding of the sums separates them. */
-                double d = fabs(s - t);
-                if (d > 1e-4 * a + 1e-7)
-                    bad++;
-                if (d > worst)
-                    worst = d;
-            }
-    if (verbose || bad)
-        printf("%-44s %d pixel-channels off, worst %.3g (layer sum %.4f)\n", label, bad, worst,
-               sum_total);
-    CHECK(bad == 0);
-    CHECK(sum_total > 0); /* not vacuous */
+    expr e = {{{f, total, 1}}, 1, NULL, NULL};
+    for (int i = 0; i < nparts && e.n < MAX_TERMS; i++)
+        e.t[e.n++] = (term){f, parts[i], -1};
+    check_exact(label, &e, 1e-7);
 }
 
 static void test_identities(int spp)
