@@ -111,6 +111,14 @@ goal() { awk -v v="${1:-}" -v g="$2" -v op="$3" 'BEGIN { if (v == "") print "n/a
 MD=$WORK/report.md
 : >"$MD"
 md() { printf '%s\n' "$*" >>"$MD"; }
+# absent FILE...: true, and the report says so, if one of the files is missing.
+absent() {
+    local f
+    for f in "$@"; do
+        [ -e "$f" ] || { md "($f is absent: not measured.)"; md ""; return 0; }
+    done
+    return 1
+}
 
 SHADOW=$SCENES/shadow-layers/shadow.pbrt
 COFFEE=$SCENES/coffee/scene.pbrt
@@ -242,11 +250,7 @@ EOF
 section_naive() {
     md "## 2. Against the naive method (1 + 2N renders)"
     md ""
-    if [ ! -f "$SHADOW" ] || [ ! -x "$WORK/exrmse" ]; then
-        md "(No $SHADOW or no exrmse: not measured.)"
-        md ""
-        return
-    fi
+    absent "$SHADOW" "$WORK/exrmse" && return
     local W=96 H=54 SPP=16 RSPP=512 names=(Glass Mirror Plastic)
     [ "$QUICK" = 1 ] && W=64 H=36 RSPP=256
     local C="--width $W --height $H --threads 2"
@@ -406,13 +410,8 @@ EOF
 section_rays() {
     md "## 3. Rays per second against Embree's raw rate"
     md ""
-    if [ ! -x "$WORK/embree_raw" ]; then
-        md "(bench/embree_raw.c did not build: not measured.)"
-        md ""
-        return
-    fi
+    absent "$WORK/embree_raw" "$SHADOW" && return
     local scn=$SHADOW W=$SW H=$SH r t
-    [ -f "$scn" ] || { md "(No $SHADOW: not measured.)"; md ""; return; }
     local secs=1
     [ "$QUICK" = 1 ] && secs=0.4
     : >"$WORK/raw"
@@ -472,11 +471,7 @@ section_rays() {
 section_memory() {
     md "## 4. Peak memory against the number of layers"
     md ""
-    if [ "$HAVE_TIME" = 0 ] || [ ! -f "$SHADOW" ]; then
-        md "(No /usr/bin/time or no $SHADOW: not measured.)"
-        md ""
-        return
-    fi
+    absent /usr/bin/time "$SHADOW" && return
     local W=1920 H=1080
     [ "$QUICK" = 1 ] && W=960 H=540
     local cfg=("--plain" "--casters Glass" "--casters Glass,Mirror,Plastic"
@@ -533,11 +528,7 @@ EOF
 section_adaptive() {
     md "## 5. Adaptive sampling: samples saved at equal noise"
     md ""
-    if [ ! -f "$SHADOW" ] || [ ! -x "$WORK/pixelnoise" ]; then
-        md "(No $SHADOW or no pixelnoise: not measured.)"
-        md ""
-        return
-    fi
+    absent "$SHADOW" "$WORK/pixelnoise" && return
     local W=96 H=54 K=16 RSPP=16384 V=0.1 MAX=1024 sd n
     [ "$QUICK" = 1 ] && K=8 RSPP=4096
     local C="--width $W --height $H --threads 2 --quiet --no-preview"
