@@ -31,6 +31,13 @@ static inline void add_nums(param_list *l, param_type type, const char *name, co
     params_add(l, &p);
 }
 
+/* NUMS(l, PARAM_INTEGER, "indices", 0, 1, 2): a numeric parameter from a literal list. */
+#define NUMS(l, type, name, ...)                                                                   \
+    do {                                                                                           \
+        static const double vals_[] = {__VA_ARGS__};                                               \
+        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                            \
+    } while (0)
+
 static inline void add_float(param_list *l, const char *name, double v)
 {
     add_nums(l, PARAM_FLOAT, name, &v, 1);

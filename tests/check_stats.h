@@ -103,4 +103,17 @@ static inline double mom_se(const moments *m, int i)
     return sqrt(fmax(0.0, m->s2[i] / (double)m->n - mu * mu) / (double)m->n);
 }
 
+/* Bin of a unit direction on an ncos x nphi grid, equal in cos theta and phi. */
+static inline int check_dir_bin(vec3 w, int ncos, int nphi)
+{
+    int ic = (int)((w.z + 1.0f) * 0.5f * (float)ncos);
+    ic = ic < 0 ? 0 : ic >= ncos ? ncos - 1 : ic;
+    float phi = atan2f(w.y, w.x);
+    if (phi < 0.0f)
+        phi += 2.0f * SL_PI;
+    int ip = (int)(phi * SL_INV_2PI * (float)nphi);
+    ip = ip < 0 ? 0 : ip >= nphi ? nphi - 1 : ip;
+    return ic * nphi + ip;
+}
+
 #endif

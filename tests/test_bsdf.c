@@ -9,6 +9,7 @@
 
 #include "bsdf.h"
 #include "check.h"
+#include "check_bsdf.h"
 #include "check_stats.h"
 
 static vec3 uniform_sphere(vec2 u)
@@ -132,18 +133,6 @@ static bool rel_close(double a, double b, double rel, double abs_tol)
 #define SUBC 24
 #define SUBP 12
 
-static int dir_bin(vec3 w)
-{
-    int ic = (int)((w.z + 1.0f) * 0.5f * NCOS);
-    ic = ic < 0 ? 0 : ic >= NCOS ? NCOS - 1 : ic;
-    float phi = atan2f(w.y, w.x);
-    if (phi < 0.0f)
-        phi += 2.0f * SL_PI;
-    int ip = (int)(phi * SL_INV_2PI * NPHI);
-    ip = ip < 0 ? 0 : ip >= NPHI ? NPHI - 1 : ip;
-    return ic * NPHI + ip;
-}
-
 static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
 {
     enum { N = 100000, NU = 100000 };
@@ -216,7 +205,7 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
             !rel_close(s.f.x, f.x, 1e-3, 1e-7) || !rel_close(s.f.y, f.y, 1e-3, 1e-7) ||
             !rel_close(s.f.z, f.z, 1e-3, 1e-7))
             mismatch++;
-        obs[dir_bin(li)] += 1.0;
+        obs[check_dir_bin(li, NCOS, NPHI)] += 1.0;
     }
     CHECK(nonfinite == 0);
     CHECK(mismatch == 0);
@@ -289,25 +278,8 @@ static void test_config_wo(int c, float cos_o, float phi_o, pcg32 *r)
     }
 
     /* (2) Chi-square of the sampled directions against bsdf_pdf integrated
-     * over each (cos theta, phi) bin. The midpoint rule runs in theta inside
-     * each bin (dω = sin theta dtheta dphi) so that narrow lobes at the poles,
-     * such as refraction at normal incidence, are resolved. */
-    memset(expd, 0, sizeof expd);
-    const double dp = 2.0 * M_PI / (NPHI * SUBP);
-    for (int ic = 0; ic < NCOS; ic++) {
-        double th0 = acos(fmin(1.0, -1.0 + 2.0 * (ic + 1) / NCOS));
-        double th1 = acos(fmax(-1.0, -1.0 + 2.0 * ic / NCOS));
-        double dt = (th1 - th0) / SUBC;
-        for (int a = 0; a < SUBC; a++) {
-            double th = th0 + (a + 0.5) * dt, st = sin(th), ct = cos(th);
-            for (int e = 0; e < NPHI * SUBP; e++) {
-                double ph = (e + 0.5) * dp;
-                vec3 li = v3((float)(st * cos(ph)), (float)(st * sin(ph)), (float)ct);
-                float pdf = bsdf_pdf(&b, wo, frame_to_world(fr, li));
-                expd[ic * NPHI + e / SUBP] += (double)pdf * st * dt * dp * N;
-            }
-        }
-    }
+     * over each (cos theta, phi) bin. */
+    check_bsdf_expected(expd, NCOS, NPHI, SUBC, SUBP, N, &b, wo, fr);
     CHECK(check_chi2(name, obs, expd, NCOS * NPHI, 3.0));
 }
 

@@ -17,6 +17,7 @@
 #include "check.h"
 #define CHECK_PARAMS_FILE "extra.pbrt"
 #include "check_params.h"
+#include "check_bsdf.h"
 #include "check_stats.h"
 #include "materials.h"
 #include "rng.h"
@@ -97,18 +98,6 @@ static bool rel_close(double a, double b, double rel, double abs_tol)
 #define NCOS 20
 #define NPHI 32
 
-static int dir_bin(vec3 w)
-{
-    int ic = (int)((w.z + 1.0f) * 0.5f * NCOS);
-    ic = ic < 0 ? 0 : ic >= NCOS ? NCOS - 1 : ic;
-    float phi = atan2f(w.y, w.x);
-    if (phi < 0.0f)
-        phi += 2.0f * SL_PI;
-    int ip = (int)(phi * SL_INV_2PI * NPHI);
-    ip = ip < 0 ? 0 : ip >= NPHI ? NPHI - 1 : ip;
-    return ic * NPHI + ip;
-}
-
 typedef struct furnace {
     double albedo[3], se[3];
 } furnace;
@@ -162,7 +151,7 @@ static furnace check_bsdf_max(const char *what, const bsdf *b, float cos_o, floa
         if (!rel_close(s.pdf, pdf, 1e-3, 1e-7) || !rel_close(s.f.x, f.x, 1e-3, 1e-7) ||
             !rel_close(s.f.y, f.y, 1e-3, 1e-7) || !rel_close(s.f.z, f.z, 1e-3, 1e-7))
             mismatch++;
-        obs[dir_bin(frame_to_local(fr, s.wi))] += 1.0;
+        obs[check_dir_bin(frame_to_local(fr, s.wi), NCOS, NPHI)] += 1.0;
     }
     CHECK(bad == 0);
     CHECK(mismatch == 0);
@@ -199,22 +188,7 @@ static furnace check_bsdf_max(const char *what, const bsdf *b, float cos_o, floa
 
     /* Narrow lobes near the horizon (grazing wo) need a finer integration. */
     const int SUBC = cos_o < 0.15f ? 64 : 16, SUBP = cos_o < 0.15f ? 32 : 8;
-    memset(expd, 0, sizeof expd);
-    const double dp = 2.0 * M_PI / (NPHI * SUBP);
-    for (int ic = 0; ic < NCOS; ic++) {
-        double th0 = acos(fmin(1.0, -1.0 + 2.0 * (ic + 1) / NCOS));
-        double th1 = acos(fmax(-1.0, -1.0 + 2.0 * ic / NCOS));
-        double dt = (th1 - th0) / SUBC;
-        for (int a = 0; a < SUBC; a++) {
-            double th = th0 + (a + 0.5) * dt, st = sin(th), ct = cos(th);
-            for (int e = 0; e < NPHI * SUBP; e++) {
-                double ph = (e + 0.5) * dp;
-                vec3 li = v3((float)(st * cos(ph)), (float)(st * sin(ph)), (float)ct);
-                float pdf = bsdf_pdf(b, wo, frame_to_world(fr, li));
-                expd[ic * NPHI + e / SUBP] += (double)pdf * st * dt * dp * N;
-            }
-        }
-    }
+    check_bsdf_expected(expd, NCOS, NPHI, SUBC, SUBP, N, b, wo, fr);
     CHECK(check_chi2(name, obs, expd, NCOS * NPHI, 3.0));
     return out;
 }

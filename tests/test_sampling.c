@@ -10,7 +10,6 @@
 #include "error.h"
 #include "sampling.h"
 
-
 /* ---- warps of directions ---- */
 
 typedef vec3 (*dir_warp)(vec2 u, float param);
@@ -44,18 +43,6 @@ static float pdf_cone(vec3 w, float p)
 #define NCOS 16
 #define NPHI 24
 
-static int dir_bin(vec3 w)
-{
-    int ic = (int)((w.z + 1.0f) * 0.5f * NCOS);
-    ic = ic < 0 ? 0 : ic >= NCOS ? NCOS - 1 : ic;
-    float phi = atan2f(w.y, w.x);
-    if (phi < 0.0f)
-        phi += 2.0f * SL_PI;
-    int ip = (int)(phi * SL_INV_2PI * NPHI);
-    ip = ip < 0 ? 0 : ip >= NPHI ? NPHI - 1 : ip;
-    return ic * NPHI + ip;
-}
-
 /* Samples n directions, checks them with in_domain, and compares their
  * (cos theta, phi) histogram with the pdf integrated over each bin. */
 static void check_dir_warp(const char *name, dir_warp warp, dir_pdf pdf, float param,
@@ -71,7 +58,7 @@ static void check_dir_warp(const char *name, dir_warp warp, dir_pdf pdf, float p
         if (!(fabsf(v3_len(w) - 1.0f) < 1e-5f) || (upper_only && w.z < 0.0f) ||
             w.z < min_cos - 1e-6f)
             bad++;
-        obs[dir_bin(w)] += 1.0;
+        obs[check_dir_bin(w, NCOS, NPHI)] += 1.0;
     }
     CHECK(bad == 0);
     /* Midpoint rule inside each bin; dω = dcos dphi. */

@@ -938,6 +938,21 @@ static double ex_radiance(double px, double py, int c)
     return ex_albedo[c] / M_PI * EX_I * EX_LH / (d * d * d);
 }
 
+/* The closed form's mean over pixel (x, y), by the midpoint rule. */
+static void ex_pixel_mean(int x, int y, double out[3])
+{
+    double sum[3] = {0};
+    for (int j = 0; j < 16; j++)
+        for (int k = 0; k < 16; k++) {
+            double px, py;
+            ex_plane_point(x + (k + 0.5) / 16, y + (j + 0.5) / 16, &px, &py);
+            for (int c = 0; c < 3; c++)
+                sum[c] += ex_radiance(px, py, c);
+        }
+    for (int c = 0; c < 3; c++)
+        out[c] = sum[c] / 256;
+}
+
 static void test_exact(int spp)
 {
     enum { N = EX_RES * EX_RES };
@@ -963,17 +978,7 @@ static void test_exact(int spp)
             umbra[i] = !sees && all_dark;
             lit[i] = !sees && !any_dark;
             nvis += visible[i], numbra += umbra[i], nlit += lit[i];
-            /* The pixel's mean over its footprint, by the midpoint rule. */
-            double sum[3] = {0};
-            for (int j = 0; j < 16; j++)
-                for (int k = 0; k < 16; k++) {
-                    double px, py;
-                    ex_plane_point(x + (k + 0.5) / 16, y + (j + 0.5) / 16, &px, &py);
-                    for (int c = 0; c < 3; c++)
-                        sum[c] += ex_radiance(px, py, c);
-                }
-            for (int c = 0; c < 3; c++)
-                expected[i * 3 + c] = sum[c] / 256;
+            ex_pixel_mean(x, y, &expected[i * 3]);
         }
     if (verbose)
         printf("exact: %d visible plane pixels, %d in umbra, %d lit\n", nvis, numbra, nlit);
@@ -1108,16 +1113,7 @@ static void test_exact_two(int spp)
             joint[i] = !sees && all_joint;
             single[i] = !sees && !any_joint;
             njoint += joint[i], nsingle += single[i];
-            double sum[3] = {0};
-            for (int j = 0; j < 16; j++)
-                for (int k = 0; k < 16; k++) {
-                    double px, py;
-                    ex_plane_point(x + (k + 0.5) / 16, y + (j + 0.5) / 16, &px, &py);
-                    for (int c = 0; c < 3; c++)
-                        sum[c] += ex_radiance(px, py, c);
-                }
-            for (int c = 0; c < 3; c++)
-                expected[i * 3 + c] = sum[c] / 256;
+            ex_pixel_mean(x, y, &expected[i * 3]);
         }
     if (verbose)
         printf("exact two: %d pixels in the joint umbra, %d outside the joint shadow\n", njoint,

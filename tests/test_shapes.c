@@ -8,41 +8,11 @@
 #include <string.h>
 
 #include "check.h"
+#define CHECK_PARAMS_FILE "s.pbrt"
+#include "check_params.h"
 #include "error.h"
 #include "params.h"
 #include "shapes.h"
-
-static int next_line = 1;
-
-static void add_nums(param_list *l, param_type type, const char *name, const double *v, size_t n)
-{
-    param p = {0};
-    p.type = type;
-    p.name = strdup(name);
-    p.loc = (src_loc){error_intern("s.pbrt"), next_line++, 7};
-    p.count = n;
-    p.nums = malloc((n ? n : 1) * sizeof *p.nums);
-    memcpy(p.nums, v, n * sizeof *p.nums);
-    CHECK(params_add(l, &p) == SL_OK);
-}
-
-static void add_str(param_list *l, const char *name, const char *s)
-{
-    param p = {0};
-    p.type = PARAM_STRING;
-    p.name = strdup(name);
-    p.loc = (src_loc){error_intern("s.pbrt"), next_line++, 7};
-    p.count = 1;
-    p.strs = malloc(sizeof *p.strs);
-    p.strs[0] = strdup(s);
-    CHECK(params_add(l, &p) == SL_OK);
-}
-
-#define NUMS(l, type, name, ...)                                                                   \
-    do {                                                                                           \
-        static const double vals_[] = {__VA_ARGS__};                                               \
-        add_nums(l, type, name, vals_, sizeof vals_ / sizeof vals_[0]);                            \
-    } while (0)
 
 /* Builds the shape; returns its status. */
 static sl_status make(const char *type, param_list *l, ply_mesh *m)
@@ -561,7 +531,7 @@ static void test_curve_bezier(void)
     params_init(&l);
     add_nums(&l, PARAM_POINT3, "P", &cp[0][0], 12);
     NUMS(&l, PARAM_FLOAT, "width", 0.2);
-    add_str(&l, "type", "cylinder");
+    add_str(&l, PARAM_STRING, "type", "cylinder");
     int w = error_warning_count();
     ply_mesh m;
     CHECK(make("curve", &l, &m) == SL_OK);
@@ -633,8 +603,8 @@ static void test_curve_bases(void)
     ply_mesh m;
     params_init(&l);
     NUMS(&l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 2, 1, 0, 3, 0, 0, 4, 0, 0);
-    add_str(&l, "basis", "bspline");
-    add_str(&l, "type", "ribbon");
+    add_str(&l, PARAM_STRING, "basis", "bspline");
+    add_str(&l, PARAM_STRING, "type", "ribbon");
     NUMS(&l, PARAM_NORMAL, "N", 0, 0, 1, 0, 0, 2, 0, 0, 1);
     NUMS(&l, PARAM_FLOAT, "width0", 0.1);
     NUMS(&l, PARAM_FLOAT, "width1", 0.0);
@@ -804,12 +774,12 @@ static void f_curve_degree(param_list *l)
 static void f_curve_basis(param_list *l)
 {
     NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0);
-    add_str(l, "basis", "catmullrom");
+    add_str(l, PARAM_STRING, "basis", "catmullrom");
 }
 static void f_curve_ribbon(param_list *l)
 {
     NUMS(l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0);
-    add_str(l, "type", "ribbon");
+    add_str(l, PARAM_STRING, "type", "ribbon");
 }
 static void f_curve_ribbon_n(param_list *l)
 {
