@@ -28,13 +28,13 @@ if(SL_SANITIZE)
 endif()
 set(CMAKE_C_FLAGS_RELEASE "-O3 -DNDEBUG -march=x86-64-v2")
 
-file(GLOB SL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.c)
-list(REMOVE_ITEM SL_SOURCES ${CMAKE_SOURCE_DIR}/src/main.c)
+file(GLOB SL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.c)
+list(REMOVE_ITEM SL_SOURCES ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 add_library(slcore STATIC ${SL_SOURCES})
 target_include_directories(slcore PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(slcore PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG Threads::Threads m)
 
-add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/main.c)
+add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 target_link_libraries(shadowlayers PRIVATE slcore)
 
 enable_testing()
@@ -49,3 +49,6 @@ foreach(test_src ${SL_TESTS})
     ENVIRONMENT "SL_SOURCE_DIR=${CMAKE_SOURCE_DIR};SL_SHARED_DIR=${SL_SHARED_DIR};SL_BINARY=$<TARGET_FILE:shadowlayers>"
     SKIP_RETURN_CODE 77 TIMEOUT 900)
 endforeach()
+
+# The folder layering of src/ (docs/ARCHITECTURE.md): a forbidden include fails the suite.
+add_test(NAME include_rules COMMAND sh ${CMAKE_SOURCE_DIR}/tools/check-includes.sh ${CMAKE_SOURCE_DIR}/src)

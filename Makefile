@@ -36,7 +36,7 @@ bench: deps build
 	@bash bench/run.sh
 
 format:
-	clang-format -i src/*.c src/*.h tests/*.c tests/*.h bench/*.c
+	clang-format -i src/*/*.c src/*/*.h tests/*.c tests/*.h bench/*.c
 
 clean:
 	rm -rf build build-sanitize out

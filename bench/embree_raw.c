@@ -18,10 +18,10 @@
 #include <stdlib.h>
 #include <time.h>
 
-#include "accel.h"
-#include "builder.h"
-#include "camera.h"
-#include "rng.h"
+#include "trace/accel.h"
+#include "load/builder.h"
+#include "shading/camera.h"
+#include "base/rng.h"
 
 enum { BATCH = 1 << 16 };
 

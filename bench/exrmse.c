@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "exr.h"
+#include "io/exr.h"
 
 enum { MAX_AVG = 8 };
 

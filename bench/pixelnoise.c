@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "exr.h"
+#include "io/exr.h"
 
 enum { MAX_LAYERS = 16, MAX_TESTS = 256 };
 

@@ -6,7 +6,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "bsdf.h"
+#include "shading/bsdf.h"
 #include "check_stats.h"
 
 /* n times bsdf_pdf(b, wo, .) integrated over each check_dir_bin bin of

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "params.h"
+#include "pbrt/params.h"
 
 #ifndef CHECK_PARAMS_FILE
 #define CHECK_PARAMS_FILE "test.pbrt"

@@ -7,8 +7,8 @@
 
 #include <string.h>
 
-#include "params.h"
-#include "scene.h"
+#include "pbrt/params.h"
+#include "scene/scene.h"
 
 #ifndef FAKE_MAX
 #define FAKE_MAX 512

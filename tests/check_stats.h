@@ -7,8 +7,8 @@
 #include <stdbool.h>
 #include <stdio.h>
 
-#include "rng.h"
-#include "vecmath.h"
+#include "base/rng.h"
+#include "base/vecmath.h"
 
 /* The project's PCG32 under the names the tests use: stream seq, seed seed. */
 typedef rng pcg32;

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "bsdf.h"
+#include "shading/bsdf.h"
 #include "check.h"
 #include "check_bsdf.h"
 #include "check_stats.h"

@@ -5,11 +5,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
 #include "check_files.h"
-#include "render.h"
-#include "rng.h"
+#include "render/render.h"
+#include "base/rng.h"
 
 int main(void)
 {

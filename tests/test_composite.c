@@ -11,10 +11,10 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "composite.h"
-#include "exr.h"
-#include "info.h"
-#include "pngio.h"
+#include "tools/composite.h"
+#include "io/exr.h"
+#include "tools/info.h"
+#include "io/pngio.h"
 
 #define W 6
 #define H 4

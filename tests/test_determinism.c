@@ -7,9 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "render.h"
+#include "render/render.h"
 
 static const char *scene_text =
     "LookAt 0 3 6  0 0.5 0  0 1 0\n"

@@ -10,7 +10,7 @@
 #undef EXR_ATTR_INT
 #undef EXR_ATTR_FLOAT
 
-#include "exr.h"
+#include "io/exr.h"
 
 #include "check.h"
 #include "check_files.h"

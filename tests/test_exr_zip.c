@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "exr.h"
+#include "io/exr.h"
 
 int main(void)
 {

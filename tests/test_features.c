@@ -4,9 +4,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "render.h"
+#include "render/render.h"
 
 static const char *head = "LookAt 0 0 -5  0 0 0  0 1 0\n"
                           "Camera \"perspective\" \"float fov\" 30\n"

@@ -9,9 +9,9 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "exr.h"
-#include "image.h"
-#include "pngio.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "io/pngio.h"
 
 static char dir[256];
 

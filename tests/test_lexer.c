@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "error.h"
-#include "lexer.h"
+#include "base/error.h"
+#include "pbrt/lexer.h"
 
 #define MAXTOK 64
 

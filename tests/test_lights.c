@@ -26,12 +26,12 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "exr.h"
-#include "lights.h"
-#include "rng.h"
-#include "transform.h"
+#include "io/exr.h"
+#include "shading/lights.h"
+#include "base/rng.h"
+#include "base/transform.h"
 
 static bool quick;
 static char dir[64];
@@ -39,7 +39,7 @@ static char dir[64];
 static void free_scene(scene *s)
 {
     for (int i = 0; i < s->nlights; i++)
-        lights_free(&s->lights[i]);
+        scene_light_free(&s->lights[i]);
     scene_free(s);
 }
 

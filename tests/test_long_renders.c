@@ -15,10 +15,10 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "exr.h"
-#include "render.h"
+#include "io/exr.h"
+#include "render/render.h"
 
 #define SIZE "--width 64 --height 48"
 

@@ -9,8 +9,8 @@
 #include "check.h"
 #define CHECK_PARAMS_FILE "test.pbrt"
 #include "check_params.h"
-#include "materials.h"
-#include "rng.h"
+#include "shading/materials.h"
+#include "base/rng.h"
 
 /* ---- a fake builder: texture and material arrays of a hand-made scene ---- */
 

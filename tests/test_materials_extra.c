@@ -19,8 +19,8 @@
 #include "check_params.h"
 #include "check_bsdf.h"
 #include "check_stats.h"
-#include "materials.h"
-#include "rng.h"
+#include "shading/materials.h"
+#include "base/rng.h"
 
 static bool quick, verbose;
 

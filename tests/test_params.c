@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "error.h"
-#include "params.h"
+#include "base/error.h"
+#include "pbrt/params.h"
 
 static int next_line = 1;
 

@@ -12,8 +12,8 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "error.h"
-#include "parser.h"
+#include "base/error.h"
+#include "pbrt/parser.h"
 
 /* ---- A target that records every call as a line of text ---------------- */
 

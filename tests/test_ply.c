@@ -12,8 +12,8 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "error.h"
-#include "ply.h"
+#include "base/error.h"
+#include "scene/ply.h"
 
 static char tmpdir[256];
 

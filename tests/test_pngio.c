@@ -1,5 +1,5 @@
 /* test_pngio: preview encoding, format coverage of the reader, corrupt input. */
-#include "pngio.h"
+#include "io/pngio.h"
 
 #include "check.h"
 #include "check_files.h"

@@ -19,9 +19,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "render.h"
+#include "render/render.h"
 
 static bool quick;
 

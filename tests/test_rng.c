@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "rng.h"
+#include "base/rng.h"
 
 /* The reference pcg32-demo prints these for pcg32_srandom_r(&r, 42, 54). */
 static void test_reference(void)

@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "sampler.h"
+#include "base/sampler.h"
 
 static const sampler_kind all_kinds[4] = {SAMPLER_RANDOM, SAMPLER_STRATIFIED, SAMPLER_HALTON,
                                           SAMPLER_SOBOL};

@@ -7,8 +7,8 @@
 
 #include "check.h"
 #include "check_stats.h"
-#include "error.h"
-#include "sampling.h"
+#include "base/error.h"
+#include "base/sampling.h"
 
 /* ---- warps of directions ---- */
 

@@ -12,10 +12,10 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "builder.h"
+#include "load/builder.h"
 #include "check.h"
-#include "exr.h"
-#include "render.h"
+#include "io/exr.h"
+#include "render/render.h"
 
 static bool quick;
 

@@ -19,10 +19,10 @@
 #include <string.h>
 #include <time.h>
 
-#include "builder.h"
-#include "camera.h"
+#include "load/builder.h"
+#include "shading/camera.h"
 #include "check.h"
-#include "render.h"
+#include "render/render.h"
 
 #define RES 32
 #define BLOCK 8

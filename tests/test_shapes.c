@@ -10,9 +10,9 @@
 #include "check.h"
 #define CHECK_PARAMS_FILE "s.pbrt"
 #include "check_params.h"
-#include "error.h"
-#include "params.h"
-#include "shapes.h"
+#include "base/error.h"
+#include "pbrt/params.h"
+#include "scene/shapes.h"
 
 /* Builds the shape; returns its status. */
 static sl_status make(const char *type, param_list *l, ply_mesh *m)

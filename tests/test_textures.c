@@ -7,7 +7,7 @@
 #include "check.h"
 #define CHECK_PARAMS_FILE "test.pbrt"
 #include "check_params.h"
-#include "textures.h"
+#include "shading/textures.h"
 
 /* ---- a fake builder: a scene's texture array plus the names of named ones ---- */
 

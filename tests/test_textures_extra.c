@@ -8,10 +8,11 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "exr.h"
-#include "image.h"
-#include "pngio.h"
-#include "textures.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "io/pngio.h"
+#include "io/image_cache.h"
+#include "shading/textures.h"
 
 /* ---- parameter lists built by hand ---- */
 
@@ -279,7 +280,7 @@ static void test_imagemap_cache_and_errors(void)
 {
     float rgb[3] = {0.5f, 0.25f, 1.0f};
     write_pfm(tmp_path("one.pfm"), 1, 1, rgb);
-    int reads = textures_image_reads(), size = textures_cache_size();
+    int reads = image_cache_reads(), size = image_cache_size();
     int idx[3];
     for (int i = 0; i < 3; i++) {
         param_list l;
@@ -287,21 +288,21 @@ static void test_imagemap_cache_and_errors(void)
         add_str(&l, "filename", "one.pfm");
         idx[i] = make("imagemap", false, &l);
     }
-    CHECK(textures_image_reads() == reads + 1); /* read once */
-    CHECK(textures_cache_size() == size + 1);
+    CHECK(image_cache_reads() == reads + 1); /* read once */
+    CHECK(image_cache_size() == size + 1);
     CHECK(idx[0] >= 0 && F.tex[idx[0]].mip == F.tex[idx[2]].mip);
     /* a float texture of the same file is another pyramid */
     param_list l;
     params_init(&l);
     add_str(&l, "filename", tmp_path("one.pfm")); /* absolute path: same file, new key */
     int fl = make("imagemap", true, &l);
-    CHECK(textures_image_reads() == reads + 2);
+    CHECK(image_cache_reads() == reads + 2);
     for (int i = 0; i < 3; i++) {
         textures_release(&F.tex[idx[i]]);
         textures_release(&F.tex[idx[i]]); /* twice is harmless */
     }
     textures_release(&F.tex[fl]);
-    CHECK(textures_cache_size() == size);
+    CHECK(image_cache_size() == size);
 
     /* missing file, corrupt file, no filename: one warning each, constant 0.5 */
     FILE *fp = fopen(tmp_path("bad.png"), "wb");
@@ -655,7 +656,7 @@ int main(void)
     test_dots();
     for (int i = 0; i < F.s.ntextures; i++)
         textures_release(&F.tex[i]);
-    CHECK(textures_cache_size() == 0);
+    CHECK(image_cache_size() == 0);
     const char *names[] = {"quad.pfm", "g.png",    "g.tga",  "one.pfm",
                            "bad.png",  "fine.pfm", "lin.exr"};
     for (size_t i = 0; i < sizeof names / sizeof *names; i++)

@@ -2,7 +2,7 @@
 #include <stdio.h>
 
 #include "check.h"
-#include "transform.h"
+#include "base/transform.h"
 
 static void check_vec(vec3 a, vec3 b, double tol)
 {

@@ -12,8 +12,8 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "exr.h"
-#include "pngio.h"
+#include "io/exr.h"
+#include "io/pngio.h"
 
 #define W 24
 #define H 16

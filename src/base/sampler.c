@@ -1,0 +1,347 @@
+/* sampler: random, stratified, Halton and padded Sobol samplers computed on
+ * the fly from hashes (see sampler.h). */
+#include "base/sampler.h"
+
+#include <math.h>
+
+#define GOLDEN64 0x9e3779b97f4a7c15ull
+
+/* Bases for the Halton dimensions (the first SAMPLER_HALTON_MAX_DIM primes),
+ * each with M = ceil(2^64 / base): for 32-bit n, n / base is the high half of
+ * M n and n % base the high half of (M n mod 2^64) base (Lemire, Kaser and
+ * Kurz 2019, "Faster remainder by direct computation"), so the digit loop
+ * needs no division instruction. */
+typedef struct halton_base {
+    uint32_t base;
+    uint64_t magic;
+    double inv; /* 1 / base */
+} halton_base;
+
+#define H(p)                                                                                       \
+    {                                                                                              \
+        p, UINT64_MAX / p + 1u, 1.0 / p                                                            \
+    }
+static const halton_base halton_bases[SAMPLER_HALTON_MAX_DIM] = {
+    H(2),   H(3),   H(5),   H(7),   H(11),  H(13),  H(17),  H(19),  H(23),  H(29),  H(31),  H(37),
+    H(41),  H(43),  H(47),  H(53),  H(59),  H(61),  H(67),  H(71),  H(73),  H(79),  H(83),  H(89),
+    H(97),  H(101), H(103), H(107), H(109), H(113), H(127), H(131), H(137), H(139), H(149), H(151),
+    H(157), H(163), H(167), H(173), H(179), H(181), H(191), H(193), H(197), H(199), H(211), H(223),
+    H(227), H(229), H(233), H(239), H(241), H(251), H(257), H(263), H(269), H(271), H(277), H(281),
+    H(283), H(293), H(307), H(311), H(313), H(317), H(331), H(337), H(347), H(349), H(353), H(359),
+    H(367), H(373), H(379), H(383), H(389), H(397), H(401), H(409), H(419), H(421), H(431), H(433),
+    H(439), H(443), H(449), H(457), H(461), H(463), H(467), H(479), H(487), H(491), H(499), H(503),
+    H(509), H(521), H(523), H(541), H(547), H(557), H(563), H(569), H(571), H(577), H(587), H(593),
+    H(599), H(601), H(607), H(613), H(617), H(619), H(631), H(641), H(643), H(647), H(653), H(659),
+    H(661), H(673), H(677), H(683), H(691), H(701), H(709), H(719),
+};
+#undef H
+
+sampler_desc sampler_desc_default(sampler_kind kind)
+{
+    sampler_desc d = {.kind = kind, .spp = 16, .xsamples = 4, .ysamples = 4, .jitter = true};
+    if (kind == SAMPLER_RANDOM)
+        d.spp = 4;
+    return d;
+}
+
+void sampler_desc_set_spp(sampler_desc *d, uint32_t spp)
+{
+    if (spp == 0)
+        spp = 1;
+    d->spp = spp;
+    if (d->kind != SAMPLER_STRATIFIED)
+        return;
+    /* The largest divisor not above sqrt(spp) gives the most square grid. */
+    uint32_t y = 1;
+    for (uint32_t k = 1; (uint64_t)k * k <= spp; k++)
+        if (spp % k == 0)
+            y = k;
+    uint32_t x = spp / y;
+    /* Keep the grid within int range; such counts are absurd anyway. */
+    d->xsamples = x > 65535u ? 65535 : (int)x;
+    d->ysamples = y > 65535u ? 65535 : (int)y;
+}
+
+void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
+{
+    s->desc = desc;
+    s->px = px;
+    s->py = py;
+    s->index = index;
+    s->dim = 0;
+    s->pixel_hash = rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull);
+    if (desc->kind == SAMPLER_RANDOM) {
+        uint64_t h = rng_hash64(s->pixel_hash ^ rng_hash64(index));
+        rng_seed(&s->r, h, rng_hash64(h));
+    } else {
+        s->r = (rng){0, 1};
+    }
+}
+
+/* The seed of dimension `dim` of this pixel (dimension-specific, so that
+ * dimensions decorrelate). */
+static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
+{
+    return rng_hash64(s->pixel_hash + (uint64_t)(dim + 1u) * GOLDEN64);
+}
+
+static inline float clamp_unit(float v)
+{
+    return v < SL_ONE_MINUS_EPSILON ? v : SL_ONE_MINUS_EPSILON;
+}
+
+/* (cell + u) / n for u in [0, 1) as a float inside cell: rounding to float
+ * could otherwise land on the next cell's lower bound. */
+static inline float cell_value(uint64_t cell, float u, uint64_t n)
+{
+    float v = (float)(((double)cell + (double)u) / (double)n);
+    if ((double)v * (double)n >= (double)(cell + 1u))
+        v = nextafterf(v, 0.0f);
+    return clamp_unit(v);
+}
+
+/* A 32-bit integer finaliser (C. Wellons' "lowbias32" search). */
+static inline uint32_t mix32(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x21f0aaadu;
+    x ^= x >> 15;
+    x *= 0x735a2d97u;
+    return x ^ (x >> 15);
+}
+
+/* Round keys: the high half of a 64-bit LCG stream started at the seed. */
+static inline uint32_t next_key(uint64_t *k)
+{
+    *k = *k * SL_RNG_MULT + 1442695040888963407ull;
+    return (uint32_t)(*k >> 32);
+}
+
+/* Element i of a pseudo-random permutation of [0, n) chosen by seed h,
+ * computed without tables (the role of Kensler's permute() in "Correlated
+ * multi-jittered sampling", 2013, with other bijections):
+ * - n <= 8: 12 rounds of swap-or-not (Hoang, Morris, Rogaway 2012), which
+ *   works on [0, n) directly; each round swaps x with K - x mod n when a
+ *   hash of the pair says so, an involution, so the whole is a bijection.
+ * - larger n: an 8-round unbalanced Feistel network on the smallest
+ *   power-of-two domain holding n (each round adds a hash of one half to
+ *   the other, a bijection), cycle-walked until the value falls below n.
+ * Both measured close to uniform on pairs (and on whole permutations for
+ * n <= 6) where simpler xor-multiply bijections are far from it. */
+static uint32_t permute(uint32_t i, uint32_t n, uint64_t h)
+{
+    if (n <= 1)
+        return 0;
+    if (n <= 8) {
+        uint64_t k = h;
+        for (int r = 0; r < 12; r++) {
+            uint32_t key = next_key(&k);
+            uint32_t kk = (uint32_t)(((uint64_t)key * n) >> 32);
+            uint32_t partner = kk >= i ? kk - i : kk + n - i;
+            uint32_t m = partner > i ? partner : i;
+            if (mix32(m ^ (uint32_t)k) & 1u)
+                i = partner;
+        }
+        return i;
+    }
+    uint32_t bits = 32u - (uint32_t)__builtin_clz(n - 1u);
+    uint32_t lo_bits = (bits + 1u) >> 1;
+    uint32_t lo_mask = (1u << lo_bits) - 1u, hi_mask = (1u << (bits - lo_bits)) - 1u;
+    do {
+        uint32_t lo = i & lo_mask, hi = i >> lo_bits;
+        uint64_t k = h;
+        for (int r = 0; r < 8; r += 2) {
+            lo = (lo + mix32(hi ^ next_key(&k))) & lo_mask;
+            hi = (hi + mix32(lo ^ next_key(&k))) & hi_mask;
+        }
+        i = (hi << lo_bits) | lo;
+    } while (i >= n);
+    return i;
+}
+
+static inline uint32_t reverse_bits32(uint32_t v)
+{
+    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
+    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
+    return (v >> 16) | (v << 16);
+}
+
+/* Seeded hash of a bit-reversed value in which every output bit k is input
+ * bit k flipped by a function of the bits below k and the seed only (xor with
+ * an even multiple, add, odd multiply). On the reversed digits of a binary
+ * fraction this is a nested uniform (Owen) scramble: Laine and Karras 2011,
+ * Burley 2020, with the constants of N. Vegdahl's improved variant. */
+static inline uint32_t owen_hash(uint32_t x, uint32_t seed)
+{
+    x ^= x * 0x3d20adeau;
+    x += seed;
+    x *= (seed >> 16) | 1u;
+    x ^= x * 0x05526c56u;
+    x ^= x * 0x53a22864u;
+    return x;
+}
+
+/* Owen scramble of a 32-bit binary fraction (most significant bit first). */
+static inline uint32_t owen_scramble(uint32_t v, uint32_t seed)
+{
+    return reverse_bits32(owen_hash(reverse_bits32(v), seed));
+}
+
+static inline float u32_to_unit(uint32_t v)
+{
+    return (float)(v >> 8) * 0x1p-24f;
+}
+
+/* Sobol dimension 1 (primitive polynomial x + 1): the direction numbers
+ * m_k = 2 m_{k-1} xor m_{k-1}, m_1 = 1, are the rows of Pascal's triangle
+ * mod 2, so fraction bit p of the result is the xor of the index bits j with
+ * C(j, p) odd, i.e. (Lucas) with p a bit-subset of j. That superset xor is
+ * five masked shift-xor steps. Returned bit-reversed (bit p = fraction bit
+ * p), the form owen_hash() takes. */
+static inline uint32_t sobol_dim1_reversed(uint32_t i)
+{
+    i ^= (i >> 1) & 0x55555555u;
+    i ^= (i >> 2) & 0x33333333u;
+    i ^= (i >> 4) & 0x0f0f0f0fu;
+    i ^= (i >> 8) & 0x00ff00ffu;
+    return i ^ (i >> 16);
+}
+
+/* The high 64 bits of a b, as 32 bits (the callers' results fit). */
+static inline uint32_t mulhi64(uint64_t a, uint64_t b)
+{
+    return (uint32_t)(((unsigned __int128)a * b) >> 64);
+}
+
+/* Owen-scrambled radical inverse of i in a prime base > 2. Digit j (from the
+ * most significant) is permuted by a permutation seeded by the digits above
+ * it, i.e. by its node in the scrambling tree. The permutations are random
+ * affine maps d -> a d + c mod base (a != 0): for a prime base they are
+ * sharply 2-transitive, so pairs of digits map to uniformly random distinct
+ * pairs, which is all the variance of nested scrambling depends on (Owen
+ * 2003, "Variance with alternative scramblings of digital nets"). Once the
+ * prefix identifies the point among the first spp (and all of i's digits are
+ * used), the rest of the scrambled expansion is i.i.d. uniform digits, i.e.
+ * one uniform value in the remaining interval. */
+static inline float halton_owen(uint32_t i, const halton_base *hb, uint32_t spp, uint64_t seed)
+{
+    const uint32_t base = hb->base;
+    const uint64_t magic = hb->magic;
+    uint64_t r = 0, bk = 1, prefix = 0;
+    double inv_bk = 1.0;
+    uint32_t rest = i;
+    /* The root's permutation comes from the dimension's seed itself (already
+     * a hash); deeper nodes hash the seed with their name. */
+    uint64_t h = seed;
+    /* bk = base^j; j < kmin (the digits that stratify the first spp points)
+     * is bk < spp. */
+    while (bk < spp || rest != 0) {
+        uint32_t digit = mulhi64(magic * rest, base);
+        rest = mulhi64(magic, rest);
+        uint32_t a = 1u + (uint32_t)((h & 0xffffffffu) * (base - 1u) >> 32);
+        uint32_t c = (uint32_t)((h >> 32) * base >> 32);
+        /* a digit + c < base^2 < 2^32: the same remainder by multiplication. */
+        r = r * base + mulhi64(magic * (a * digit + c), base);
+        prefix += digit * bk;
+        bk *= base;
+        inv_bk *= hb->inv;
+        /* bk + prefix names the node below uniquely: prefix < bk = base^j. */
+        h = rng_hash64(seed ^ (bk + prefix));
+    }
+    /* (r + u) / bk for a uniform u from the leaf's hash, kept inside cell r
+     * (the product by 1/bk can round across either edge). */
+    double lo = (double)r;
+    float v = (float)((lo + (double)rng_hash_to_float(h)) * inv_bk);
+    double scaled = (double)v * (double)bk;
+    if (scaled >= lo + 1.0)
+        v = nextafterf(v, 0.0f);
+    else if (scaled < lo)
+        v = nextafterf(v, 1.0f);
+    return clamp_unit(v);
+}
+
+static float halton_dim(const sampler *s, uint32_t dim)
+{
+    uint64_t h = dim_hash(s, dim);
+    if (dim >= SAMPLER_HALTON_MAX_DIM)
+        return rng_hash_to_float(rng_hash64(h ^ s->index));
+    if (dim == 0) /* base 2: the bit-reversal and a hash-based Owen scramble */
+        return u32_to_unit(owen_scramble(reverse_bits32(s->index), (uint32_t)h));
+    uint32_t spp = s->desc->spp ? s->desc->spp : 1u;
+    return halton_owen(s->index, &halton_bases[dim], spp, h);
+}
+
+static inline uint32_t strat_count(int n)
+{
+    return n < 1 ? 1u : n > 65535 ? 65535u : (uint32_t)n;
+}
+
+float sampler_1d(sampler *s)
+{
+    const sampler_desc *d = s->desc;
+    uint32_t dim = s->dim++;
+    switch (d->kind) {
+    case SAMPLER_STRATIFIED: {
+        uint32_t n = d->spp ? d->spp : 1u;
+        uint32_t k = s->index % n, block = s->index / n;
+        uint64_t h = rng_hash64(dim_hash(s, dim) ^ block);
+        uint32_t stratum = permute(k, n, h);
+        float j = d->jitter ? rng_hash_to_float(rng_hash64(h ^ k)) : 0.5f;
+        return cell_value(stratum, j, n);
+    }
+    case SAMPLER_HALTON:
+        return halton_dim(s, dim);
+    case SAMPLER_SOBOL: {
+        uint64_t h = dim_hash(s, dim);
+        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        /* x = owen(reverse(idx)) = reverse(owen_hash(idx)) */
+        return u32_to_unit(reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32))));
+    }
+    case SAMPLER_RANDOM:
+    default:
+        return rng_float(&s->r);
+    }
+}
+
+vec2 sampler_2d(sampler *s)
+{
+    const sampler_desc *d = s->desc;
+    uint32_t dim = s->dim;
+    s->dim += 2;
+    switch (d->kind) {
+    case SAMPLER_STRATIFIED: {
+        uint32_t nx = strat_count(d->xsamples), ny = strat_count(d->ysamples);
+        uint32_t n = nx * ny;
+        uint32_t k = s->index % n, block = s->index / n;
+        uint64_t h = rng_hash64(dim_hash(s, dim) ^ block);
+        uint32_t stratum = permute(k, n, h);
+        float jx = 0.5f, jy = 0.5f;
+        if (d->jitter) {
+            uint64_t hj = rng_hash64(h ^ k);
+            jx = rng_hash_to_float(hj);
+            jy = (float)((hj >> 16) & 0xffffffu) * 0x1p-24f;
+        }
+        return v2(cell_value(stratum % nx, jx, nx), cell_value(stratum / nx, jy, ny));
+    }
+    case SAMPLER_HALTON:
+        return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
+    case SAMPLER_SOBOL: {
+        uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
+        /* The index shuffle (a nested scramble from the top bit down, Burley
+         * 2020) maps every aligned block of 2^k indices onto such a block,
+         * and each block of a (0,2)-sequence is a (0,k,2)-net. */
+        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        uint32_t x = reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32)));
+        uint32_t y = reverse_bits32(owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2));
+        return v2(u32_to_unit(x), u32_to_unit(y));
+    }
+    case SAMPLER_RANDOM:
+    default: {
+        float x = rng_float(&s->r);
+        float y = rng_float(&s->r);
+        return v2(x, y);
+    }
+    }
+}

@@ -1,0 +1,78 @@
+/* sampler: per-pixel sample values for the integrator.
+ *
+ * Every value is a pure function of (desc->seed, px, py, sample index,
+ * dimension): no tables, no allocation, nothing shared between threads, so a
+ * pixel renders identically whatever the tile order or thread count. A
+ * `sampler` lives on the caller's stack for one pixel sample.
+ *
+ * Kinds (all with per-pixel, per-dimension hash-derived randomisation):
+ *   RANDOM      independent uniform values (PCG32).
+ *   STRATIFIED  jittered strata, randomly permuted over the sample index:
+ *               1D draws use spp strata, 2D draws xsamples x ysamples.
+ *   HALTON      Owen-scrambled radical inverses, dimension d in the d-th
+ *               prime base (2D draws use two consecutive bases); past
+ *               SAMPLER_HALTON_MAX_DIM a hashed uniform value.
+ *   SOBOL       "padded" Owen-scrambled Sobol: each 2D draw is a shuffled,
+ *               Owen-scrambled (0,2)-sequence (Sobol dimensions 0 and 1),
+ *               each 1D draw a shuffled, scrambled van der Corput sequence.
+ * Best with spp a power of two (sobol), a product of small powers of 2 and 3
+ * (halton), or xsamples*ysamples (stratified). The stratification holds for
+ * the first spp samples of a pixel (and, for sobol and stratified, for each
+ * later block of spp). Sample indices >= spp are allowed (progressive
+ * rendering); quality may degrade but values stay valid and deterministic. */
+#ifndef SL_SAMPLER_H
+#define SL_SAMPLER_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "base/rng.h"
+#include "base/vecmath.h"
+
+typedef enum sampler_kind {
+    SAMPLER_RANDOM,
+    SAMPLER_STRATIFIED,
+    SAMPLER_HALTON,
+    SAMPLER_SOBOL
+} sampler_kind;
+
+/* Halton dimensions with a prime base; the rest are hashed uniform values. */
+#define SAMPLER_HALTON_MAX_DIM 128
+
+typedef struct sampler_desc {
+    sampler_kind kind;
+    uint32_t spp;           /* samples per pixel; 0 is treated as 1 */
+    int xsamples, ysamples; /* stratified only: 2D strata (values < 1 are treated as 1) */
+    bool jitter;            /* stratified only: false puts samples at stratum centres */
+    uint64_t seed;
+} sampler_desc;
+
+typedef struct sampler {
+    const sampler_desc *desc;
+    int px, py;
+    uint32_t index;
+    uint32_t dim; /* the next dimension to draw */
+    rng r;        /* RANDOM only */
+    uint64_t pixel_hash;
+} sampler;
+
+/* pbrt-v3's defaults for a kind: random 4 spp, stratified 4x4 jittered,
+ * halton and sobol 16 spp; seed 0. */
+sampler_desc sampler_desc_default(sampler_kind kind);
+
+/* Sets the samples per pixel (e.g. a command-line override; 0 becomes 1).
+ * For stratified, also sets xsamples x ysamples = spp, choosing the most
+ * square factorisation (xsamples >= ysamples; a prime spp gives spp x 1). */
+void sampler_desc_set_spp(sampler_desc *d, uint32_t spp);
+
+/* Starts sample `index` of pixel (px, py), resetting the dimension to 0.
+ * desc must outlive the sampler and must not change while it is in use. */
+void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index);
+
+/* The next 1D value, in [0, 1); consumes one dimension. */
+float sampler_1d(sampler *s);
+
+/* The next 2D value, in [0, 1)^2; consumes two dimensions. */
+vec2 sampler_2d(sampler *s);
+
+#endif

@@ -1,0 +1,41 @@
+/* main: the command line's dispatcher; the only place that exits. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli/cli.h"
+
+typedef struct command {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} command;
+
+static const command commands[] = {
+    {"render", cli_render, "render a pbrt-v3 scene to a multi-layer EXR with PNG previews"},
+    {"info", cli_info, "layers, statistics and settings of an EXR; a contact sheet of its layers"},
+    {"composite", cli_composite, "edit shadows (strength, tint, blur, offset, matte) to EXR/PNG"},
+    {"view", cli_view, "a self-contained HTML page that recomposites the shadows live"},
+};
+
+static void help(FILE *f)
+{
+    fputs("usage: shadowlayers COMMAND [options]\n\ncommands:\n", f);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
+    fputs("\n'shadowlayers COMMAND --help' describes each.\n\n", f);
+    fputs(cli_render_usage, f);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2)
+        return cli_usage_error("%s", "no command given");
+    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
+        help(stdout);
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(argv[1], commands[i].name) == 0)
+            return commands[i].run(argc - 2, argv + 2);
+    return cli_usage_error("unknown command \"%s\"", argv[1]);
+}

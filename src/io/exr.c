@@ -1,0 +1,600 @@
+/* exr: OpenEXR writing (multi-layer, float, ZIP) and reading (any part-0
+ * scanline or tiled image) through the OpenEXR 3 C API. */
+
+/* <openexr.h> defines EXR_ATTR_STRING/INT/FLOAT too; give the library's
+ * constants other names so that exr.h keeps its own. */
+#define EXR_ATTR_STRING OPENEXR_ATTR_STRING
+#define EXR_ATTR_INT OPENEXR_ATTR_INT
+#define EXR_ATTR_FLOAT OPENEXR_ATTR_FLOAT
+#include <openexr.h>
+#undef EXR_ATTR_STRING
+#undef EXR_ATTR_INT
+#undef EXR_ATTR_FLOAT
+
+#include "io/exr.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+/* Largest image we accept from a file header, so a corrupt header cannot ask
+ * for an absurd allocation: 2^28 pixels, 2^30 floats over all channels. */
+#define EXR_MAX_PIXELS ((int64_t)1 << 28)
+#define EXR_MAX_VALUES ((int64_t)1 << 30)
+
+/* The library reports details through a callback; keep the first message of
+ * the current operation (per thread, as renders may write from any thread). */
+static _Thread_local char exr_errbuf[512];
+
+static void exr_error_cb(exr_const_context_t ctxt, exr_result_t code, const char *msg)
+{
+    (void)ctxt;
+    if (exr_errbuf[0] == '\0')
+        snprintf(exr_errbuf, sizeof exr_errbuf, "%s",
+                 msg ? msg : exr_get_default_error_message(code));
+}
+
+static const char *exr_errstr(exr_result_t rv)
+{
+    return exr_errbuf[0] ? exr_errbuf : exr_get_default_error_message(rv);
+}
+
+static exr_context_initializer_t exr_init_ctx(void)
+{
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = exr_error_cb;
+    return init;
+}
+
+/* ---------------------------------------------------------------- writing */
+
+typedef struct wchan {
+    char *name;
+    const float *src; /* first value of this channel at pixel (0, 0) */
+    int stride;       /* floats per pixel */
+} wchan;
+
+static void free_wchans(wchan *ch, int n)
+{
+    if (!ch)
+        return;
+    for (int i = 0; i < n; i++)
+        free(ch[i].name);
+    free(ch);
+}
+
+static char *join_name(const char *layer, const char *suffix)
+{
+    size_t a = strlen(layer), b = strlen(suffix);
+    char *s = malloc(a + b + 2);
+    if (!s)
+        return NULL;
+    if (a == 0) {
+        memcpy(s, suffix, b + 1);
+    } else if (b == 0) {
+        memcpy(s, layer, a + 1);
+    } else {
+        memcpy(s, layer, a);
+        s[a] = '.';
+        memcpy(s + a + 1, suffix, b + 1);
+    }
+    return s;
+}
+
+/* Builds the channel list from the layers; reports invalid layers. */
+static sl_status build_wchans(const char *path, const exr_layer *layers, int nlayers, wchan **out,
+                              int *nout)
+{
+    static const char *const rgb[3] = {"R", "G", "B"};
+    int total = 0;
+    for (int l = 0; l < nlayers; l++) {
+        const exr_layer *ly = &layers[l];
+        if (!ly->name || !ly->pixels || (ly->nchannels != 1 && ly->nchannels != 3))
+            return error_msg("cannot write '%s': layer %d needs a name, pixels and 1 or 3 channels",
+                             path, l);
+        if (ly->nchannels == 1 && ly->name[0] == '\0')
+            return error_msg("cannot write '%s': 1-channel layer %d needs a name", path, l);
+        total += ly->nchannels;
+    }
+    wchan *ch = calloc((size_t)total, sizeof *ch);
+    if (!ch)
+        return error_msg("cannot write '%s': out of memory", path);
+    int n = 0;
+    for (int l = 0; l < nlayers; l++) {
+        const exr_layer *ly = &layers[l];
+        for (int c = 0; c < ly->nchannels; c++) {
+            ch[n].name = join_name(ly->name, ly->nchannels == 3 ? rgb[c] : "");
+            ch[n].src = ly->pixels + c;
+            ch[n].stride = ly->nchannels;
+            if (!ch[n].name) {
+                free_wchans(ch, n);
+                return error_msg("cannot write '%s': out of memory", path);
+            }
+            n++;
+        }
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < i; j++)
+            if (strcmp(ch[i].name, ch[j].name) == 0) {
+                sl_status st =
+                    error_msg("cannot write '%s': duplicate channel '%s'", path, ch[i].name);
+                free_wchans(ch, n);
+                return st;
+            }
+    *out = ch;
+    *nout = n;
+    return SL_OK;
+}
+
+static const wchan *find_wchan(const wchan *ch, int n, const char *name)
+{
+    for (int i = 0; i < n; i++)
+        if (strcmp(ch[i].name, name) == 0)
+            return &ch[i];
+    return NULL;
+}
+
+/* Writes header and pixels into an already started context. Returns the
+ * first failing library result; *what names the failing step. */
+
+/* OpenEXR 3.1's zlib step (Debian 12's) stores the deflated bytes as they are
+ * when they come out exactly as long as the raw chunk, and readers then take
+ * them for raw pixels (openexr issue #2306, fixed in 3.4.7). Store the raw
+ * chunk in that case, as the fixed library does. */
+typedef struct compress_routine {
+    exr_result_t (*fn)(exr_encode_pipeline_t *);
+} compress_routine;
+
+static exr_result_t compress_checked(exr_encode_pipeline_t *enc)
+{
+    const compress_routine *inner = enc->encoding_user_data;
+    exr_result_t rv = inner->fn(enc);
+    if (rv == EXR_ERR_SUCCESS && enc->packed_buffer && enc->compressed_buffer &&
+        enc->compressed_bytes >= enc->packed_bytes &&
+        enc->compressed_alloc_size >= enc->packed_bytes &&
+        enc->compressed_buffer != enc->packed_buffer) {
+        memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+        enc->compressed_bytes = enc->packed_bytes;
+    }
+    return rv;
+}
+
+static exr_result_t write_contents(exr_context_t ctxt, int width, int height, const wchan *ch,
+                                   int nch, const exr_attr *attrs, int nattrs, const char **what)
+{
+    exr_result_t rv;
+    int part;
+    bool longnames = false;
+
+#define TRY(step, call)                                                                            \
+    do {                                                                                           \
+        *what = step;                                                                              \
+        rv = (call);                                                                               \
+        if (rv != EXR_ERR_SUCCESS)                                                                 \
+            goto done;                                                                             \
+    } while (0)
+
+    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+    bool enc_init = false;
+    compress_routine library_compress = {NULL};
+
+    TRY("adding the part", exr_add_part(ctxt, NULL, EXR_STORAGE_SCANLINE, &part));
+    TRY("setting the header",
+        exr_initialize_required_attr_simple(ctxt, part, width, height, EXR_COMPRESSION_ZIP));
+    /* Names over 31 characters need the long-name flag (OpenEXR >= 1.7 reads it). */
+    for (int i = 0; i < nch; i++)
+        longnames |= strlen(ch[i].name) > 31;
+    for (int i = 0; i < nattrs; i++)
+        longnames |= attrs[i].name && strlen(attrs[i].name) > 31;
+    if (longnames)
+        TRY("enabling long names", exr_set_longname_support(ctxt, 1));
+    /* pLinear 0 ("perceptually logarithmic") is right for linear radiance and is
+     * the C++ library's default; it only matters to lossy codecs anyway. */
+    for (int i = 0; i < nch; i++)
+        TRY("adding a channel", exr_add_channel(ctxt, part, ch[i].name, EXR_PIXEL_FLOAT,
+                                                EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1));
+    for (int i = 0; i < nattrs; i++) {
+        const exr_attr *a = &attrs[i];
+        if (!a->name || !a->name[0]) {
+            *what = "setting an attribute";
+            rv = EXR_ERR_INVALID_ARGUMENT;
+            goto done;
+        }
+        switch (a->kind) {
+        case EXR_ATTR_STRING:
+            TRY("setting an attribute", exr_attr_set_string(ctxt, part, a->name, a->s ? a->s : ""));
+            break;
+        case EXR_ATTR_INT:
+            TRY("setting an attribute", exr_attr_set_int(ctxt, part, a->name, a->i));
+            break;
+        case EXR_ATTR_FLOAT:
+            TRY("setting an attribute", exr_attr_set_float(ctxt, part, a->name, a->f));
+            break;
+        default:
+            *what = "setting an attribute (unknown kind)";
+            rv = EXR_ERR_INVALID_ARGUMENT;
+            goto done;
+        }
+    }
+    TRY("writing the header", exr_write_header(ctxt));
+
+    int32_t spc;
+    TRY("querying chunks", exr_get_scanlines_per_chunk(ctxt, part, &spc));
+    for (int y = 0; y < height; y += spc) {
+        exr_chunk_info_t ci;
+        TRY("writing pixels", exr_write_scanline_chunk_info(ctxt, part, y, &ci));
+        if (!enc_init) {
+            TRY("writing pixels", exr_encoding_initialize(ctxt, part, &ci, &enc));
+            enc_init = true;
+        } else {
+            TRY("writing pixels", exr_encoding_update(ctxt, part, &ci, &enc));
+        }
+        /* The library sorts channels by name: match by name, not by order. */
+        for (int c = 0; c < enc.channel_count; c++) {
+            exr_coding_channel_info_t *cc = &enc.channels[c];
+            const wchan *w = find_wchan(ch, nch, cc->channel_name);
+            if (!w || ci.start_y < 0 || ci.start_y + cc->height > height) {
+                *what = "matching channels";
+                rv = EXR_ERR_INVALID_ARGUMENT;
+                goto done;
+            }
+            cc->encode_from_ptr =
+                (const uint8_t *)(w->src + (size_t)ci.start_y * (size_t)width * (size_t)w->stride);
+            cc->user_pixel_stride = w->stride * (int32_t)sizeof(float);
+            cc->user_line_stride = width * w->stride * (int32_t)sizeof(float);
+            cc->user_data_type = EXR_PIXEL_FLOAT;
+            cc->user_bytes_per_element = sizeof(float);
+        }
+        if (y == 0) {
+            TRY("writing pixels", exr_encoding_choose_default_routines(ctxt, part, &enc));
+            if (enc.compress_fn) {
+                library_compress.fn = enc.compress_fn;
+                enc.encoding_user_data = &library_compress;
+                enc.compress_fn = compress_checked;
+            }
+        }
+        TRY("writing pixels", exr_encoding_run(ctxt, part, &enc));
+    }
+    *what = NULL;
+done:
+    if (enc_init) {
+        exr_result_t drv = exr_encoding_destroy(ctxt, &enc);
+        if (rv == EXR_ERR_SUCCESS && drv != EXR_ERR_SUCCESS) {
+            *what = "finishing the pixels";
+            rv = drv;
+        }
+    }
+    return rv;
+#undef TRY
+}
+
+static bool file_exists(const char *p)
+{
+    return access(p, F_OK) == 0;
+}
+
+sl_status exr_write(const char *path, int width, int height, const exr_layer *layers, int nlayers,
+                    const exr_attr *attrs, int nattrs)
+{
+    if (!path || !path[0])
+        return error_msg("exr_write: no output path");
+    if (width <= 0 || height <= 0 || (int64_t)width * height > EXR_MAX_PIXELS || nlayers <= 0 ||
+        !layers || nattrs < 0 || (nattrs > 0 && !attrs))
+        return error_msg("cannot write '%s': invalid size %dx%d or no layers", path, width, height);
+
+    wchan *ch = NULL;
+    int nch = 0;
+    if (build_wchans(path, layers, nlayers, &ch, &nch) != SL_OK)
+        return SL_ERROR;
+
+    size_t tlen = strlen(path) + 32;
+    char *tmp = malloc(tlen);
+    if (!tmp) {
+        free_wchans(ch, nch);
+        return error_msg("cannot write '%s': out of memory", path);
+    }
+    snprintf(tmp, tlen, "%s.tmp.%ld", path, (long)getpid());
+
+    exr_errbuf[0] = '\0';
+    exr_context_initializer_t init = exr_init_ctx();
+    exr_context_t ctxt = NULL;
+    const char *what = "creating the file";
+    sl_status st = SL_OK;
+    exr_result_t rv = exr_start_write(&ctxt, tmp, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = write_contents(ctxt, width, height, ch, nch, attrs, nattrs, &what);
+    if (ctxt) {
+        exr_result_t frv = exr_finish(&ctxt);
+        if (rv == EXR_ERR_SUCCESS && frv != EXR_ERR_SUCCESS) {
+            what = "closing the file";
+            rv = frv;
+        }
+    }
+    if (rv != EXR_ERR_SUCCESS) {
+        st = error_msg("cannot write '%s': %s: %s", path, what, exr_errstr(rv));
+    } else if (!file_exists(tmp)) {
+        /* exr_finish deletes the file when a chunk failed yet may report success. */
+        st = error_msg("cannot write '%s': the OpenEXR library discarded the file", path);
+    } else {
+        /* Make the data durable before the rename makes it visible. */
+        int fd = open(tmp, O_RDONLY);
+        if (fd >= 0) {
+            fsync(fd);
+            close(fd);
+        }
+        if (rename(tmp, path) != 0)
+            st = error_msg("cannot write '%s': renaming '%s': %s", path, tmp, strerror(errno));
+    }
+    if (st != SL_OK)
+        unlink(tmp);
+    free(tmp);
+    free_wchans(ch, nch);
+    return st;
+}
+
+/* ---------------------------------------------------------------- reading */
+
+static char *dup_n(const char *s, size_t n)
+{
+    char *d = malloc(n + 1);
+    if (d) {
+        memcpy(d, s, n);
+        d[n] = '\0';
+    }
+    return d;
+}
+
+static char *attr_text(const exr_attribute_t *a)
+{
+    char buf[64];
+    switch ((int)a->type) {
+    case OPENEXR_ATTR_STRING:
+        if (!a->string || !a->string->str)
+            return dup_n("", 0);
+        return dup_n(a->string->str, a->string->length > 0 ? (size_t)a->string->length : 0);
+    case OPENEXR_ATTR_INT:
+        snprintf(buf, sizeof buf, "%d", (int)a->i);
+        break;
+    case OPENEXR_ATTR_FLOAT:
+        snprintf(buf, sizeof buf, "%g", (double)a->f);
+        break;
+    case EXR_ATTR_DOUBLE:
+        snprintf(buf, sizeof buf, "%g", a->d);
+        break;
+    default:
+        snprintf(buf, sizeof buf, "<%.60s>", a->type_name ? a->type_name : "unknown");
+        break;
+    }
+    return dup_n(buf, strlen(buf));
+}
+
+/* Decodes one chunk whose top-left pixel is (x0, y0) in the data window. */
+static exr_result_t decode_chunk(exr_context_t ctxt, const exr_chunk_info_t *ci,
+                                 exr_decode_pipeline_t *dec, bool *inited, exr_image *img,
+                                 const exr_pixel_type_t *types, int64_t x0, int64_t y0)
+{
+    exr_result_t rv =
+        *inited ? exr_decoding_update(ctxt, 0, ci, dec) : exr_decoding_initialize(ctxt, 0, ci, dec);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    *inited = true;
+    for (int c = 0; c < dec->channel_count; c++) {
+        exr_coding_channel_info_t *cc = &dec->channels[c];
+        int k = -1;
+        for (int i = 0; i < img->nchannels; i++)
+            if (strcmp(img->names[i], cc->channel_name) == 0)
+                k = i;
+        /* Never let a malformed chunk write outside our buffers. */
+        if (k < 0 || x0 < 0 || y0 < 0 || cc->width < 0 || cc->height < 0 ||
+            x0 + cc->width > img->width || y0 + cc->height > img->height) {
+            exr_errbuf[0] = '\0';
+            snprintf(exr_errbuf, sizeof exr_errbuf, "chunk outside the data window");
+            return EXR_ERR_CORRUPT_CHUNK;
+        }
+        cc->decode_to_ptr =
+            (uint8_t *)(img->data[k] + (size_t)y0 * (size_t)img->width + (size_t)x0);
+        cc->user_pixel_stride = sizeof(float);
+        cc->user_line_stride = img->width * (int32_t)sizeof(float);
+        /* uint is decoded as-is and converted afterwards: exact for any value. */
+        cc->user_data_type = types[k] == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
+        cc->user_bytes_per_element = 4;
+    }
+    /* Chosen per chunk: the routine may depend on the (changing) pointers. */
+    rv = exr_decoding_choose_default_routines(ctxt, 0, dec);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    return exr_decoding_run(ctxt, 0, dec);
+}
+
+static exr_result_t read_pixels(exr_context_t ctxt, exr_storage_t storage, exr_attr_box2i_t dw,
+                                exr_image *img, const exr_pixel_type_t *types, const char **what)
+{
+    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+    bool inited = false;
+    exr_result_t rv;
+    exr_chunk_info_t ci;
+
+    *what = "reading pixels";
+    if (storage == EXR_STORAGE_SCANLINE) {
+        int32_t spc;
+        rv = exr_get_scanlines_per_chunk(ctxt, 0, &spc);
+        if (rv == EXR_ERR_SUCCESS && spc <= 0)
+            rv = EXR_ERR_INVALID_ATTR;
+        for (int64_t y = dw.min.y; rv == EXR_ERR_SUCCESS && y <= dw.max.y; y += spc) {
+            rv = exr_read_scanline_chunk_info(ctxt, 0, (int)y, &ci);
+            if (rv == EXR_ERR_SUCCESS)
+                rv = decode_chunk(ctxt, &ci, &dec, &inited, img, types, 0,
+                                  (int64_t)ci.start_y - dw.min.y);
+        }
+    } else {
+        int32_t tw, th;
+        rv = exr_get_tile_sizes(ctxt, 0, 0, 0, &tw, &th);
+        if (rv == EXR_ERR_SUCCESS && (tw <= 0 || th <= 0))
+            rv = EXR_ERR_INVALID_ATTR;
+        if (rv == EXR_ERR_SUCCESS) {
+            int ntx = (int)(((int64_t)img->width + tw - 1) / tw);
+            int nty = (int)(((int64_t)img->height + th - 1) / th);
+            for (int ty = 0; rv == EXR_ERR_SUCCESS && ty < nty; ty++)
+                for (int tx = 0; rv == EXR_ERR_SUCCESS && tx < ntx; tx++) {
+                    rv = exr_read_tile_chunk_info(ctxt, 0, tx, ty, 0, 0, &ci);
+                    if (rv == EXR_ERR_SUCCESS)
+                        rv = decode_chunk(ctxt, &ci, &dec, &inited, img, types, (int64_t)tx * tw,
+                                          (int64_t)ty * th);
+                }
+        }
+    }
+    if (inited) {
+        exr_result_t drv = exr_decoding_destroy(ctxt, &dec);
+        if (rv == EXR_ERR_SUCCESS)
+            rv = drv;
+    }
+    return rv;
+}
+
+static sl_status read_into(exr_context_t ctxt, const char *path, exr_image *img)
+{
+    exr_result_t rv;
+    const char *what = "reading the header";
+    exr_storage_t storage;
+    exr_attr_box2i_t dw;
+    const exr_attr_chlist_t *chl;
+    exr_pixel_type_t *types = NULL;
+
+    if ((rv = exr_get_storage(ctxt, 0, &storage)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_data_window(ctxt, 0, &dw)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_channels(ctxt, 0, &chl)) != EXR_ERR_SUCCESS)
+        goto fail;
+    if (storage != EXR_STORAGE_SCANLINE && storage != EXR_STORAGE_TILED)
+        return error_msg("cannot read '%s': deep images are not supported", path);
+    int64_t w = (int64_t)dw.max.x - dw.min.x + 1, h = (int64_t)dw.max.y - dw.min.y + 1;
+    if (w <= 0 || h <= 0 || w * h > EXR_MAX_PIXELS || !chl || chl->num_channels <= 0 ||
+        w * h * chl->num_channels > EXR_MAX_VALUES)
+        return error_msg("cannot read '%s': unsupported data window or channel count", path);
+    for (int c = 0; c < chl->num_channels; c++)
+        if (chl->entries[c].x_sampling != 1 || chl->entries[c].y_sampling != 1)
+            return error_msg("cannot read '%s': subsampled channel '%s' is not supported", path,
+                             chl->entries[c].name.str);
+
+    img->width = (int)w;
+    img->height = (int)h;
+    int n = chl->num_channels;
+    img->names = calloc((size_t)n, sizeof *img->names);
+    img->data = calloc((size_t)n, sizeof *img->data);
+    types = calloc((size_t)n, sizeof *types);
+    if (!img->names || !img->data || !types)
+        goto oom;
+    img->nchannels = n;
+    for (int c = 0; c < n; c++) {
+        const exr_attr_chlist_entry_t *e = &chl->entries[c];
+        img->names[c] = dup_n(e->name.str, (size_t)(e->name.length > 0 ? e->name.length : 0));
+        img->data[c] = calloc((size_t)(w * h), sizeof(float));
+        types[c] = e->pixel_type;
+        if (!img->names[c] || !img->data[c])
+            goto oom;
+    }
+
+    int32_t na;
+    if ((rv = exr_get_attribute_count(ctxt, 0, &na)) != EXR_ERR_SUCCESS)
+        goto fail;
+    if (na > 0) {
+        img->attr_names = calloc((size_t)na, sizeof *img->attr_names);
+        img->attr_values = calloc((size_t)na, sizeof *img->attr_values);
+        if (!img->attr_names || !img->attr_values)
+            goto oom;
+        for (int i = 0; i < na; i++) {
+            const exr_attribute_t *a;
+            rv = exr_get_attribute_by_index(ctxt, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a);
+            if (rv != EXR_ERR_SUCCESS)
+                goto fail;
+            img->attr_names[i] = dup_n(a->name, strlen(a->name));
+            img->attr_values[i] = attr_text(a);
+            img->nattrs = i + 1;
+            if (!img->attr_names[i] || !img->attr_values[i])
+                goto oom;
+        }
+    }
+
+    if ((rv = read_pixels(ctxt, storage, dw, img, types, &what)) != EXR_ERR_SUCCESS)
+        goto fail;
+    for (int c = 0; c < n; c++)
+        if (types[c] == EXR_PIXEL_UINT)
+            for (size_t i = 0; i < (size_t)(w * h); i++) {
+                uint32_t u;
+                memcpy(&u, &img->data[c][i], sizeof u);
+                img->data[c][i] = (float)u;
+            }
+    free(types);
+    return SL_OK;
+fail:
+    free(types);
+    return error_msg("cannot read '%s': %s: %s", path, what, exr_errstr(rv));
+oom:
+    free(types);
+    return error_msg("cannot read '%s': out of memory", path);
+}
+
+sl_status exr_read(const char *path, exr_image *out)
+{
+    memset(out, 0, sizeof *out);
+    if (!path)
+        return error_msg("exr_read: no path");
+    exr_errbuf[0] = '\0';
+    exr_context_initializer_t init = exr_init_ctx();
+    exr_context_t ctxt = NULL;
+    exr_result_t rv = exr_start_read(&ctxt, path, &init);
+    if (rv != EXR_ERR_SUCCESS) {
+        if (ctxt)
+            exr_finish(&ctxt);
+        return error_msg("cannot read '%s': %s", path, exr_errstr(rv));
+    }
+    sl_status st = read_into(ctxt, path, out);
+    exr_finish(&ctxt);
+    if (st != SL_OK)
+        exr_image_free(out);
+    return st;
+}
+
+const float *exr_image_channel(const exr_image *img, const char *name)
+{
+    if (!img || !name)
+        return NULL;
+    for (int i = 0; i < img->nchannels; i++)
+        if (img->names[i] && strcmp(img->names[i], name) == 0)
+            return img->data[i];
+    return NULL;
+}
+
+const char *exr_image_attr(const exr_image *img, const char *name)
+{
+    if (!img || !name)
+        return NULL;
+    for (int i = 0; i < img->nattrs; i++)
+        if (img->attr_names[i] && strcmp(img->attr_names[i], name) == 0)
+            return img->attr_values[i];
+    return NULL;
+}
+
+void exr_image_free(exr_image *img)
+{
+    if (!img)
+        return;
+    for (int i = 0; i < img->nchannels; i++) {
+        if (img->names)
+            free(img->names[i]);
+        if (img->data)
+            free(img->data[i]);
+    }
+    for (int i = 0; i < img->nattrs; i++) {
+        free(img->attr_names[i]);
+        free(img->attr_values[i]);
+    }
+    free(img->names);
+    free(img->data);
+    free(img->attr_names);
+    free(img->attr_values);
+    memset(img, 0, sizeof *img);
+}

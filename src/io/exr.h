@@ -1,0 +1,68 @@
+/* exr: multi-layer OpenEXR output and general OpenEXR input (OpenEXR 3 C API).
+ *
+ * Note: the enum constants EXR_ATTR_STRING/INT/FLOAT below have the same names
+ * as constants in OpenEXR's <openexr.h>; a file must not include both this
+ * header and <openexr.h> (exr.c renames the library's before including it). */
+#ifndef SL_EXR_H
+#define SL_EXR_H
+
+#include "base/error.h"
+
+/* One layer of an output image. `name` "" is the main image (channels R, G,
+ * B); otherwise e.g. "Shadow.Glass" gives channels Shadow.Glass.R/G/B. With
+ * nchannels 1 the single channel is named `name` itself (e.g. "Samples"), so
+ * the name must not be empty. */
+typedef struct exr_layer {
+    const char *name;
+    int nchannels;       /* 1 or 3 */
+    const float *pixels; /* interleaved, width*height*nchannels, row 0 at the top */
+} exr_layer;
+
+typedef enum exr_attr_kind { EXR_ATTR_STRING, EXR_ATTR_INT, EXR_ATTR_FLOAT } exr_attr_kind;
+
+/* An extra header attribute: the member selected by `kind` is written. */
+typedef struct exr_attr {
+    const char *name;
+    exr_attr_kind kind;
+    const char *s;
+    int i;
+    float f;
+} exr_attr;
+
+/* Writes a scanline, 32-bit float, ZIP-compressed OpenEXR file holding every
+ * layer's channels plus the extra header attributes (attrs may be NULL when
+ * nattrs is 0). Channel names must be unique. The file is written to
+ * "<path>.tmp.<pid>" and renamed over `path` only when everything succeeded,
+ * so a failed or interrupted write never leaves a partial file at `path` nor
+ * deletes an existing one. Errors are reported once (naming the path and the
+ * OpenEXR message). */
+sl_status exr_write(const char *path, int width, int height, const exr_layer *layers, int nlayers,
+                    const exr_attr *attrs, int nattrs);
+
+/* A decoded image: every channel of one part, planar float. */
+typedef struct exr_image {
+    int width, height; /* of the data window */
+    int nchannels;
+    char **names; /* channel names as in the file (the library's sorted order) */
+    float **data; /* planar: data[c][y*width + x], row 0 = top of the data window */
+    int nattrs;
+    char **attr_names;
+    char **attr_values; /* string, int, float, double values as text ("%g" for numbers);
+                           other types as "<typename>", e.g. "<box2i>" */
+} exr_image;
+
+/* Reads every channel of part 0 of a scanline or tiled (level 0) OpenEXR
+ * file: half, float and uint channels, any compression the library decodes,
+ * converted to float. The result covers the data window. Deep and subsampled
+ * images are rejected. On success *out owns its memory (free with
+ * exr_image_free); on error *out is left empty (safe to free). */
+sl_status exr_read(const char *path, exr_image *out);
+
+/* Channel by exact name; NULL if absent. */
+const float *exr_image_channel(const exr_image *img, const char *name);
+/* Attribute value text by exact name; NULL if absent. */
+const char *exr_image_attr(const exr_image *img, const char *name);
+/* Frees everything and zeroes *img; NULL and zeroed images are fine. */
+void exr_image_free(exr_image *img);
+
+#endif

@@ -1,0 +1,255 @@
+#include "render/integrator.h"
+
+#include "shading/lights.h"
+#include "shading/materials.h"
+#include "shading/surface.h"
+
+/* Everything a path carries from vertex to vertex. */
+typedef struct path {
+    vec3 beta; /* throughput */
+    int depth;
+    bool specular;  /* the last bounce was specular: no MIS for emission */
+    float bsdf_pdf; /* solid-angle pdf of the last bounce, for MIS */
+    vec3 prev_p;    /* the last scattering point */
+    float cone;     /* ray-cone width at the last vertex (world units) */
+    shadow_path sl;
+} path;
+
+/* Where a contribution goes: the main layer, or a caster's shadow layer. */
+static void emit(const integrator *it, const path *pa, film_sample *fs, int caster, int light_idx,
+                 bool direct, vec3 L)
+{
+    if (!it->shadow) {
+        film_sample_add(fs, 0, L);
+        return;
+    }
+    shadow_route(it->shadow, &pa->sl, fs, caster, light_idx, direct, L);
+}
+
+/* The caster layer of what a continuation ray finds: its assigned caster, or
+ * the main layer. Emission found right after the skip is a direct shadow. */
+static int continuation_layer(const path *pa, bool *direct)
+{
+    *direct = pa->sl.skipped_here;
+    return pa->sl.assigned >= 0 ? pa->sl.assigned : SL_MAIN;
+}
+
+/* Skip branches waiting to be traced (skipmode "both"): the path as it was at
+ * the caster, with its ray and sampler. When full, decisions fall back to
+ * the random choice, which is just as unbiased. */
+#define MAX_BRANCHES 8
+
+typedef struct branch {
+    path pa;
+    ray r;
+    sampler smp;
+} branch;
+
+typedef struct branches {
+    branch b[MAX_BRANCHES];
+    int n;
+} branches;
+
+/* Stage: the closest surface along the continuation ray, with the skip
+ * decision when it is a caster. */
+static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit *h,
+                              const sampler *smp, rng *skip_rng, branches *br, integrator_stats *st)
+{
+    st->rays++;
+    if (!it->shadow)
+        return accel_intersect(it->a, r, h, NULL);
+    accel_filter f;
+    shadow_filter_data d;
+    shadow_path_segment(&pa->sl);
+    const accel_filter *pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
+    if (!accel_intersect(it->a, r, h, pf))
+        return false;
+    switch (
+        shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, br->n < MAX_BRANCHES, &pa->beta)) {
+    case SHADOW_HIT_SCATTER:
+        return true;
+    case SHADOW_HIT_BOTH: {
+        branch *b = &br->b[br->n++];
+        *b = (branch){*pa, *r, *smp};
+        shadow_path_branch(it->shadow, &b->pa.sl, h->shape);
+        return true;
+    }
+    case SHADOW_HIT_SKIP:
+        break;
+    }
+    /* Skipped: the same ray again, now passing all of the caster's surfaces. */
+    st->rays++;
+    pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
+    return accel_intersect(it->a, r, h, pf);
+}
+
+/* Stage: a ray that left the scene sees the infinite light. */
+static void shade_background(const integrator *it, const path *pa, const ray *r, film_sample *fs)
+{
+    const scene *s = it->s;
+    if (s->infinite_light < 0)
+        return;
+    vec3 L = lights_escaped(s, r->d);
+    if (v3_is_black(L))
+        return;
+    float w = 1;
+    if (pa->depth > 0 && !pa->specular) {
+        float lp = lights_select_pdf(s, s->infinite_light) * lights_infinite_pdf(s, r->d);
+        w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
+    }
+    bool direct;
+    int layer = continuation_layer(pa, &direct);
+    emit(it, pa, fs, layer, s->lights[s->infinite_light].index, direct,
+         v3_scale(v3_mul(pa->beta, L), w));
+}
+
+/* Stage: emission of an area light that the path hits. */
+static void shade_emission(const integrator *it, const path *pa, const surface *sf, const ray *r,
+                           film_sample *fs)
+{
+    const scene *s = it->s;
+    if (sf->light < 0 || (it->direct_only && pa->depth > 0 && !pa->specular))
+        return;
+    vec3 L = lights_area_le(s, sf->light, sf->ng, v3_neg(r->d));
+    if (v3_is_black(L))
+        return;
+    float w = 1;
+    if (pa->depth > 0 && !pa->specular) {
+        float lp = lights_select_pdf(s, sf->light) *
+                   lights_area_pdf(s, sf->light, pa->prev_p, sf->p, sf->ng);
+        w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
+    }
+    bool direct;
+    int layer = continuation_layer(pa, &direct);
+    emit(it, pa, fs, layer, s->lights[sf->light].index, direct, v3_scale(v3_mul(pa->beta, L), w));
+}
+
+/* Stage: next-event estimation, one light chosen by power, with MIS. */
+static void shade_direct(const integrator *it, const path *pa, const surface *sf, const bsdf *b,
+                         vec3 wo, sampler *smp, film_sample *fs, integrator_stats *st)
+{
+    const scene *s = it->s;
+    float ul = sampler_1d(smp);
+    vec2 u = sampler_2d(smp);
+    float sel;
+    int l = lights_select(s, ul, &sel);
+    if (l < 0 || !(sel > 0))
+        return;
+    light_sample ls;
+    if (!lights_sample(s, l, sf, u, &ls))
+        return;
+    vec3 f = v3_scale(bsdf_f(b, wo, ls.wi), v3_absdot(ls.wi, sf->ns));
+    if (v3_is_black(f))
+        return;
+    st->shadow_rays++;
+    bool direct;
+    int layer = it->shadow ? shadow_connect(it->shadow, &pa->sl, it->a, &ls.shadow, &direct)
+                           : (accel_occluded(it->a, &ls.shadow, NULL) ? SL_NONE : SL_MAIN);
+    if (layer == SL_NONE) {
+        st->zero_connections++;
+        return;
+    }
+    float w = 1;
+    if (!ls.delta && !it->direct_only)
+        w = sampling_power_heuristic(1, ls.pdf * sel, 1, bsdf_pdf(b, wo, ls.wi));
+    vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, f), ls.L), w / (ls.pdf * sel));
+    /* An assigned caster's light is indirect shadow; a blocker crossed here is direct. */
+    emit(it, pa, fs, layer, s->lights[l].index, layer >= 0 && pa->sl.assigned < 0, L);
+}
+
+/* Stage: the next direction, by BSDF sampling; false ends the path. */
+static bool sample_continuation(const integrator *it, path *pa, const surface *sf, const bsdf *b,
+                                vec3 wo, sampler *smp, ray *r)
+{
+    float ul = sampler_1d(smp);
+    vec2 u = sampler_2d(smp);
+    bsdf_sample bs;
+    if (!bsdf_sample_f(b, wo, ul, u, &bs))
+        return false;
+    if (it->direct_only && !bs.specular)
+        return false;
+    pa->beta = v3_scale(v3_mul(pa->beta, bs.f), v3_absdot(bs.wi, sf->ns) / bs.pdf);
+    pa->specular = bs.specular;
+    pa->bsdf_pdf = bs.pdf;
+    pa->prev_p = sf->p;
+    *r = surface_spawn(sf, bs.wi);
+    return v3_is_finite(pa->beta) && !v3_is_black(pa->beta);
+}
+
+/* Stage: Russian roulette as pbrt-v3 (after depth 3, below rrthreshold). */
+static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
+{
+    float u = sampler_1d(smp);
+    float m = v3_max_comp(pa->beta);
+    if (pa->depth <= 3 || !(m < it->rrthreshold))
+        return true;
+    float q = sl_maxf(0.05f, 1 - m);
+    if (u < q)
+        return false;
+    pa->beta = v3_scale(pa->beta, 1 / (1 - q));
+    return true;
+}
+
+/* Follows one path (the camera's or a skip branch) to its end. */
+static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
+                       branches *br, film_sample *fs, integrator_stats *st)
+{
+    const scene *s = it->s;
+    int passes = 0; /* surfaces without material crossed, bounded against loops */
+    for (;;) {
+        hit h;
+        if (!intersect_closest(it, pa, &r, &h, smp, skip_rng, br, st)) {
+            shade_background(it, pa, &r, fs);
+            break;
+        }
+        if (pa->sl.absorbed)
+            break; /* blackbody reference: the caster takes the path */
+        surface sf;
+        surface_from_hit(s, &r, &h, &sf);
+        shade_emission(it, pa, &sf, &r, fs);
+        if (pa->depth >= it->maxdepth)
+            break;
+        bsdf b;
+        vec3 wo = v3_neg(r.d);
+        /* Normals keep the shape's orientation: refraction needs to know the inside. */
+        /* A ray cone grows by the pixel's spread along every segment; enough for
+         * texture filtering without full ray differentials. */
+        pa->cone += it->pixel_spread * h.t;
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
+        if (!materials_bsdf(s, sf.material, &sc, &b)) {
+            if (++passes > 64)
+                break;
+            r = surface_spawn(&sf, r.d);
+            continue;
+        }
+        if (it->shadow)
+            shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
+        if (bsdf_has_nonspecular(&b))
+            shade_direct(it, pa, &sf, &b, wo, smp, fs, st);
+        if (!sample_continuation(it, pa, &sf, &b, wo, smp, &r))
+            break;
+        pa->depth++;
+        if (!survive_roulette(it, pa, smp))
+            break;
+    }
+}
+
+void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
+                      film_sample *fs, integrator_stats *st)
+{
+    path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
+    shadow_path_init(&pa.sl);
+    st->paths++;
+    branches br;
+    br.n = 0;
+    trace_path(it, &pa, r, smp, skip_rng, &br, fs, st);
+    st->length_hist[pa.depth < 31 ? pa.depth : 31]++;
+    /* Skip branches, last first; they may not branch again (they have a caster
+     * assigned), so this ends. */
+    while (br.n > 0) {
+        branch *b = &br.b[--br.n];
+        path bp = b->pa;
+        sampler bs = b->smp;
+        trace_path(it, &bp, b->r, &bs, skip_rng, &br, fs, st);
+    }
+}

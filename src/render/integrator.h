@@ -1,0 +1,35 @@
+/* integrator: unidirectional path tracing with next-event estimation and
+ * multiple importance sampling, in named stages. With a shadow configuration
+ * the same paths also estimate every caster's shadow layer (METHOD.md); the
+ * bookkeeping lives in shadow_layers. */
+#ifndef SL_INTEGRATOR_H
+#define SL_INTEGRATOR_H
+
+#include "trace/accel.h"
+#include "trace/film.h"
+#include "base/sampler.h"
+#include "scene/scene.h"
+#include "layers/shadow_layers.h"
+
+typedef struct integrator {
+    const scene *s;
+    const accel *a;
+    const shadow_config *shadow; /* NULL: plain path tracing, no layer bookkeeping */
+    int maxdepth;
+    float rrthreshold;
+    bool direct_only;
+    float pixel_spread; /* angle a pixel subtends at the camera: ray-cone texture footprints */
+} integrator;
+
+typedef struct integrator_stats {
+    unsigned long long paths, rays, shadow_rays, zero_connections;
+    /* paths by their number of bounces (pa.depth at the end); the last bin holds 31 or more */
+    unsigned long long length_hist[32];
+} integrator_stats;
+
+/* Traces one camera path with camera weight w, adding its contributions to fs.
+ * skip_rng is the shadow layers' own random stream. */
+void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
+                      film_sample *fs, integrator_stats *st);
+
+#endif

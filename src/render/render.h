@@ -1,0 +1,91 @@
+/* render: passes of tiles over threads, deterministic per-pixel seeding,
+ * time budgets, adaptive sampling, interruption, checkpoints, progress, and
+ * writing the results.
+ *
+ * A render is a series of passes; each brings every pixel still active up to
+ * the pass's sample count. A pixel's samples are always summed in index
+ * order by one thread, and an adaptive pixel decides whether to stop only
+ * after fixed sample counts (min_spp, then +25% each time), from its own sums.
+ * So the film is a function of the settings and each pixel's final count
+ * alone: the same whatever the thread count, the pass sizes (which follow
+ * the clock to keep checkpoints and time budgets on schedule), and whether
+ * the render was interrupted and resumed from a checkpoint. */
+#ifndef SL_RENDER_H
+#define SL_RENDER_H
+
+#include <signal.h>
+
+#include "trace/film.h"
+#include "scene/scene.h"
+#include "layers/shadow_layers.h"
+
+typedef struct render_options {
+    const char *output; /* NULL: the Film's filename with extension .exr */
+    int spp;            /* 0: the scene's */
+    int threads;        /* 0: all cores */
+    int width, height;  /* 0: the scene's */
+    unsigned long long seed;
+    bool quiet;
+    bool plain;    /* no shadow-layer bookkeeping at all */
+    bool squares;  /* keep sums of squares (error estimates) */
+    bool previews; /* write PNG previews beside the EXR */
+    shadow_options shadow;
+    double time_budget; /* > 0: render whole passes until this many seconds are spent */
+    /* > 0: per-pixel adaptive sampling: a pixel stops when the standard error of its image
+     * is under target_noise times its value, and that of each of its shadow layers under
+     * target_noise times the unshadowed value |I| + |S|. Implies squares. */
+    float target_noise;
+    int min_spp;             /* adaptive: samples before the first decision (0: 16) */
+    int max_spp;             /* adaptive: at most this many (0: spp if given, else 1024) */
+    const char *checkpoint;  /* keep a checkpoint in this file (NULL: none) */
+    double checkpoint_every; /* seconds between checkpoints (default 60; 0: every pass) */
+    const char *resume;      /* continue from this checkpoint */
+    /* Non-zero (set by a signal handler): finish the samples in flight, then return the
+     * image reached so far with `interrupted` set. NULL: never. */
+    volatile sig_atomic_t *stop;
+} render_options;
+
+typedef struct render_result {
+    film film;
+    shadow_config shadow;
+    bool has_shadow;
+    int x0, y0; /* the crop window's offset in the full image */
+    int full_w, full_h;
+    uint32_t spp;     /* the most samples a pixel has */
+    uint32_t spp_min; /* the fewest */
+    uint32_t *counts; /* samples of each pixel, row by row */
+    bool adaptive;
+    bool interrupted; /* stopped by options.stop before the end */
+    int passes;
+    double seconds;                   /* rendering time over every session of a resumed render */
+    double over_budget;               /* time budget: seconds the last pass finished late */
+    unsigned long long pixels_at_max; /* adaptive: pixels stopped by max_spp */
+    /* samples traced; rays of all kinds; shadow rays (light connections) and those that
+     * reach no layer; camera paths and their lengths (bounces) */
+    unsigned long long samples, rays, shadow_rays, zero_connections, paths;
+    unsigned long long length_hist[32];
+} render_result;
+
+/* Options with every field at its default. */
+render_options render_options_default(void);
+
+/* Renders s. The result's film holds the main layer and, unless plain, the
+ * shadow layers of the casters the scene or the options name. With resume,
+ * a checkpoint that does not match (corrupt, another scene, other settings)
+ * is refused before anything is rendered or written. An interrupted render
+ * returns SL_OK with r->interrupted set. */
+sl_status render_scene(const scene *s, const render_options *o, render_result *out);
+void render_result_free(render_result *r);
+
+/* Writes the EXR (one multi-layer file, or one per layer when the scene's
+ * shadow integrator says singlefile false) and PNG previews. Adaptive and
+ * interrupted renders, whose pixels have different sample counts, also get a
+ * per-pixel `Samples` channel. */
+sl_status render_write(const scene *s, const render_options *o, const render_result *r,
+                       const char *path);
+
+/* The default output path for s: the Film filename with extension .exr,
+ * in the working directory. */
+void render_default_output(const scene *s, char *buf, size_t n);
+
+#endif

@@ -1,0 +1,46 @@
+/* shapes: pbrt-v3 shapes that are rendered as triangle meshes, built from
+ * their parameters in object space. Spheres and disks are exact (accel);
+ * trianglemesh and plymesh are read by the builder.
+ *
+ * loopsubdiv  Loop subdivision with pbrt-v3's rules ("levels", else
+ *             "nlevels", default 3), vertices pushed to pbrt's limit
+ *             positions, limit normals as N. The control vertices that
+ *             faces use come first in the output, in their input order.
+ * cylinder, cone, paraboloid, hyperboloid
+ *             pbrt's parametric surfaces sampled on a (u, v) grid:
+ *             ceil(128 * phimax / 360) steps around; 1 step along for the
+ *             cylinder and the cone (ruled: the quads are planar), 32 for the
+ *             paraboloid and the hyperboloid, spaced at equal arc length
+ *             along the meridian. Exact surface points, normals
+ *             normalize(dp/du x dp/dv) as pbrt (outward for the defaults), and
+ *             pbrt's (u, v) as uv. Triangles with coincident corners (apexes)
+ *             are left out.
+ * heightfield nu x nv grid over [0,1]^2 with heights Pz, uv, no N (as pbrt).
+ * curve       Bezier / b-spline curves of degree 2 or 3 as strips of
+ *             triangles (camera independent). "ribbon" uses N; "flat" and
+ *             "cylinder", which pbrt turns towards each ray, get a fixed
+ *             orientation (a warning, once): the width direction starts
+ *             perpendicular to the curve and to the object-space axis least
+ *             aligned with it, and is parallel-transported along the curve.
+ *             uv is (u along each segment, v across). */
+#ifndef SL_SHAPES_H
+#define SL_SHAPES_H
+
+#include "pbrt/params.h"
+#include "scene/ply.h"
+
+/* Builds the mesh of shape `type` from params into *out (object space; the
+ * caller frees it with ply_mesh_free). *supported is false, with nothing
+ * built, for types this module does not know. Errors are reported at loc or
+ * at the offending parameter; on error *out is zeroed. The mesh may have no
+ * triangles (a degenerate curve); P and indices are never NULL. */
+sl_status shapes_create_mesh(const char *type, param_list *params, src_loc loc, ply_mesh *out,
+                             bool *supported);
+
+/* Whether ReverseOrientation should negate the N of a mesh built for `type`:
+ * pbrt flips the normals of its analytic shapes (cylinder, cone, paraboloid,
+ * hyperboloid, curve) but ignores ReverseOrientation on triangle meshes that
+ * have shading normals (loopsubdiv). */
+bool shapes_reverse_flips_normals(const char *type);
+
+#endif

@@ -1,0 +1,586 @@
+#include "shading/lights.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/image.h"
+#include "base/sampling.h"
+
+/* ---- image maps ---- */
+
+/* name relative to the directory of the scene file that names it. */
+static char *resolve_path(src_loc loc, const char *name)
+{
+    const char *slash = loc.file ? strrchr(loc.file, '/') : NULL;
+    size_t dn = (name[0] == '/' || !slash) ? 0 : (size_t)(slash - loc.file) + 1;
+    size_t nn = strlen(name);
+    char *p = malloc(dn + nn + 1);
+    if (!p)
+        return NULL;
+    memcpy(p, loc.file ? loc.file : "", dn);
+    memcpy(p + dn, name, nn + 1);
+    return p;
+}
+
+/* Reads "mapname" into l->map through image_read (OpenEXR, PFM, PNG, TGA).
+ * As pbrt-v3's ReadImage, 8-bit values are taken as stored (no sRGB
+ * decoding) and grey images are replicated. A file that cannot be read is an
+ * error. Bad texels (negative, NaN, inf) become 0. */
+static sl_status load_map(light *l, const char *name, src_loc loc)
+{
+    char *path = resolve_path(loc, name);
+    if (!path)
+        return error_at(loc, "out of memory");
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        sl_status st = error_at(loc, "cannot open the image \"%s\"", path);
+        free(path);
+        return st;
+    }
+    fclose(f);
+    image img;
+    if (image_read(path, &img) != SL_OK) {
+        sl_status st = error_at(loc, "cannot read the image \"%s\"", path);
+        free(path);
+        return st;
+    }
+    free(path);
+    size_t n = (size_t)img.width * (size_t)img.height;
+    float *rgb = n ? malloc(n * 3 * sizeof *rgb) : NULL;
+    if (!rgb) {
+        image_free(&img);
+        return error_at(loc, n ? "out of memory for the image \"%s\"" : "the image \"%s\" is empty",
+                        name);
+    }
+    int nc = img.nchannels;
+    bool bad = false;
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            float v = img.data[i * (size_t)nc + (nc >= 3 ? (size_t)k : 0)];
+            if (!(v >= 0) || !isfinite(v)) {
+                bad = true;
+                v = 0;
+            }
+            rgb[3 * i + (size_t)k] = v;
+        }
+    if (bad)
+        error_warn_at(loc, "the image \"%s\" has negative or non-finite values; taken as 0", name);
+    l->map = rgb;
+    l->map_w = img.width;
+    l->map_h = img.height;
+    image_free(&img);
+    return SL_OK;
+}
+
+/* Divides the map by its mean, per channel, and moves the mean into l->L, so
+ * that the builder's power formulas see the light's mean emission. */
+static void normalise_map(light *l)
+{
+    size_t n = (size_t)l->map_w * (size_t)l->map_h;
+    double sum[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            sum[k] += (double)l->map[3 * i + k];
+    float mean[3], inv[3];
+    for (int k = 0; k < 3; k++) {
+        mean[k] = (float)(sum[k] / (double)n);
+        inv[k] = mean[k] > 0 ? 1.0f / mean[k] : 0.0f;
+    }
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            l->map[3 * i + k] *= inv[k];
+    l->L = v3_mul(l->L, v3(mean[0], mean[1], mean[2]));
+}
+
+static vec3 texel(const light *l, int x, int y)
+{
+    const float *t = &l->map[3 * ((size_t)y * (size_t)l->map_w + (size_t)x)];
+    return v3(t[0], t[1], t[2]);
+}
+
+static int wrap_index(int i, int n)
+{
+    i %= n;
+    return i < 0 ? i + n : i;
+}
+
+static int clamp_index(int i, int n)
+{
+    return i < 0 ? 0 : i >= n ? n - 1 : i;
+}
+
+/* Bilinear lookup at st in [0,1]^2 (texel centres at (i + 0.5) / n), as
+ * pbrt-v3's MIPMap at level 0. s repeats if wrap_s (the phi of spherical
+ * maps), else clamps; t clamps (pbrt-v3 repeats it too, which mixes the
+ * poles of a spherical map: clamping is what the image means). */
+static vec3 map_lookup(const light *l, vec2 st, bool wrap_s)
+{
+    if (!l->map)
+        return v3s(1);
+    if (!isfinite(st.x) || !isfinite(st.y))
+        return v3s(0);
+    float x = sl_clampf(st.x, -1.0f, 2.0f) * (float)l->map_w - 0.5f;
+    float y = sl_clampf(st.y, -1.0f, 2.0f) * (float)l->map_h - 0.5f;
+    float fx0 = floorf(x), fy0 = floorf(y);
+    float dx = x - fx0, dy = y - fy0;
+    int x0 = (int)fx0, y0 = (int)fy0;
+    int xa = wrap_s ? wrap_index(x0, l->map_w) : clamp_index(x0, l->map_w);
+    int xb = wrap_s ? wrap_index(x0 + 1, l->map_w) : clamp_index(x0 + 1, l->map_w);
+    int ya = clamp_index(y0, l->map_h), yb = clamp_index(y0 + 1, l->map_h);
+    vec3 top = v3_lerp(texel(l, xa, ya), texel(l, xb, ya), dx);
+    vec3 bottom = v3_lerp(texel(l, xa, yb), texel(l, xb, yb), dx);
+    return v3_lerp(top, bottom, dy);
+}
+
+/* pbrt-v3's spherical coordinates of a unit light-space direction, as
+ * (phi / 2pi, theta / pi). theta by atan2: acos loses digits near the poles,
+ * where the pdf divides by sin(theta). */
+static vec2 spherical_st(vec3 w)
+{
+    float theta = atan2f(sqrtf(w.x * w.x + w.y * w.y), w.z);
+    float phi = atan2f(w.y, w.x);
+    if (phi < 0)
+        phi += 2 * SL_PI;
+    return v2(phi * SL_INV_2PI, theta * SL_INV_PI);
+}
+
+/* The sampling density of an environment map: per texel cell, the mean of the
+ * bilinear radiance's luminance over the cell (weights 1/8, 3/4, 1/8 along
+ * each axis), times sin(theta) at the cell's centre. Being the cell mean of a
+ * continuous non-negative function, it is zero only where the radiance is,
+ * so light sampling alone is unbiased. */
+static sl_status build_env_distribution(light *l)
+{
+    int w = l->map_w, h = l->map_h;
+    size_t n = (size_t)w * (size_t)h;
+    float *lum = malloc(n * sizeof *lum);
+    float *f = malloc(n * sizeof *f);
+    if (!lum || !f) {
+        free(lum);
+        free(f);
+        return error_at(l->loc, "out of memory for the environment map");
+    }
+    for (size_t i = 0; i < n; i++)
+        lum[i] =
+            v3_luminance(v3_mul(l->L, v3(l->map[3 * i], l->map[3 * i + 1], l->map[3 * i + 2])));
+    static const float wt[3] = {0.125f, 0.75f, 0.125f};
+    for (int y = 0; y < h; y++) {
+        float sin_theta = sinf(SL_PI * ((float)y + 0.5f) / (float)h);
+        for (int x = 0; x < w; x++) {
+            float sum = 0;
+            for (int b = -1; b <= 1; b++) {
+                int yy = clamp_index(y + b, h);
+                for (int a = -1; a <= 1; a++)
+                    sum += wt[a + 1] * wt[b + 1] *
+                           lum[(size_t)yy * (size_t)w + (size_t)wrap_index(x + a, w)];
+            }
+            f[(size_t)y * (size_t)w + (size_t)x] = sl_maxf(sum, 0.0f) * sin_theta;
+        }
+    }
+    free(lum);
+    sl_status st = distrib2d_init(&l->map_distrib, f, w, h);
+    free(f);
+    if (st != SL_OK)
+        return error_at(l->loc, "cannot build the environment map's sampling distribution");
+    return SL_OK;
+}
+
+/* ---- creation ---- */
+
+/* A rotation taking dir to +z (pbrt-v3's dirToZ for spot lights). */
+static transform dir_to_z(vec3 dir)
+{
+    frame fr = frame_from_normal(dir);
+    transform t = transform_identity();
+    vec3 rows[3] = {fr.s, fr.t, fr.n};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            t.m[i][j] = (double)v3_get(rows[i], j);
+            t.inv[j][i] = t.m[i][j];
+        }
+    }
+    return t;
+}
+
+static sl_status create_infinite(param_list *params, const transform *ctm, src_loc loc, vec3 scale,
+                                 light *l)
+{
+    l->kind = LIGHT_INFINITE;
+    l->L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
+    l->xf = *ctm;
+    params_find(params, "samples");
+    params_find(params, "nsamples");
+    const char *name = params_get_string(params, "mapname", NULL);
+    if (!name || !name[0])
+        return SL_OK;
+    if (load_map(l, name, loc) != SL_OK)
+        return SL_ERROR;
+    normalise_map(l);
+    return build_env_distribution(l);
+}
+
+static sl_status create_projection(param_list *params, const transform *ctm, src_loc loc, light *l)
+{
+    l->kind = LIGHT_SPOT;
+    l->projection = true;
+    l->xf = *ctm;
+    l->pos = transform_point(ctm, v3s(0));
+    l->dir = v3_norm(transform_vector(ctm, v3(0, 0, 1)));
+    float fov = params_get_float(params, "fov", 45.0f);
+    if (!(fov > 0 && fov < 180)) {
+        error_warn_at(loc, "projection fov %g is outside (0, 180); using 45", (double)fov);
+        fov = 45;
+    }
+    const char *name = params_get_string(params, "mapname", NULL);
+    if (name && name[0]) {
+        if (load_map(l, name, loc) != SL_OK)
+            return SL_ERROR;
+        normalise_map(l);
+    }
+    float aspect = l->map ? (float)l->map_w / (float)l->map_h : 1.0f;
+    l->screen_x = aspect > 1 ? aspect : 1;
+    l->screen_y = aspect > 1 ? 1 : 1 / aspect;
+    l->tan_half_fov = tanf(sl_radians(fov) * 0.5f);
+    /* pbrt-v3's cone around the frustum, used only for the power. */
+    float tan_diag = l->tan_half_fov * sqrtf(1 + 1 / (aspect * aspect));
+    l->cos_total = l->cos_falloff = cosf(atanf(tan_diag));
+    return SL_OK;
+}
+
+sl_status lights_create(const char *type, param_list *params, const transform *ctm, src_loc loc,
+                        light *l, bool *supported)
+{
+    memset(l, 0, sizeof *l);
+    l->loc = loc;
+    l->shape = -1;
+    l->xf = *ctm;
+    *supported = true;
+    vec3 scale = params_get_rgb(params, "scale", v3s(1));
+    sl_status st = SL_OK;
+    if (strcmp(type, "point") == 0) {
+        /* pbrt-v3: Translate(from) * CTM, so "from" is added in world space. */
+        l->kind = LIGHT_POINT;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        l->pos = v3_add(transform_point(ctm, v3s(0)), from);
+    } else if (strcmp(type, "spot") == 0) {
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
+        float cone = params_get_float(params, "coneangle", 30.0f);
+        /* pbrt-v3 reads "conedeltaangle"; "conedelta" is kept for older files of ours. */
+        float delta = params_find(params, "conedeltaangle")
+                          ? params_get_float(params, "conedeltaangle", 5.0f)
+                          : params_get_float(params, "conedelta", 5.0f);
+        vec3 axis = v3_sub(to, from);
+        if (!(v3_len2(axis) > 0)) {
+            error_warn_at(loc, "spot light with \"from\" equal to \"to\"; pointing along +z");
+            axis = v3(0, 0, 1);
+        }
+        l->kind = LIGHT_SPOT;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        transform tr = transform_translate(from.x, from.y, from.z);
+        transform z = dir_to_z(v3_norm(axis));
+        transform zinv = transform_inverse(&z);
+        transform a = transform_compose(ctm, &tr);
+        l->xf = transform_compose(&a, &zinv);
+        l->pos = transform_point(&l->xf, v3s(0));
+        l->dir = v3_norm(transform_vector(&l->xf, v3(0, 0, 1)));
+        l->cos_total = cosf(sl_radians(cone));
+        l->cos_falloff = cosf(sl_radians(cone - delta));
+    } else if (strcmp(type, "goniometric") == 0) {
+        l->kind = LIGHT_POINT;
+        l->goniometric = true;
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        l->pos = transform_point(ctm, v3s(0));
+        const char *name = params_get_string(params, "mapname", NULL);
+        if (name && name[0]) {
+            st = load_map(l, name, loc);
+            if (st == SL_OK)
+                normalise_map(l);
+        }
+    } else if (strcmp(type, "projection") == 0) {
+        l->L = v3_mul(params_get_rgb(params, "I", v3s(1)), scale);
+        st = create_projection(params, ctm, loc, l);
+    } else if (strcmp(type, "distant") == 0) {
+        vec3 from = params_get_point3(params, "from", v3s(0));
+        vec3 to = params_get_point3(params, "to", v3(0, 0, 1));
+        l->kind = LIGHT_DISTANT;
+        l->L = v3_mul(params_get_rgb(params, "L", v3s(1)), scale);
+        l->dir = v3_norm(transform_vector(ctm, v3_sub(to, from)));
+    } else if (strcmp(type, "infinite") == 0) {
+        st = create_infinite(params, ctm, loc, scale, l);
+    } else {
+        error_warn_at(loc, "light \"%s\" is not supported; ignored", type);
+        for (size_t i = 0; i < params->count; i++)
+            params->items[i].used = true;
+        *supported = false;
+        return SL_OK;
+    }
+    if (st != SL_OK) {
+        scene_light_free(l);
+        return st;
+    }
+    params_report_unused(params, "LightSource");
+    return SL_OK;
+}
+
+/* ---- evaluation ---- */
+
+float lights_select_pdf(const scene *s, int l)
+{
+    return s->nlights ? distrib1d_discrete_pdf(&s->light_select, l) : 0.0f;
+}
+
+int lights_select(const scene *s, float u, float *pdf)
+{
+    if (s->nlights == 0 || s->light_select.integral <= 0)
+        return -1;
+    return distrib1d_sample_discrete(&s->light_select, u, pdf, NULL);
+}
+
+vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w)
+{
+    const light *li = &s->lights[l];
+    if (li->twosided || v3_dot(n, w) > 0)
+        return li->L;
+    return v3s(0);
+}
+
+/* pbrt-v3's SpotLight::Falloff: smooth (delta^4) between the two cones. */
+static float spot_falloff(const light *l, vec3 w)
+{
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, w));
+    float c = wl.z;
+    if (!(c >= l->cos_total))
+        return 0;
+    if (c > l->cos_falloff || !(l->cos_falloff > l->cos_total))
+        return 1;
+    float delta = (c - l->cos_total) / (l->cos_falloff - l->cos_total);
+    return (delta * delta) * (delta * delta);
+}
+
+/* pbrt-v3's GonioPhotometricLight::Scale: the map's "up" is light-space +y. */
+static vec3 goniometric_scale(const light *l, vec3 w)
+{
+    vec3 wp = v3_norm(transform_vector_inv(&l->xf, w));
+    return map_lookup(l, spherical_st(v3(wp.x, wp.z, wp.y)), true);
+}
+
+/* pbrt-v3's ProjectionLight::Projection: the perspective image plane at z = 1. */
+static vec3 projection_scale(const light *l, vec3 w)
+{
+    vec3 wl = transform_vector_inv(&l->xf, w);
+    if (!(wl.z >= 1e-3f))
+        return v3s(0);
+    float px = wl.x / (wl.z * l->tan_half_fov), py = wl.y / (wl.z * l->tan_half_fov);
+    if (!(fabsf(px) <= l->screen_x && fabsf(py) <= l->screen_y))
+        return v3s(0);
+    vec2 st = v2((px + l->screen_x) / (2 * l->screen_x), (py + l->screen_y) / (2 * l->screen_y));
+    return map_lookup(l, st, false);
+}
+
+vec3 lights_intensity(const light *l, vec3 w)
+{
+    if (l->goniometric)
+        return v3_mul(l->L, goniometric_scale(l, w));
+    if (l->projection)
+        return v3_mul(l->L, projection_scale(l, w));
+    if (l->kind == LIGHT_SPOT)
+        return v3_scale(l->L, spot_falloff(l, w));
+    return l->L;
+}
+
+vec3 lights_infinite_le(const light *l, vec3 d)
+{
+    if (!l->map)
+        return l->L;
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, d));
+    return v3_mul(l->L, map_lookup(l, spherical_st(wl), true));
+}
+
+float lights_infinite_dir_pdf(const light *l, vec3 d)
+{
+    if (!l->map)
+        return SL_INV_4PI;
+    vec3 wl = v3_norm(transform_vector_inv(&l->xf, d));
+    vec2 st = spherical_st(wl);
+    float sin_theta = sqrtf(wl.x * wl.x + wl.y * wl.y);
+    if (!(sin_theta > 0))
+        return 0;
+    return distrib2d_pdf(&l->map_distrib, st) / (2 * SL_PI * SL_PI * sin_theta);
+}
+
+vec3 lights_escaped(const scene *s, vec3 d)
+{
+    if (s->infinite_light < 0)
+        return v3s(0);
+    return lights_infinite_le(&s->lights[s->infinite_light], d);
+}
+
+float lights_infinite_pdf(const scene *s, vec3 d)
+{
+    if (s->infinite_light < 0)
+        return 0;
+    return lights_infinite_dir_pdf(&s->lights[s->infinite_light], d);
+}
+
+/* A direction towards infinite light l with its solid-angle pdf; false if none. */
+static bool sample_infinite(const light *l, vec2 u, vec3 *wi, float *pdf)
+{
+    if (!l->map) {
+        *wi = sampling_uniform_sphere(u);
+        *pdf = SL_INV_4PI;
+        return true;
+    }
+    float pdf_uv;
+    vec2 st = distrib2d_sample_continuous(&l->map_distrib, u, &pdf_uv);
+    float theta = st.y * SL_PI, phi = st.x * 2 * SL_PI;
+    float sin_theta = sinf(theta);
+    if (!(pdf_uv > 0) || !(sin_theta > 0))
+        return false;
+    vec3 wl = v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cosf(theta));
+    *wi = v3_norm(transform_vector(&l->xf, wl));
+    *pdf = pdf_uv / (2 * SL_PI * SL_PI * sin_theta);
+    return isfinite(*pdf);
+}
+
+bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pdf)
+{
+    if (!sample_infinite(l, u, wi, pdf))
+        return false;
+    *L = lights_infinite_le(l, *wi);
+    return !v3_is_black(*L);
+}
+
+sl_status lights_cache_normals(light *l, const shape *sh)
+{
+    free(l->tri_n);
+    l->tri_n = malloc((sh->ntris ? sh->ntris : 1) * sizeof *l->tri_n);
+    if (!l->tri_n)
+        return error_msg("out of memory");
+    for (size_t t = 0; t < sh->ntris; t++) {
+        /* surface_triangle_normal turns the face normal towards the
+         * interpolated shading normal; that side is fixed over the triangle
+         * when all three vertex normals lie on it. */
+        vec3 ng = surface_triangle_normal(sh, t, 1.0f / 3, 1.0f / 3, NULL);
+        bool fixed = true;
+        if (sh->N) {
+            const uint32_t *idx = &sh->indices[3 * t];
+            int pos = 0, neg = 0;
+            for (int k = 0; k < 3; k++) {
+                const float *n = &sh->N[3 * idx[k]];
+                float d = v3_dot(ng, v3(n[0], n[1], n[2]));
+                pos += d > 0;
+                neg += d < 0;
+            }
+            fixed = pos == 3 || neg == 3;
+        }
+        l->tri_n[t] = fixed ? ng : v3(NAN, 0, 0);
+    }
+    return SL_OK;
+}
+
+/* A point on an area light, uniform by area, with its outside normal. */
+static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
+{
+    const shape *sh = &s->shapes[li->shape];
+    if (sh->kind == SHAPE_MESH) {
+        float pdf, ur;
+        int t = distrib1d_sample_discrete(&li->tris, u.x, &pdf, &ur);
+        vec2 b = sampling_uniform_triangle(v2(ur, u.y));
+        const uint32_t *idx = &sh->indices[3 * t];
+        float b0 = b.x, b1 = b.y, b2 = 1 - b.x - b.y;
+        vec3 p0 = v3(sh->P[3 * idx[0]], sh->P[3 * idx[0] + 1], sh->P[3 * idx[0] + 2]);
+        vec3 p1 = v3(sh->P[3 * idx[1]], sh->P[3 * idx[1] + 1], sh->P[3 * idx[1] + 2]);
+        vec3 p2 = v3(sh->P[3 * idx[2]], sh->P[3 * idx[2] + 1], sh->P[3 * idx[2] + 2]);
+        *p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
+        vec3 cached = li->tri_n ? li->tri_n[t] : v3(NAN, 0, 0);
+        *n = cached.x == cached.x ? cached : surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
+        return;
+    }
+    vec3 po, no;
+    if (sh->kind == SHAPE_SPHERE) {
+        no = sampling_uniform_sphere(u);
+        po = v3_scale(no, sh->radius);
+    } else {
+        vec2 d = sampling_concentric_disk(u);
+        /* Uniform on the annulus: radius from the area-preserving map. */
+        float r2 = sh->inner_radius * sh->inner_radius;
+        float dr = sqrtf(r2 + (sh->radius * sh->radius - r2) * (d.x * d.x + d.y * d.y));
+        float len = sqrtf(d.x * d.x + d.y * d.y);
+        po = len > 0 ? v3(d.x / len * dr, d.y / len * dr, sh->height) : v3(0, 0, sh->height);
+        no = v3(0, 0, 1);
+    }
+    *p = transform_point(&sh->xf, po);
+    *n = v3_norm(transform_normal(&sh->xf, no));
+    if (sh->flip)
+        *n = v3_neg(*n);
+}
+
+float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n)
+{
+    const shape *sh = &s->shapes[s->lights[l].shape];
+    vec3 d = v3_sub(on, p);
+    float dist2 = v3_len2(d);
+    float cos_l = fabsf(v3_dot(n, d)) / sqrtf(dist2);
+    if (!(cos_l > 0) || !(sh->area > 0))
+        return 0;
+    return dist2 / (cos_l * sh->area);
+}
+
+bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out)
+{
+    const light *li = &s->lights[l];
+    switch (li->kind) {
+    case LIGHT_POINT:
+    case LIGHT_SPOT: {
+        vec3 d = v3_sub(li->pos, sf->p);
+        float dist2 = v3_len2(d);
+        if (!(dist2 > 0))
+            return false;
+        out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
+        out->L = v3_scale(lights_intensity(li, v3_neg(out->wi)), 1.0f / dist2);
+        if (v3_is_black(out->L))
+            return false;
+        out->pdf = 1;
+        out->delta = true;
+        out->shadow = surface_spawn_to(sf, li->pos, v3s(0));
+        return true;
+    }
+    case LIGHT_DISTANT: {
+        out->wi = v3_neg(li->dir);
+        out->L = li->L;
+        out->pdf = 1;
+        out->delta = true;
+        out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
+        return true;
+    }
+    case LIGHT_INFINITE: {
+        if (!lights_sample_infinite(li, u, &out->wi, &out->L, &out->pdf))
+            return false;
+        out->delta = false;
+        out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
+        return true;
+    }
+    case LIGHT_AREA: {
+        vec3 p, n;
+        sample_area_point(s, li, u, &p, &n);
+        vec3 d = v3_sub(p, sf->p);
+        float dist2 = v3_len2(d);
+        if (!(dist2 > 0))
+            return false;
+        out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
+        out->L = lights_area_le(s, l, n, v3_neg(out->wi));
+        if (v3_is_black(out->L))
+            return false;
+        out->pdf = lights_area_pdf(s, l, sf->p, p, n);
+        if (!(out->pdf > 0) || !isfinite(out->pdf))
+            return false;
+        out->delta = false;
+        out->shadow = surface_spawn_to(sf, p, n);
+        return true;
+    }
+    }
+    return false;
+}

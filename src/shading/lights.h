@@ -1,0 +1,71 @@
+/* lights: sampling incident light at a point and evaluating emission.
+ * pdfs are per unit solid angle at the receiving point and do not include
+ * the probability of choosing the light. */
+#ifndef SL_LIGHTS_H
+#define SL_LIGHTS_H
+
+#include "pbrt/params.h"
+#include "scene/scene.h"
+#include "shading/surface.h"
+
+/* Creates a LightSource of pbrt-v3 type from params under transform ctm.
+ * *supported is false (with a warning) for types not handled; the render
+ * goes on without them. Unused parameters are reported. The caller sets
+ * index and shape. Lights "point", "spot", "distant", "infinite",
+ * "goniometric" (kind LIGHT_POINT) and "projection" (kind LIGHT_SPOT), all
+ * with "scale"; "mapname" images (OpenEXR, PFM, PNG, TGA through image_read,
+ * relative to the scene file's directory) that cannot be read are errors.
+ * What the light owns is freed by scene_light_free. */
+sl_status lights_create(const char *type, param_list *params, const transform *ctm, src_loc loc,
+                        light *out, bool *supported);
+
+typedef struct light_sample {
+    vec3 wi;    /* unit direction towards the light */
+    vec3 L;     /* incident radiance (or intensity / dist^2 for delta lights) */
+    float pdf;  /* solid angle; 1 for delta lights */
+    bool delta; /* point, spot, distant: no MIS with BSDF sampling */
+    ray shadow; /* the visibility ray to test */
+} light_sample;
+
+/* Frees what lights_create allocated (maps, distributions) and the area
+ * light's triangle table; zeroes those fields, so a second call is harmless. */
+
+/* Area mesh lights: caches each triangle's outside normal where it is the
+ * same over the whole triangle (the usual case), so that sampling a point
+ * needs no cross product or normal interpolation. */
+sl_status lights_cache_normals(light *l, const shape *sh);
+
+/* Samples light l as seen from sf with u. Returns false if it gives nothing. */
+bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out);
+
+/* Radiance emitted by area light l from a point with outside normal n towards w. */
+vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w);
+
+/* Radiance arriving along a ray that escapes the scene in direction d (the
+ * scene's first infinite light). */
+vec3 lights_escaped(const scene *s, vec3 d);
+
+/* Solid-angle pdf with which lights_sample picks the point `on` (normal n) of
+ * area light l from p; and for the infinite light, the direction d. */
+float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n);
+float lights_infinite_pdf(const scene *s, vec3 d);
+
+/* Intensity of a point-like light (point, spot, goniometric, projection)
+ * towards world direction w (unit, from the light outwards): I * scale times
+ * pbrt-v3's spot falloff, goniometric image or projected image. */
+vec3 lights_intensity(const light *l, vec3 w);
+
+/* One infinite light: radiance arriving from world direction d (unit, from the
+ * receiver outwards), its solid-angle sampling pdf, and a sample (false if
+ * none). Environment maps follow pbrt-v3: in light space (the LightSource's
+ * CTM), u = phi / 2pi, v = theta / pi, image row 0 at theta = 0 (+z). */
+vec3 lights_infinite_le(const light *l, vec3 d);
+float lights_infinite_dir_pdf(const light *l, vec3 d);
+bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pdf);
+
+/* Probability of choosing light l (by power). */
+float lights_select_pdf(const scene *s, int l);
+/* Chooses a light with u; returns its index and its probability, or -1. */
+int lights_select(const scene *s, float u, float *pdf);
+
+#endif

@@ -1,0 +1,171 @@
+#include "shading/surface.h"
+
+static vec3 vert(const float *a, uint32_t i)
+{
+    return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
+}
+
+vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3 *ns_out)
+{
+    const uint32_t *idx = &sh->indices[3 * t];
+    vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
+    vec3 ng = v3_norm(v3_cross(v3_sub(p0, p2), v3_sub(p1, p2)));
+    vec3 ns = ng;
+    if (sh->N) {
+        float b0 = 1 - b1 - b2;
+        vec3 n =
+            v3_add(v3_add(v3_scale(vert(sh->N, idx[0]), b0), v3_scale(vert(sh->N, idx[1]), b1)),
+                   v3_scale(vert(sh->N, idx[2]), b2));
+        if (v3_len2(n) > 0) {
+            ns = v3_norm(n);
+            ng = v3_faceforward(ng, ns);
+        } else if (sh->flip) {
+            ng = ns = v3_neg(ng);
+        }
+    } else if (sh->flip) {
+        ng = ns = v3_neg(ng);
+    }
+    if (ns_out)
+        *ns_out = ns;
+    return ng;
+}
+
+static void mesh_surface(const shape *sh, const hit *h, surface *sf)
+{
+    const uint32_t *idx = &sh->indices[3 * h->prim];
+    vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
+    float b1 = h->u, b2 = h->v, b0 = 1 - b1 - b2;
+    sf->p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
+    vec3 ns;
+    sf->ng = surface_triangle_normal(sh, h->prim, b1, b2, &ns);
+    sf->ns = v3_dot(ns, sf->ng) < 0 ? v3_neg(ns) : ns;
+    vec2 uv0 = v2(0, 0), uv1 = v2(1, 0), uv2 = v2(1, 1);
+    if (sh->uv) {
+        uv0 = v2(sh->uv[2 * idx[0]], sh->uv[2 * idx[0] + 1]);
+        uv1 = v2(sh->uv[2 * idx[1]], sh->uv[2 * idx[1] + 1]);
+        uv2 = v2(sh->uv[2 * idx[2]], sh->uv[2 * idx[2] + 1]);
+    }
+    sf->uv = v2(b0 * uv0.x + b1 * uv1.x + b2 * uv2.x, b0 * uv0.y + b1 * uv1.y + b2 * uv2.y);
+    /* dp/du from the uv parameterisation, as pbrt's triangle does. */
+    float du02 = uv0.x - uv2.x, du12 = uv1.x - uv2.x, dv02 = uv0.y - uv2.y, dv12 = uv1.y - uv2.y;
+    float det = du02 * dv12 - dv02 * du12;
+    if (fabsf(det) > 1e-12f) {
+        vec3 dp02 = v3_sub(p0, p2), dp12 = v3_sub(p1, p2);
+        sf->dpdu = v3_scale(v3_sub(v3_scale(dp02, dv12), v3_scale(dp12, dv02)), 1.0f / det);
+        sf->dpdv = v3_scale(v3_sub(v3_scale(dp12, du02), v3_scale(dp02, du12)), 1.0f / det);
+    } else {
+        sf->dpdu = v3_sub(p1, p0);
+        sf->dpdv = v3_sub(p2, p0);
+    }
+}
+
+static void analytic_surface(const shape *sh, const ray *r, const hit *h, const transform *inst,
+                             surface *sf)
+{
+    /* The hit point in the shape's object space, recomputed from t. */
+    vec3 pw = v3_madd(r->o, r->d, h->t);
+    if (inst)
+        pw = transform_point_inv(inst, pw);
+    vec3 po = transform_point_inv(&sh->xf, pw);
+    vec3 no;
+    if (sh->kind == SHAPE_SPHERE) {
+        float len = v3_len(po);
+        if (len > 0)
+            po = v3_scale(po, sh->radius / len);
+        no = po;
+        float phi = atan2f(po.y, po.x);
+        if (phi < 0)
+            phi += 2 * SL_PI;
+        float ct = sl_clampf(po.z / sh->radius, -1, 1);
+        /* pbrt's parameterisation: v from theta(zmin) to theta(zmax). */
+        float th0 = acosf(sl_clampf(sh->zmin / sh->radius, -1, 1));
+        float th1 = acosf(sl_clampf(sh->zmax / sh->radius, -1, 1));
+        sf->uv = v2(phi / sh->phimax, (acosf(ct) - th0) / (th1 - th0));
+        sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
+        float rxy = sqrtf(po.x * po.x + po.y * po.y);
+        float sin_t = sqrtf(sl_maxf(0.0f, 1 - ct * ct));
+        float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
+        sf->dpdv = v3_scale(v3(po.z * cphi, po.z * sphi, -sh->radius * sin_t), th1 - th0);
+    } else {
+        po.z = sh->height;
+        no = v3(0, 0, 1);
+        float dist = sqrtf(po.x * po.x + po.y * po.y);
+        float phi = atan2f(po.y, po.x);
+        if (phi < 0)
+            phi += 2 * SL_PI;
+        sf->uv = v2(phi / sh->phimax, (sh->radius - dist) / (sh->radius - sh->inner_radius));
+        sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
+        float k = dist > 0 ? (sh->inner_radius - sh->radius) / dist : 0;
+        sf->dpdv = v3(po.x * k, po.y * k, 0);
+    }
+    sf->p = transform_point(&sh->xf, po);
+    sf->ng = v3_norm(transform_normal(&sh->xf, no));
+    sf->dpdu = transform_vector(&sh->xf, sf->dpdu);
+    sf->dpdv = transform_vector(&sh->xf, sf->dpdv);
+    if (inst) {
+        sf->p = transform_point(inst, sf->p);
+        sf->ng = v3_norm(transform_normal(inst, sf->ng));
+        sf->dpdu = transform_vector(inst, sf->dpdu);
+        sf->dpdv = transform_vector(inst, sf->dpdv);
+    }
+    if (sh->flip)
+        sf->ng = v3_neg(sf->ng);
+    sf->ns = sf->ng;
+}
+
+void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
+{
+    const shape *sh = &s->shapes[h->shape];
+    const transform *inst = h->instance >= 0 ? &s->instances[h->instance].xf : NULL;
+    if (sh->kind == SHAPE_MESH) {
+        mesh_surface(sh, h, sf);
+        if (inst) {
+            sf->p = transform_point(inst, sf->p);
+            sf->ng = v3_norm(transform_normal(inst, sf->ng));
+            sf->ns = v3_norm(transform_normal(inst, sf->ns));
+            sf->dpdu = transform_vector(inst, sf->dpdu);
+            sf->dpdv = transform_vector(inst, sf->dpdv);
+        }
+    } else {
+        analytic_surface(sh, r, h, inst, sf);
+    }
+    sf->shape = h->shape;
+    sf->material = sh->material;
+    sf->object = sh->object;
+    sf->light = sh->light;
+}
+
+/* Offsets scale with the magnitude of the coordinates, where float rounding
+ * of the hit point lives. */
+static float offset_scale(vec3 p)
+{
+    float m = sl_maxf(fabsf(p.x), sl_maxf(fabsf(p.y), fabsf(p.z)));
+    return 2e-5f * sl_maxf(1.0f, m);
+}
+
+static vec3 offset_point(vec3 p, vec3 n, vec3 d)
+{
+    float e = offset_scale(p);
+    return v3_dot(d, n) >= 0 ? v3_madd(p, n, e) : v3_madd(p, n, -e);
+}
+
+ray surface_spawn(const surface *sf, vec3 d)
+{
+    ray r = {offset_point(sf->p, sf->ng, d), d, 0.0f, INFINITY};
+    return r;
+}
+
+ray surface_spawn_to(const surface *sf, vec3 q, vec3 nq)
+{
+    vec3 o = offset_point(sf->p, sf->ng, v3_sub(q, sf->p));
+    if (!v3_is_black(nq))
+        q = offset_point(q, nq, v3_sub(o, q));
+    ray r = {o, v3_sub(q, o), 0.0f, 1.0f - 1e-4f};
+    return r;
+}
+
+ray surface_spawn_inf(const surface *sf, vec3 d, float dist)
+{
+    ray r = {offset_point(sf->p, sf->ng, d), d, 0.0f, dist};
+    return r;
+}

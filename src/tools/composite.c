@@ -1,0 +1,451 @@
+/* composite: shadow edits; the maths is in composite.h. */
+#include "tools/composite.h"
+
+#include <ctype.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "io/pngio.h"
+
+composite_edit composite_edit_default(const char *layer)
+{
+    return (composite_edit){layer, 1.0f, {1.0f, 1.0f, 1.0f}, 0.0f, {0.0f, 0.0f}, NULL};
+}
+
+/* ------------------------------------------------------------ the layers */
+
+static bool ends_with(const char *s, size_t len, const char *suffix, size_t *cut)
+{
+    size_t n = strlen(suffix);
+    if (len <= n || strncmp(s + len - n, suffix, n) != 0)
+        return false;
+    *cut = len - n;
+    return true;
+}
+
+/* Splits "C[.Light<i>][.Direct|.Indirect]" into the caster's length, the
+ * light (-1: all) and the part (0: all, 1 direct, 2 indirect). A caster name
+ * may itself contain dots ("Cube.001"): only these suffixes are sub-layers. */
+static size_t split_name(const char *name, long *light, int *part)
+{
+    size_t len = strlen(name), cut;
+    *light = -1;
+    *part = 0;
+    if (ends_with(name, len, ".Direct", &cut)) {
+        *part = 1;
+        len = cut;
+    } else if (ends_with(name, len, ".Indirect", &cut)) {
+        *part = 2;
+        len = cut;
+    }
+    size_t d = len;
+    while (d > 0 && isdigit((unsigned char)name[d - 1]))
+        d--;
+    if (d < len && d > 6 && strncmp(name + d - 6, ".Light", 6) == 0) {
+        *light = strtol(name + d, NULL, 10);
+        len = d - 6;
+    }
+    return len;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+void composite_source_free(composite_source *src)
+{
+    for (int i = 0; i < src->nlayers; i++) {
+        free(src->layers[i].name);
+        free(src->layers[i].caster);
+    }
+    free(src->layers);
+    *src = (composite_source){0};
+}
+
+sl_status composite_source_init(composite_source *src, const exr_image *img, const char *path)
+{
+    *src = (composite_source){0};
+    src->width = img->width;
+    src->height = img->height;
+    static const char *const rgb[3] = {"R", "G", "B"};
+    for (int c = 0; c < 3; c++) {
+        src->image[c] = exr_image_channel(img, rgb[c]);
+        if (!src->image[c])
+            return error_msg("%s: no image channels R, G, B", path);
+    }
+    /* Layer names from their .R channels, sorted so the order never depends on
+     * how the file lists its channels. */
+    char **names = calloc((size_t)img->nchannels + 1, sizeof *names);
+    if (!names)
+        return error_msg("out of memory");
+    int n = 0;
+    for (int i = 0; i < img->nchannels; i++) {
+        const char *ch = img->names[i];
+        size_t len = strlen(ch);
+        if (strncmp(ch, "Shadow.", 7) != 0 || len < 10 || strcmp(ch + len - 2, ".R") != 0)
+            continue;
+        names[n] = malloc(len - 8);
+        if (!names[n])
+            break;
+        memcpy(names[n], ch + 7, len - 9);
+        names[n][len - 9] = '\0';
+        n++;
+    }
+    qsort(names, (size_t)n, sizeof *names, cmp_str);
+    src->layers = calloc((size_t)n + 1, sizeof *src->layers);
+    sl_status st = src->layers ? SL_OK : error_msg("out of memory");
+    for (int i = 0; i < n && st == SL_OK; i++) {
+        composite_layer *l = &src->layers[src->nlayers];
+        char buf[4096];
+        bool ok = true;
+        for (int c = 0; c < 3; c++) {
+            snprintf(buf, sizeof buf, "Shadow.%s.%s", names[i], rgb[c]);
+            l->rgb[c] = exr_image_channel(img, buf);
+            ok = ok && l->rgb[c];
+        }
+        if (!ok) /* a lone .R channel is not an RGB layer */
+            continue;
+        long light;
+        int part;
+        size_t clen = split_name(names[i], &light, &part);
+        l->name = names[i];
+        names[i] = NULL;
+        l->caster = malloc(clen + 1);
+        if (!l->caster) {
+            st = error_msg("out of memory");
+            break;
+        }
+        memcpy(l->caster, l->name, clen);
+        l->caster[clen] = '\0';
+        src->nlayers++;
+    }
+    for (int i = 0; i < n; i++)
+        free(names[i]);
+    free(names);
+    if (st != SL_OK)
+        composite_source_free(src);
+    return st;
+}
+
+int composite_find_layer(const composite_source *src, const char *name)
+{
+    const char *bare = strncmp(name, "Shadow.", 7) == 0 ? name + 7 : name;
+    for (int i = 0; i < src->nlayers; i++)
+        if (strcmp(src->layers[i].name, name) == 0)
+            return i;
+    for (int i = 0; i < src->nlayers; i++)
+        if (strcmp(src->layers[i].name, bare) == 0)
+            return i;
+    return -1;
+}
+
+sl_status composite_unknown_layer(const composite_source *src, const char *name)
+{
+    char list[4096] = "";
+    size_t off = 0;
+    for (int i = 0; i < src->nlayers && off < sizeof list - 8; i++) {
+        int w = snprintf(list + off, sizeof list - off, "%s%s", i ? ", " : "", src->layers[i].name);
+        off += w > 0 ? (size_t)w : 0;
+    }
+    if (off >= sizeof list - 8)
+        snprintf(list + sizeof list - 8, 8, ", ...");
+    if (src->nlayers == 0)
+        return error_msg("unknown layer \"%s\": the file has no shadow layers", name);
+    return error_msg("unknown layer \"%s\"; the layers are: %s", name, list);
+}
+
+/* Whether two layers share light: same caster and compatible light and part. */
+static bool overlap(const composite_layer *a, const composite_layer *b)
+{
+    if (strcmp(a->caster, b->caster) != 0)
+        return false;
+    long la, lb;
+    int pa, pb;
+    split_name(a->name, &la, &pa);
+    split_name(b->name, &lb, &pb);
+    return (la < 0 || lb < 0 || la == lb) && (pa == 0 || pb == 0 || pa == pb);
+}
+
+/* ------------------------------------------------------------ reshaping */
+
+static bool reshaping(const composite_edit *e)
+{
+    return e->blur > 0.0f || e->offset[0] != 0.0f || e->offset[1] != 0.0f;
+}
+
+/* Separable Gaussian of standard deviation sigma, 3 sigma either side, edges
+ * clamped. tmp has w*h floats. */
+static void blur_plane(float *p, float *tmp, int w, int h, float sigma)
+{
+    int rad = (int)ceilf(3.0f * sigma);
+    float *k = malloc(((size_t)rad + 1) * sizeof *k);
+    if (!k)
+        return;
+    double sum = 0;
+    for (int i = 0; i <= rad; i++) {
+        k[i] = expf(-(float)(i * i) / (2.0f * sigma * sigma));
+        sum += (i ? 2.0 : 1.0) * (double)k[i];
+    }
+    for (int i = 0; i <= rad; i++)
+        k[i] = (float)((double)k[i] / sum);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            const float *row = p + (size_t)y * (size_t)w;
+            float acc = k[0] * row[x];
+            for (int i = 1; i <= rad; i++) {
+                int xl = x - i < 0 ? 0 : x - i, xr = x + i >= w ? w - 1 : x + i;
+                acc += k[i] * (row[xl] + row[xr]);
+            }
+            tmp[(size_t)y * (size_t)w + (size_t)x] = acc;
+        }
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            float acc = k[0] * tmp[(size_t)y * (size_t)w + (size_t)x];
+            for (int i = 1; i <= rad; i++) {
+                int yu = y - i < 0 ? 0 : y - i, yd = y + i >= h ? h - 1 : y + i;
+                acc += k[i] * (tmp[(size_t)yu * (size_t)w + (size_t)x] +
+                               tmp[(size_t)yd * (size_t)w + (size_t)x]);
+            }
+            p[(size_t)y * (size_t)w + (size_t)x] = acc;
+        }
+    free(k);
+}
+
+static int clampi(int v, int hi)
+{
+    return v < 0 ? 0 : v > hi ? hi : v;
+}
+
+/* out(x, y) = in(x - dx, y - dy), bilinear, edges clamped. */
+static void offset_plane(const float *in, float *out, int w, int h, float dx, float dy)
+{
+    for (int y = 0; y < h; y++) {
+        float sy = (float)y - dy;
+        float fy0 = floorf(sy), fy = sy - fy0;
+        int y0 = clampi((int)fmaxf(fminf(fy0, 1e9f), -1e9f), h - 1);
+        int y1 = clampi((int)fmaxf(fminf(fy0 + 1.0f, 1e9f), -1e9f), h - 1);
+        for (int x = 0; x < w; x++) {
+            float sx = (float)x - dx;
+            float fx0 = floorf(sx), fx = sx - fx0;
+            int x0 = clampi((int)fmaxf(fminf(fx0, 1e9f), -1e9f), w - 1);
+            int x1 = clampi((int)fmaxf(fminf(fx0 + 1.0f, 1e9f), -1e9f), w - 1);
+            /* Terms of weight 0 are left out, so integer offsets copy exactly. */
+            float v = 0.0f;
+            float wts[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy, fx * fy};
+            size_t idx[4] = {
+                (size_t)y0 * (size_t)w + (size_t)x0, (size_t)y0 * (size_t)w + (size_t)x1,
+                (size_t)y1 * (size_t)w + (size_t)x0, (size_t)y1 * (size_t)w + (size_t)x1};
+            for (int i = 0; i < 4; i++)
+                if (wts[i] != 0.0f)
+                    v += wts[i] * in[idx[i]];
+            out[(size_t)y * (size_t)w + (size_t)x] = v;
+        }
+    }
+}
+
+static float ratio_of(float i, float u)
+{
+    return u == 0.0f ? 1.0f : i / u;
+}
+
+/* depth[p] = 1 - r' (without the matte) for channel c of layer l, when the
+ * edit reshapes; two scratch planes of w*h floats. */
+static void reshaped_depth(const composite_source *src, const composite_layer *l,
+                           const composite_edit *e, int c, float *depth, float *tmp)
+{
+    int w = src->width, h = src->height;
+    size_t n = (size_t)w * (size_t)h;
+    for (size_t p = 0; p < n; p++)
+        tmp[p] = ratio_of(src->image[c][p], src->image[c][p] + l->rgb[c][p]);
+    if (e->blur > 0.0f)
+        blur_plane(tmp, depth, w, h, e->blur);
+    if (e->offset[0] != 0.0f || e->offset[1] != 0.0f)
+        offset_plane(tmp, depth, w, h, e->offset[0], e->offset[1]);
+    else
+        memcpy(depth, tmp, n * sizeof *depth);
+    for (size_t p = 0; p < n; p++)
+        depth[p] = 1.0f - depth[p];
+}
+
+static sl_status check_edit(const composite_edit *e)
+{
+    if (!(e->blur >= 0.0f && e->blur <= COMPOSITE_MAX_BLUR))
+        return error_msg("blur of \"%s\" must be in [0, %g]", e->layer, (double)COMPOSITE_MAX_BLUR);
+    if (!isfinite(e->strength) || !isfinite(e->tint[0]) || !isfinite(e->tint[1]) ||
+        !isfinite(e->tint[2]) || !isfinite(e->offset[0]) || !isfinite(e->offset[1]))
+        return error_msg("edit of \"%s\": values must be finite", e->layer);
+    return SL_OK;
+}
+
+sl_status composite_apply(const composite_source *src, const composite_edit *edits, int nedits,
+                          float *out)
+{
+    int *idx = malloc(((size_t)nedits + 1) * sizeof *idx);
+    if (!idx)
+        return error_msg("out of memory");
+    for (int i = 0; i < nedits; i++) {
+        idx[i] = composite_find_layer(src, edits[i].layer);
+        if (idx[i] < 0 || check_edit(&edits[i]) != SL_OK) {
+            sl_status st = idx[i] < 0 ? composite_unknown_layer(src, edits[i].layer) : SL_ERROR;
+            free(idx);
+            return st;
+        }
+        for (int j = 0; j < i; j++)
+            if (idx[i] == idx[j]) {
+                error_msg("\"%s\" and \"%s\" name the same layer; edit it once", edits[j].layer,
+                          edits[i].layer);
+                free(idx);
+                return SL_ERROR;
+            } else if (overlap(&src->layers[idx[i]], &src->layers[idx[j]])) {
+                error_msg("the edits of \"%s\" and \"%s\" overlap (one layer's light is part of "
+                          "the other's); edit a caster or its disjoint sub-layers",
+                          src->layers[idx[j]].name, src->layers[idx[i]].name);
+                free(idx);
+                return SL_ERROR;
+            }
+    }
+    size_t n = (size_t)src->width * (size_t)src->height;
+    float *acc = calloc(n * 3, sizeof *acc);
+    float *depth = malloc(n * sizeof *depth), *tmp = malloc(n * sizeof *tmp);
+    if (!acc || !depth || !tmp) {
+        free(acc);
+        free(depth);
+        free(tmp);
+        free(idx);
+        return error_msg("out of memory");
+    }
+    /* Edits in the file's layer order, so the sum does not depend on the flags' order. */
+    for (int li = 0; li < src->nlayers; li++) {
+        const composite_edit *e = NULL;
+        for (int i = 0; i < nedits; i++)
+            if (idx[i] == li)
+                e = &edits[i];
+        if (!e)
+            continue;
+        const composite_layer *l = &src->layers[li];
+        for (int c = 0; c < 3; c++) {
+            const float *I = src->image[c], *P = l->rgb[c];
+            float kt = e->strength * e->tint[c];
+            float *a = acc + (size_t)c * n;
+            if (reshaping(e)) {
+                reshaped_depth(src, l, e, c, depth, tmp);
+                for (size_t p = 0; p < n; p++) {
+                    float d = e->matte ? e->matte[p] * depth[p] : depth[p];
+                    a[p] += P[p] - kt * ((I[p] + P[p]) * d);
+                }
+            } else if (e->matte) {
+                for (size_t p = 0; p < n; p++)
+                    a[p] += P[p] - kt * (e->matte[p] * P[p]);
+            } else {
+                for (size_t p = 0; p < n; p++)
+                    a[p] += P[p] - kt * P[p];
+            }
+        }
+    }
+    for (size_t p = 0; p < n; p++)
+        for (int c = 0; c < 3; c++)
+            out[p * 3 + (size_t)c] = src->image[c][p] + acc[(size_t)c * n + p];
+    free(acc);
+    free(depth);
+    free(tmp);
+    free(idx);
+    return SL_OK;
+}
+
+sl_status composite_ratio(const composite_source *src, const composite_edit *e, float *out)
+{
+    int li = composite_find_layer(src, e->layer);
+    if (li < 0)
+        return composite_unknown_layer(src, e->layer);
+    if (check_edit(e) != SL_OK)
+        return SL_ERROR;
+    const composite_layer *l = &src->layers[li];
+    size_t n = (size_t)src->width * (size_t)src->height;
+    float *depth = malloc(n * sizeof *depth), *tmp = malloc(n * sizeof *tmp);
+    if (!depth || !tmp) {
+        free(depth);
+        free(tmp);
+        return error_msg("out of memory");
+    }
+    for (int c = 0; c < 3; c++) {
+        const float *I = src->image[c], *P = l->rgb[c];
+        float kt = e->strength * e->tint[c];
+        bool reshape = reshaping(e);
+        if (reshape)
+            reshaped_depth(src, l, e, c, depth, tmp);
+        for (size_t p = 0; p < n; p++) {
+            float r = ratio_of(I[p], I[p] + P[p]);
+            float d = reshape ? depth[p] : 1.0f - r;
+            if (e->matte)
+                d *= e->matte[p];
+            out[p * 3 + (size_t)c] = kt == 1.0f && !reshape && !e->matte ? r : 1.0f - kt * d;
+        }
+    }
+    free(depth);
+    free(tmp);
+    return SL_OK;
+}
+
+/* ------------------------------------------------------------ mattes */
+
+static bool has_suffix(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcasecmp(s + a - b, suffix) == 0;
+}
+
+sl_status composite_load_matte(const char *path, int width, int height, float **out)
+{
+    *out = NULL;
+    size_t n = (size_t)width * (size_t)height;
+    float *m = malloc(n * sizeof *m);
+    if (!m)
+        return error_msg("out of memory");
+    int w = 0, h = 0;
+    if (has_suffix(path, ".exr")) {
+        exr_image img = {0};
+        if (exr_read(path, &img) != SL_OK) {
+            free(m);
+            return SL_ERROR;
+        }
+        const float *ch = exr_image_channel(&img, "Y");
+        if (!ch)
+            ch = exr_image_channel(&img, "R");
+        if (!ch && img.nchannels > 0)
+            ch = img.data[0];
+        w = img.width;
+        h = img.height;
+        if (ch && w == width && h == height)
+            memcpy(m, ch, n * sizeof *m);
+        exr_image_free(&img);
+        if (!ch) {
+            free(m);
+            return error_msg("matte %s: no channels", path);
+        }
+    } else {
+        int nc;
+        float *px;
+        if (pngio_read(path, &w, &h, &nc, &px) != SL_OK) {
+            free(m);
+            return SL_ERROR;
+        }
+        if (w == width && h == height)
+            for (size_t p = 0; p < n; p++)
+                m[p] =
+                    nc >= 3
+                        ? (px[p * (size_t)nc] + px[p * (size_t)nc + 1] + px[p * (size_t)nc + 2]) /
+                              3.0f
+                        : px[p * (size_t)nc];
+        free(px);
+    }
+    if (w != width || h != height) {
+        free(m);
+        return error_msg("matte %s is %dx%d; the image is %dx%d", path, w, h, width, height);
+    }
+    *out = m;
+    return SL_OK;
+}

@@ -1,0 +1,322 @@
+/* info: layers, statistics and settings of an EXR; the contact sheet. */
+#include "tools/info.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/pngio.h"
+
+/* A layer: the channels that share the name before their last dot. */
+typedef struct group {
+    char *name;
+    int nch;
+    int *ch; /* channel indices, R G B A first, then the file's order */
+} group;
+
+static int channel_rank(const char *suffix)
+{
+    static const char *const order[] = {"R", "G", "B", "A"};
+    for (int i = 0; i < 4; i++)
+        if (strcmp(suffix, order[i]) == 0)
+            return i;
+    return 4;
+}
+
+static const char *suffix_of(const char *ch)
+{
+    const char *dot = strrchr(ch, '.');
+    return dot ? dot + 1 : ch;
+}
+
+static void free_groups(group *g, int n)
+{
+    for (int i = 0; i < n; i++) {
+        free(g[i].name);
+        free(g[i].ch);
+    }
+    free(g);
+}
+
+/* Groups the channels into layers, the image ("") first, then by name. */
+static group *make_groups(const exr_image *img, int *ngroups)
+{
+    int nc = img->nchannels, n = 0;
+    group *g = calloc((size_t)nc + 1, sizeof *g);
+    if (!g)
+        return NULL;
+    for (int i = 0; i < nc; i++) {
+        const char *dot = strrchr(img->names[i], '.');
+        size_t plen = dot ? (size_t)(dot - img->names[i]) : 0;
+        int k = 0;
+        while (k < n &&
+               !(strlen(g[k].name) == plen && strncmp(g[k].name, img->names[i], plen) == 0))
+            k++;
+        if (k == n) {
+            g[n].name = malloc(plen + 1);
+            g[n].ch = malloc((size_t)nc * sizeof *g[n].ch);
+            if (!g[n].name || !g[n].ch) {
+                free_groups(g, n + 1);
+                return NULL;
+            }
+            memcpy(g[n].name, img->names[i], plen);
+            g[n].name[plen] = '\0';
+            n++;
+        }
+        g[k].ch[g[k].nch++] = i;
+    }
+    for (int k = 0; k < n; k++) /* insertion sort by rank, stable */
+        for (int a = 1; a < g[k].nch; a++)
+            for (int b = a; b > 0; b--) {
+                int r0 = channel_rank(suffix_of(img->names[g[k].ch[b - 1]]));
+                int r1 = channel_rank(suffix_of(img->names[g[k].ch[b]]));
+                if (r0 <= r1)
+                    break;
+                int t = g[k].ch[b];
+                g[k].ch[b] = g[k].ch[b - 1];
+                g[k].ch[b - 1] = t;
+            }
+    for (int a = 1; a < n; a++) /* names sorted, "" first */
+        for (int b = a; b > 0 && strcmp(g[b - 1].name, g[b].name) > 0; b--) {
+            group t = g[b];
+            g[b] = g[b - 1];
+            g[b - 1] = t;
+        }
+    *ngroups = n;
+    return g;
+}
+
+typedef struct stats {
+    double mean;
+    float max;
+    size_t nonfinite, finite;
+} stats;
+
+static stats channel_stats(const float *v, size_t n)
+{
+    stats s = {0, -INFINITY, 0, 0};
+    double sum = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!isfinite(v[i])) {
+            s.nonfinite++;
+            continue;
+        }
+        sum += (double)v[i];
+        s.finite++;
+        if (v[i] > s.max)
+            s.max = v[i];
+    }
+    s.mean = s.finite ? sum / (double)s.finite : 0;
+    return s;
+}
+
+void info_json_string(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p == '"' || *p == '\\')
+            fprintf(f, "\\%c", *p);
+        else if (*p == '\n')
+            fputs("\\n", f);
+        else if (*p < 0x20)
+            fprintf(f, "\\u%04x", *p);
+        else if (*p == '<') /* safe inside an HTML <script> too */
+            fputs("\\u003c", f);
+        else
+            fputc(*p, f);
+    }
+    fputc('"', f);
+}
+
+/* A JSON number when the text is one, else a string. */
+static void json_value(FILE *f, const char *v)
+{
+    char *end;
+    double d = strtod(v, &end);
+    if (*v && !*end && isfinite(d) && v[strspn(v, "0123456789+-.eE")] == '\0')
+        fputs(v, f);
+    else
+        info_json_string(f, v);
+}
+
+void info_print(FILE *f, const exr_image *img, const char *path, bool json)
+{
+    int ng = 0;
+    group *g = make_groups(img, &ng);
+    if (!g) {
+        error_msg("out of memory");
+        return;
+    }
+    size_t npix = (size_t)img->width * (size_t)img->height;
+    if (json) {
+        fputs("{\"file\": ", f);
+        info_json_string(f, path);
+        fprintf(f, ", \"width\": %d, \"height\": %d, \"layers\": [", img->width, img->height);
+    } else {
+        fprintf(f, "%s: %d x %d, %d channels in %d layers\n\n", path, img->width, img->height,
+                img->nchannels, ng);
+        fprintf(f, "%-32s %-10s %14s %14s\n", "layer", "channel", "mean", "max");
+    }
+    for (int k = 0; k < ng; k++) {
+        if (json) {
+            fputs(k ? ", {\"name\": " : "{\"name\": ", f);
+            info_json_string(f, g[k].name);
+            fputs(", \"channels\": [", f);
+        }
+        for (int c = 0; c < g[k].nch; c++) {
+            const char *full = img->names[g[k].ch[c]];
+            stats s = channel_stats(img->data[g[k].ch[c]], npix);
+            if (json) {
+                fputs(c ? ", {\"name\": " : "{\"name\": ", f);
+                info_json_string(f, suffix_of(full));
+                fputs(", \"channel\": ", f);
+                info_json_string(f, full);
+                if (s.finite)
+                    fprintf(f, ", \"mean\": %.9g, \"max\": %.9g", s.mean, (double)s.max);
+                else
+                    fputs(", \"mean\": null, \"max\": null", f);
+                fprintf(f, ", \"nonfinite\": %zu}", s.nonfinite);
+            } else {
+                const char *label = c ? "" : g[k].name[0] ? g[k].name : "(image)";
+                fprintf(f, "%-32s %-10s %14.6g %14.6g", label, suffix_of(full), s.mean,
+                        s.finite ? (double)s.max : (double)NAN);
+                if (s.nonfinite)
+                    fprintf(f, "  (%zu non-finite)", s.nonfinite);
+                fputc('\n', f);
+            }
+        }
+        if (json)
+            fputs("]}", f);
+    }
+    if (json)
+        fputs("], \"settings\": {", f);
+    else
+        fputs("\nrender settings:\n", f);
+    int na = 0;
+    for (int i = 0; i < img->nattrs; i++) {
+        if (strncmp(img->attr_names[i], "shadowlayers.", 13) != 0)
+            continue;
+        if (json) {
+            fputs(na ? ", " : "", f);
+            info_json_string(f, img->attr_names[i]);
+            fputs(": ", f);
+            json_value(f, img->attr_values[i]);
+        } else {
+            fprintf(f, "  %-32s %s\n", img->attr_names[i] + 13, img->attr_values[i]);
+        }
+        na++;
+    }
+    if (json)
+        fputs("}}\n", f);
+    else if (!na)
+        fputs("  (none)\n", f);
+    free_groups(g, ng);
+}
+
+/* ------------------------------------------------------------ the font */
+
+/* ASCII 32..126, 3 pixels wide and 5 high: 15 bits, the top row in the high
+ * bits, each row's left pixel first. Drawn for this project. */
+static const unsigned short font3x5[95] = {
+    0x0000, 0x2482, 0x5a00, 0x5f7d, 0x3c9e, 0x52a5, 0x2aab, 0x2400, 0x1491, 0x4494, 0x5540, 0x05d0,
+    0x0014, 0x01c0, 0x0002, 0x12a4, 0x7b6f, 0x2c97, 0x73e7, 0x72cf, 0x5bc9, 0x79cf, 0x79ef, 0x7292,
+    0x7bef, 0x7bcf, 0x0410, 0x0414, 0x1511, 0x0e38, 0x4454, 0x7282, 0x2be3, 0x2bed, 0x6bae, 0x3923,
+    0x6b6e, 0x79a7, 0x79a4, 0x396b, 0x5bed, 0x7497, 0x126a, 0x5bad, 0x4927, 0x5fed, 0x6b6d, 0x2b6a,
+    0x6ba4, 0x2b73, 0x6bad, 0x388e, 0x7492, 0x5b6f, 0x5b6a, 0x5bfd, 0x5aad, 0x5a92, 0x72a7, 0x6926,
+    0x4889, 0x324b, 0x2a00, 0x0007, 0x4400, 0x076b, 0x4d6e, 0x0723, 0x176b, 0x05e3, 0x39a4, 0x3ace,
+    0x4d6d, 0x2092, 0x106a, 0x4bb5, 0x6497, 0x0ded, 0x0d6d, 0x056a, 0x0d74, 0x0759, 0x0ba4, 0x079e,
+    0x2e93, 0x0b6b, 0x0b6a, 0x0b7f, 0x0a95, 0x0ace, 0x0ef7, 0x3593, 0x2492, 0x64d6, 0x0780,
+};
+
+void info_draw_text(float *rgb, int width, int height, int x, int y, int scale, float v,
+                    const char *text)
+{
+    for (const unsigned char *p = (const unsigned char *)text; *p; p++, x += 4 * scale) {
+        unsigned bits = font3x5[(*p >= 32 && *p <= 126 ? *p : '?') - 32];
+        for (int row = 0; row < 5; row++)
+            for (int col = 0; col < 3; col++) {
+                if (!(bits >> (14 - (row * 3 + col)) & 1u))
+                    continue;
+                for (int sy = 0; sy < scale; sy++)
+                    for (int sx = 0; sx < scale; sx++) {
+                        int px = x + col * scale + sx, py = y + row * scale + sy;
+                        if (px < 0 || py < 0 || px >= width || py >= height)
+                            continue;
+                        float *d = rgb + ((size_t)py * (size_t)width + (size_t)px) * 3;
+                        d[0] = d[1] = d[2] = v;
+                    }
+            }
+    }
+}
+
+/* ------------------------------------------------------------ the sheet */
+
+#define SHEET_PAD 8
+#define SHEET_SCALE 2
+#define SHEET_BACKGROUND 0.02f
+
+sl_status info_contact_sheet(const exr_image *img, const char *out_path, float exposure, int thumb)
+{
+    int ng = 0;
+    group *g = make_groups(img, &ng);
+    if (!g)
+        return error_msg("out of memory");
+    if (ng == 0 || img->width <= 0 || img->height <= 0) {
+        free_groups(g, ng);
+        return error_msg("cannot write %s: the image has no channels", out_path);
+    }
+    int w = img->width, h = img->height, big = w > h ? w : h;
+    int f = (big + thumb - 1) / thumb;
+    if (f < 1)
+        f = 1;
+    int tw = (w + f - 1) / f, th = (h + f - 1) / f;
+    int label_h = 5 * SHEET_SCALE + 4;
+    /* Cells are at least eight characters wide; the thumbnail keeps its size. */
+    int cell_w = tw > 32 * SHEET_SCALE ? tw : 32 * SHEET_SCALE, cell_h = th + label_h;
+    int cols = ng < 4 ? ng : 4, rows = (ng + cols - 1) / cols;
+    int sw = SHEET_PAD + cols * (cell_w + SHEET_PAD), sh = SHEET_PAD + rows * (cell_h + SHEET_PAD);
+    float *sheet = malloc((size_t)sw * (size_t)sh * 3 * sizeof *sheet);
+    if (!sheet) {
+        free_groups(g, ng);
+        return error_msg("out of memory");
+    }
+    for (size_t i = 0; i < (size_t)sw * (size_t)sh * 3; i++)
+        sheet[i] = SHEET_BACKGROUND;
+    float scale = exp2f(exposure);
+    for (int k = 0; k < ng; k++) {
+        int ox = SHEET_PAD + (k % cols) * (cell_w + SHEET_PAD);
+        int oy = SHEET_PAD + (k / cols) * (cell_h + SHEET_PAD);
+        const float *src[3];
+        bool rgb = g[k].nch >= 3 && channel_rank(suffix_of(img->names[g[k].ch[0]])) == 0 &&
+                   channel_rank(suffix_of(img->names[g[k].ch[1]])) == 1 &&
+                   channel_rank(suffix_of(img->names[g[k].ch[2]])) == 2;
+        for (int c = 0; c < 3; c++)
+            src[c] = img->data[g[k].ch[rgb ? c : 0]];
+        for (int ty = 0; ty < th; ty++)
+            for (int tx = 0; tx < tw; tx++) {
+                int x0 = tx * f, y0 = ty * f;
+                int x1 = x0 + f < w ? x0 + f : w, y1 = y0 + f < h ? y0 + f : h;
+                float *d = sheet + ((size_t)(oy + ty) * (size_t)sw + (size_t)(ox + tx)) * 3;
+                for (int c = 0; c < 3; c++) {
+                    double sum = 0;
+                    for (int y = y0; y < y1; y++)
+                        for (int x = x0; x < x1; x++)
+                            sum += (double)src[c][(size_t)y * (size_t)w + (size_t)x];
+                    d[c] = (float)(sum / (double)((x1 - x0) * (y1 - y0))) * scale;
+                }
+            }
+        char label[256];
+        int maxch = cell_w / (4 * SHEET_SCALE);
+        snprintf(label, sizeof label, "%s", g[k].name[0] ? g[k].name : "(image)");
+        if ((int)strlen(label) > maxch && maxch > 3) {
+            label[maxch - 2] = '.';
+            label[maxch - 1] = '.';
+            label[maxch] = '\0';
+        }
+        info_draw_text(sheet, sw, sh, ox, oy + th + 3, SHEET_SCALE, 1.0f, label);
+    }
+    sl_status st = pngio_write_preview(out_path, sw, sh, sheet, 0.0f);
+    free(sheet);
+    free_groups(g, ng);
+    return st;
+}

@@ -1,0 +1,177 @@
+#include "trace/film.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+sl_status film_init(film *f, int width, int height, bool squares)
+{
+    memset(f, 0, sizeof *f);
+    f->width = width;
+    f->height = height;
+    f->squares = squares;
+    f->names = calloc(FILM_MAX_LAYERS, sizeof *f->names);
+    if (!f->names)
+        return error_msg("out of memory");
+    return film_add_layer(f, "") == 0 ? SL_OK : SL_ERROR;
+}
+
+int film_add_layer(film *f, const char *name)
+{
+    if (f->nlayers == FILM_MAX_LAYERS) {
+        error_msg("too many layers (at most %d)", FILM_MAX_LAYERS);
+        return -1;
+    }
+    f->names[f->nlayers] = strdup(name);
+    if (!f->names[f->nlayers]) {
+        error_msg("out of memory");
+        return -1;
+    }
+    return f->nlayers++;
+}
+
+sl_status film_allocate(film *f)
+{
+    f->stride = 1 + (size_t)f->nlayers * 3 * (f->squares ? 2 : 1);
+    size_t n = (size_t)f->width * (size_t)f->height * f->stride;
+    free(f->data);
+    f->data = calloc(n ? n : 1, sizeof(float));
+    if (!f->data)
+        return error_msg("out of memory for a %dx%d film with %d layers", f->width, f->height,
+                         f->nlayers);
+    return SL_OK;
+}
+
+int film_find_layer(const film *f, const char *name)
+{
+    for (int i = 0; i < f->nlayers; i++)
+        if (strcmp(f->names[i], name) == 0)
+            return i;
+    return -1;
+}
+
+void film_free(film *f)
+{
+    if (f->names)
+        for (int i = 0; i < f->nlayers; i++)
+            free(f->names[i]);
+    free(f->names);
+    free(f->data);
+    memset(f, 0, sizeof *f);
+}
+
+sl_status film_sample_init(film_sample *s, const film *f)
+{
+    s->nlayers = f->nlayers;
+    s->L = calloc((size_t)f->nlayers, sizeof *s->L);
+    s->touched = calloc((size_t)f->nlayers, sizeof *s->touched);
+    s->ntouched = 0;
+    if (!s->L || !s->touched)
+        return error_msg("out of memory");
+    return SL_OK;
+}
+
+void film_sample_free(film_sample *s)
+{
+    free(s->L);
+    free(s->touched);
+    memset(s, 0, sizeof *s);
+}
+
+bool film_commit(film *f, int x, int y, float w, film_sample *s)
+{
+    bool finite = isfinite(w);
+    for (int i = 0; i < s->ntouched; i++)
+        finite = finite && v3_is_finite(s->L[s->touched[i]]);
+    float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    if (finite) {
+        px[0] += w;
+        size_t sq = (size_t)f->nlayers * 3;
+        for (int i = 0; i < s->ntouched; i++) {
+            int l = s->touched[i];
+            vec3 v = v3_scale(s->L[l], w);
+            float *sum = &px[1 + 3 * (size_t)l];
+            sum[0] += v.x, sum[1] += v.y, sum[2] += v.z;
+            if (f->squares) {
+                sum[sq] += v.x * v.x, sum[sq + 1] += v.y * v.y, sum[sq + 2] += v.z * v.z;
+            }
+        }
+    } else {
+        __atomic_fetch_add(&f->dropped, 1ull, __ATOMIC_RELAXED);
+    }
+    for (int i = 0; i < s->ntouched; i++)
+        s->L[s->touched[i]] = v3s(0);
+    s->ntouched = 0;
+    return finite;
+}
+
+vec3 film_value(const film *f, int layer, int x, int y)
+{
+    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    if (!(px[0] > 0))
+        return v3s(0);
+    const float *sum = &px[1 + 3 * (size_t)layer];
+    float inv = 1.0f / px[0];
+    return v3(sum[0] * inv, sum[1] * inv, sum[2] * inv);
+}
+
+vec3 film_variance(const film *f, int layer, int x, int y)
+{
+    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    double n = (double)px[0];
+    if (!f->squares || !(n > 1))
+        return v3s(0);
+    const float *sum = &px[1 + 3 * (size_t)layer];
+    const float *sq = sum + (size_t)f->nlayers * 3;
+    vec3 r;
+    float *rv = &r.x;
+    for (int c = 0; c < 3; c++) {
+        double mean = (double)sum[c] / n;
+        double var = ((double)sq[c] / n - mean * mean) * n / (n - 1.0);
+        rv[c] = (float)(var > 0 ? var / n : 0);
+    }
+    return r;
+}
+
+double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean)
+{
+    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    const float *sum = &px[1 + 3 * (size_t)layer];
+    const float *sq = sum + (size_t)f->nlayers * 3;
+    double dn = (double)n, se2 = 0, mean_abs = 0;
+    for (int c = 0; c < 3; c++) {
+        double m = n ? (double)sum[c] / dn : 0;
+        mean_abs += fabs(m);
+        if (n > 1 && f->squares) {
+            double var = ((double)sq[c] / dn - m * m) * dn / (dn - 1.0);
+            se2 += var > 0 ? var / dn : 0;
+        }
+    }
+    *mean = mean_abs / 3;
+    if (n < 2 || !f->squares)
+        return INFINITY;
+    return sqrt(se2 / 3);
+}
+
+double film_relative_error(const film *f, int layer, int x, int y, unsigned n)
+{
+    double mean, se = film_standard_error(f, layer, x, y, n, &mean);
+    return mean > 0 ? se / mean : -1;
+}
+
+void film_resolve(const film *f, int layer, float *rgb)
+{
+    for (int y = 0; y < f->height; y++)
+        for (int x = 0; x < f->width; x++) {
+            vec3 v = film_value(f, layer, x, y);
+            float *o = &rgb[3 * ((size_t)y * (size_t)f->width + (size_t)x)];
+            o[0] = v.x, o[1] = v.y, o[2] = v.z;
+        }
+}
+
+void film_merge(film *f, const film *other)
+{
+    size_t n = (size_t)f->width * (size_t)f->height * f->stride;
+    for (size_t i = 0; i < n; i++)
+        f->data[i] += other->data[i];
+    f->dropped += other->dropped;
+}

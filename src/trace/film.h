@@ -1,0 +1,90 @@
+/* film: per-pixel sums for a table of named layers, and nothing else.
+ *
+ * A pixel holds the sum of sample weights and, per layer, the weighted sum of
+ * its RGB values (and, when asked, of their squares, for error estimates).
+ * Each pixel is written by one thread only. Ratios are computed when the
+ * film is read. Layer 0 is the main image, named "". */
+#ifndef SL_FILM_H
+#define SL_FILM_H
+
+#include <stddef.h>
+
+#include "base/error.h"
+#include "base/vecmath.h"
+
+#define FILM_MAX_LAYERS 4096
+
+typedef struct film {
+    int width, height;
+    int nlayers;
+    char **names;
+    bool squares;  /* keep sums of squares */
+    size_t stride; /* floats per pixel */
+    float *data;
+    unsigned long long dropped; /* samples with a NaN or infinite value */
+} film;
+
+/* A sample's contributions before they reach the film: dense per layer, with
+ * the list of the layers it touched. Lives per thread. */
+typedef struct film_sample {
+    int nlayers;
+    vec3 *L;
+    int *touched;
+    int ntouched;
+} film_sample;
+
+sl_status film_init(film *f, int width, int height, bool squares);
+/* Adds a layer and returns its index, or -1 (error reported) if the table is full. */
+int film_add_layer(film *f, const char *name);
+/* Allocates the sums; call after every film_add_layer. */
+sl_status film_allocate(film *f);
+int film_find_layer(const film *f, const char *name);
+void film_free(film *f);
+
+sl_status film_sample_init(film_sample *s, const film *f);
+void film_sample_free(film_sample *s);
+static inline void film_sample_add(film_sample *s, int layer, vec3 L)
+{
+    vec3 *dst = &s->L[layer];
+    if (v3_is_black(*dst)) {
+        /* Touched twice is harmless: commit walks distinct layers below. */
+        bool seen = false;
+        for (int i = 0; i < s->ntouched; i++)
+            if (s->touched[i] == layer) {
+                seen = true;
+                break;
+            }
+        if (!seen)
+            s->touched[s->ntouched++] = layer;
+    }
+    *dst = v3_add(*dst, L);
+}
+/* Adds the sample with filter weight w to pixel (x, y) and clears it. A
+ * sample with any non-finite value is dropped whole and counted (atomically:
+ * threads share the count). Returns false if dropped. */
+bool film_commit(film *f, int x, int y, float w, film_sample *s);
+
+/* Weighted sum of the main-layer weights at (x, y). */
+static inline float film_weight(const film *f, int x, int y)
+{
+    return f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+}
+/* The layer's value at (x, y): its sum over the weight sum (0 where no weight). */
+vec3 film_value(const film *f, int layer, int x, int y);
+/* Estimated variance of that value, from the sums of squares (box filter:
+ * unit weights); requires squares. */
+vec3 film_variance(const film *f, int layer, int x, int y);
+/* Standard error of the layer's value at (x, y) after n samples (box
+ * filter: unit weights), as the RMS over channels; *mean gets the mean
+ * absolute value of its channels. Infinite with fewer than 2 samples or
+ * without squares. */
+double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean);
+/* The standard error over the mean absolute value; -1 where the layer's
+ * value is zero (the pixel contributes nothing to it). */
+double film_relative_error(const film *f, int layer, int x, int y, unsigned n);
+/* Resolves a layer to interleaved RGB floats, width*height*3. */
+void film_resolve(const film *f, int layer, float *rgb);
+/* Adds another film's sums (same size and layers) into f. */
+void film_merge(film *f, const film *other);
+
+#endif
