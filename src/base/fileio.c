@@ -1,0 +1,106 @@
+#include "base/fileio.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, size_t *size)
+{
+    *data = NULL;
+    *size = 0;
+    int fd = open(path, O_RDONLY);
+    if (fd < 0)
+        return error_msg("cannot read '%s': %s", path, strerror(errno));
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return error_msg("cannot read '%s': %s", path, strerror(e));
+    }
+    if (!S_ISREG(st.st_mode)) {
+        close(fd);
+        return error_msg("cannot read '%s': %s", path,
+                         S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
+    }
+    if ((unsigned long long)st.st_size > max_size) {
+        close(fd);
+        return error_msg("cannot read '%s': %lld bytes, more than the limit of %zu", path,
+                         (long long)st.st_size, max_size);
+    }
+    size_t n = (size_t)st.st_size;
+    unsigned char *b = malloc(n + 1);
+    if (!b) {
+        close(fd);
+        return error_msg("cannot read '%s': out of memory", path);
+    }
+    size_t got = 0;
+    while (got < n) {
+        ssize_t r = read(fd, b + got, n - got);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r <= 0)
+            break;
+        got += (size_t)r;
+    }
+    close(fd);
+    if (got != n) {
+        free(b);
+        return error_msg("cannot read '%s': read error (file changed while read?)", path);
+    }
+    b[n] = 0;
+    *data = b;
+    *size = n;
+    return SL_OK;
+}
+
+char *fileio_temp_path(const char *path)
+{
+    size_t len = strlen(path) + 32;
+    char *tmp = malloc(len);
+    if (!tmp) {
+        error_msg("cannot write '%s': out of memory", path);
+        return NULL;
+    }
+    snprintf(tmp, len, "%s.tmp.%ld", path, (long)getpid());
+    return tmp;
+}
+
+sl_status fileio_commit(const char *tmp, const char *path)
+{
+    int fd = open(tmp, O_RDWR);
+    bool ok = fd >= 0 && fsync(fd) == 0;
+    int e = errno;
+    if (fd >= 0)
+        close(fd);
+    if (ok && rename(tmp, path) == 0)
+        return SL_OK;
+    if (ok)
+        e = errno;
+    unlink(tmp);
+    return error_msg("cannot write '%s': %s", path, strerror(e));
+}
+
+void fileio_discard(const char *tmp)
+{
+    if (tmp)
+        unlink(tmp);
+}
+
+char *fileio_resolve(const char *file, const char *name)
+{
+    const char *slash = file ? strrchr(file, '/') : NULL;
+    size_t dir = (name[0] == '/' || !slash) ? 0 : (size_t)(slash - file) + 1;
+    size_t len = dir + strlen(name) + 1;
+    char *out = malloc(len);
+    if (!out) {
+        error_msg("cannot open '%s': out of memory", name);
+        return NULL;
+    }
+    memcpy(out, file, dir);
+    memcpy(out + dir, name, len - dir);
+    return out;
+}
