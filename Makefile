@@ -1,5 +1,5 @@
 # Entry points: make (release binary build/shadowlayers), make demo, make test, make deps.
-PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
+PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev openmpi-bin libopenmpi-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 .PHONY: all build deps deps-browser demo test test-release test-sanitize bench clean format

@@ -12,5 +12,10 @@ int cli_render(int argc, char **argv);
 int cli_info(int argc, char **argv);
 int cli_composite(int argc, char **argv);
 int cli_view(int argc, char **argv);
+int cli_merge(int argc, char **argv);
+
+/* render's farm flags: --part I/N and --sample-range A:B; 0, or the usage error's 2. */
+int cli_farm_parse_part(const char *v, int *part, int *nparts);
+int cli_farm_parse_range(const char *v, unsigned *begin, unsigned *end);
 
 #endif

@@ -64,6 +64,12 @@ const char cli_render_usage[] =
     "  SIGINT or SIGTERM finishes the samples in flight, writes the image reached so\n"
     "  far (and the checkpoint) and exits with 130 or 143; a second signal stops at once.\n"
     "\n"
+    "Render farms (then the EXR is partial: join the parts with shadowlayers merge):\n"
+    "  --part I/N             only the I-th of N parts of the tiles (dealt so that parts\n"
+    "                         cost about the same)\n"
+    "  --sample-range A:B     only sample indices A..B-1 of every pixel (B at most the\n"
+    "                         sampler's spp; not with --target-noise)\n"
+    "\n"
     "  -h, --help             this text\n";
 
 int cli_usage_error(const char *fmt, const char *arg)
@@ -248,6 +254,14 @@ int cli_render(int argc, char **argv)
         } else if (strcmp(a, "--resume") == 0) {
             NEED_VALUE();
             o.resume = v;
+        } else if (strcmp(a, "--part") == 0) {
+            NEED_VALUE();
+            if (cli_farm_parse_part(v, &o.part, &o.nparts))
+                return 2;
+        } else if (strcmp(a, "--sample-range") == 0) {
+            NEED_VALUE();
+            if (cli_farm_parse_range(v, &o.sample_begin, &o.sample_end))
+                return 2;
         } else if (strcmp(a, "--stats") == 0) {
             NEED_VALUE();
             stats_path = v;

@@ -16,8 +16,10 @@
 #include "io/exr.h"
 #include "render/integrator.h"
 #include "io/pngio.h"
+#include "render/partial.h"
+#include "render/tiles.h"
 
-#define TILE 16
+#define TILE TILES_SIZE
 
 render_options render_options_default(void)
 {
@@ -49,10 +51,12 @@ typedef struct job {
     film *film;
     int x0, y0; /* crop offset */
     int tiles_x, ntiles;
-    uint32_t *counts; /* samples per pixel */
-    uint8_t *done;    /* the pixel renders no more */
-    uint32_t cap;     /* no pixel goes past this many samples */
-    uint32_t target;  /* the pass brings active pixels up to this many */
+    const int *tile_list; /* a farm part: the tiles to render (ntiles of them); NULL: all */
+    uint32_t sample_base; /* a sample range: the index of a pixel's first sample */
+    uint32_t *counts;     /* samples per pixel */
+    uint8_t *done;        /* the pixel renders no more */
+    uint32_t cap;         /* no pixel goes past this many samples */
+    uint32_t target;      /* the pass brings active pixels up to this many */
     bool adaptive;
     double noise;
     uint32_t min_spp;
@@ -150,7 +154,7 @@ static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, integrator_
     uint32_t decide = jb->adaptive ? next_decision(jb->min_spp, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
-        render_sample(jb, x, y, c, fs, st);
+        render_sample(jb, x, y, jb->sample_base + c, fs, st);
         c++;
         if (c == decide) {
             if (converged(jb, x, y, c)) {
@@ -184,6 +188,8 @@ static void *worker(void *arg)
         int t = atomic_fetch_add(&jb->next_tile, 1);
         if (t >= jb->ntiles)
             break;
+        if (jb->tile_list)
+            t = jb->tile_list[t];
         int tx = (t % jb->tiles_x) * TILE, ty = (t / jb->tiles_x) * TILE;
         int xe = tx + TILE < jb->film->width ? tx + TILE : jb->film->width;
         int ye = ty + TILE < jb->film->height ? ty + TILE : jb->film->height;
@@ -386,6 +392,59 @@ static uint32_t next_target(const job *jb, const render_options *o, double per_s
     return t > jb->cap ? jb->cap : (uint32_t)t;
 }
 
+/* A farm part or sample range: the fingerprint of what parts to merge share,
+ * the part and range added to the checkpoint's settings, the part's tiles
+ * (*tiles, for the caller to free), the other pixels marked done. */
+static sl_status farm_setup(job *jb, const render_options *o, render_result *out, char **settings,
+                            uint64_t shash, int **tiles)
+{
+    out->fingerprint = checkpoint_hash(*settings, strlen(*settings), shash);
+    out->pattern_spp = jb->sd.spp;
+    if (o->sample_end > 0) {
+        if (jb->adaptive)
+            return error_msg("--sample-range does not go with adaptive sampling");
+        if (o->sample_end > jb->sd.spp || o->sample_begin >= o->sample_end)
+            return error_msg("--sample-range %u:%u is not within the %u samples per pixel",
+                             o->sample_begin, o->sample_end, jb->sd.spp);
+        jb->sample_base = o->sample_begin;
+        jb->cap = o->sample_end - o->sample_begin;
+    }
+    size_t len = strlen(*settings);
+    char *more = realloc(*settings, len + 128);
+    if (!more)
+        return error_msg("out of memory");
+    snprintf(more + len, 128, "part %d %d\nsamples %u %u\n", o->part, o->nparts, o->sample_begin,
+             o->sample_end);
+    *settings = more;
+    if (o->nparts <= 0)
+        return SL_OK;
+    const film *f = &out->film;
+    int n;
+    if (tiles_of_part(tiles_count(f->width, f->height), o->part, o->nparts, tiles, &n) != SL_OK)
+        return SL_ERROR;
+    if (n == 0)
+        return error_msg("part %d/%d has no tiles: the frame has only %d", o->part, o->nparts,
+                         tiles_count(f->width, f->height));
+    jb->tile_list = *tiles;
+    jb->ntiles = n;
+    /* Pixels of other parts are done from the start. */
+    uint8_t *mine = calloc((size_t)f->width * (size_t)f->height, 1);
+    if (!mine)
+        return error_msg("out of memory");
+    for (int i = 0; i < n; i++) {
+        int x0, y0, x1, y1;
+        tiles_rect(f->width, f->height, (*tiles)[i], &x0, &y0, &x1, &y1);
+        for (int y = y0; y < y1; y++)
+            for (int x = x0; x < x1; x++)
+                mine[(size_t)y * (size_t)f->width + (size_t)x] = 1;
+    }
+    for (size_t i = 0; i < (size_t)f->width * (size_t)f->height; i++)
+        if (!mine[i])
+            jb->done[i] = 1;
+    free(mine);
+    return SL_OK;
+}
+
 sl_status render_scene(const scene *s, const render_options *o, render_result *out)
 {
     memset(out, 0, sizeof *out);
@@ -458,12 +517,16 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     uint64_t shash = 0;
     checkpoint_counters prev;
     memset(&prev, 0, sizeof prev);
-    if (st == SL_OK && (o->checkpoint || o->resume)) {
+    bool farm = o->nparts > 0 || o->sample_end > 0;
+    if (st == SL_OK && (o->checkpoint || o->resume || farm)) {
         settings = settings_text(s, o, out, jb);
         shash = scene_hash(s);
         if (!settings)
             st = error_msg("out of memory");
     }
+    int *part_tiles = NULL;
+    if (st == SL_OK && farm)
+        st = farm_setup(jb, o, out, &settings, shash, &part_tiles);
     if (st == SL_OK && o->resume)
         st = checkpoint_read(o->resume, settings, shash, &out->film, out->counts, jb->done, &prev);
     accel *a = NULL;
@@ -471,6 +534,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
         st = accel_build(s, &a);
     if (st != SL_OK) {
         free(settings);
+        free(part_tiles);
         free(jb->done);
         free(jb);
         render_result_free(out);
@@ -486,7 +550,8 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
     jb->tiles_x = (out->film.width + TILE - 1) / TILE;
-    jb->ntiles = jb->tiles_x * ((out->film.height + TILE - 1) / TILE);
+    if (!jb->tile_list)
+        jb->ntiles = jb->tiles_x * ((out->film.height + TILE - 1) / TILE);
     jb->status = SL_OK;
     atomic_store(&jb->rays, prev.rays);
     atomic_store(&jb->shadow_rays, prev.shadow_rays);
@@ -508,7 +573,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     if (nthreads > jb->ntiles)
         nthreads = jb->ntiles;
     bool tty = !o->quiet && isatty(2);
-    unsigned long long goal = (unsigned long long)npix * jb->cap;
+    unsigned long long goal = (unsigned long long)(npix - pixels_done) * jb->cap;
     double t0 = now_seconds(), last_checkpoint = t0, per_spp = 0;
     for (;;) {
         if (*jb->stop || atomic_load(&jb->pixels_done) >= npix)
@@ -574,6 +639,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
                               &cc);
     }
     free(settings);
+    free(part_tiles);
     accel_free(a);
     if (!o->quiet) {
         double secs = out->seconds > 0 ? out->seconds : 1e-9;
@@ -644,6 +710,37 @@ static void sibling(const char *path, const char *suffix, char *buf, size_t n)
     snprintf(buf + len, n - len, "%s", suffix);
 }
 
+/* A farm part's partial EXR (render/partial): the sums of the pixels it holds. */
+static sl_status write_partial(const render_options *o, const render_result *r,
+                               const float *main_rgb, const exr_attr *attrs, int nattrs,
+                               const char *path)
+{
+    const film *f = &r->film;
+    size_t npix = (size_t)f->width * (size_t)f->height;
+    uint8_t *held = malloc(npix);
+    int *tiles = NULL, n = 0;
+    if (!held)
+        return error_msg("out of memory");
+    memset(held, o->nparts > 0 ? 0 : 1, npix);
+    if (o->nparts > 0 &&
+        tiles_of_part(tiles_count(f->width, f->height), o->part, o->nparts, &tiles, &n) != SL_OK) {
+        free(held);
+        return SL_ERROR;
+    }
+    for (int i = 0; i < n; i++) {
+        int x0, y0, x1, y1;
+        tiles_rect(f->width, f->height, tiles[i], &x0, &y0, &x1, &y1);
+        for (int y = y0; y < y1; y++)
+            memset(held + (size_t)y * (size_t)f->width + (size_t)x0, 1, (size_t)(x1 - x0));
+    }
+    partial_info pi = {o->part,        o->nparts,      o->sample_begin, o->sample_end,
+                       r->pattern_spp, r->fingerprint, r->interrupted,  r->adaptive};
+    sl_status st = partial_write(path, f, r->counts, held, main_rgb, attrs, nattrs, &pi);
+    free(tiles);
+    free(held);
+    return st;
+}
+
 sl_status render_write(const scene *s, const render_options *o, const render_result *r,
                        const char *path)
 {
@@ -711,6 +808,12 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
     int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
     sl_status st = SL_OK;
     bool single = !r->has_shadow || r->shadow.single_file;
+    if (o->nparts > 0 || o->sample_end > 0) {
+        st = write_partial(o, r, layers[0].pixels, attrs, nattrs, path);
+        free(pixels);
+        free(layers);
+        return st;
+    }
     if (single) {
         st = exr_write(path, f->width, f->height, layers, nlayers, attrs, nattrs);
     } else {

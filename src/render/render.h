@@ -43,6 +43,11 @@ typedef struct render_options {
     /* Non-zero (set by a signal handler): finish the samples in flight, then return the
      * image reached so far with `interrupted` set. NULL: never. */
     volatile sig_atomic_t *stop;
+    /* Render farms (render/tiles, render/partial): part > 0 renders only the tiles of part
+     * `part` of `nparts`; sample_end > 0 renders only sample indices [sample_begin,
+     * sample_end) of every pixel. Either writes a partial EXR for `shadowlayers merge`. */
+    int part, nparts;
+    uint32_t sample_begin, sample_end;
 } render_options;
 
 typedef struct render_result {
@@ -64,6 +69,10 @@ typedef struct render_result {
      * reach no layer; camera paths and their lengths (bounces) */
     unsigned long long samples, rays, shadow_rays, zero_connections, paths;
     unsigned long long length_hist[32];
+    /* The scene and the settings that decide the samples' values, without the part and
+     * the sample range: parts that may be merged have the same one. */
+    uint64_t fingerprint;
+    uint32_t pattern_spp; /* the sampler's samples per pixel (its pattern) */
 } render_result;
 
 /* Options with every field at its default. */

@@ -1,0 +1,333 @@
+#include "render/partial.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define FORMAT "1"
+
+/* Spaces, newlines and backslashes escaped, so a list splits on both. */
+static void put_escaped(FILE *m, const char *s)
+{
+    for (; s && *s; s++) {
+        if (*s == '\\')
+            fputs("\\\\", m);
+        else if (*s == '\n')
+            fputs("\\n", m);
+        else if (*s == ' ')
+            fputs("\\s", m);
+        else
+            fputc(*s, m);
+    }
+}
+
+/* Undoes put_escaped over [s, end) into a new string. */
+static char *unescape(const char *s, const char *end)
+{
+    char *out = malloc((size_t)(end - s) + 1), *o = out;
+    if (!out)
+        return NULL;
+    for (; s < end; s++) {
+        if (*s == '\\' && s + 1 < end) {
+            s++;
+            *o++ = *s == 'n' ? '\n' : *s == 's' ? ' ' : *s;
+        } else {
+            *o++ = *s;
+        }
+    }
+    *o = '\0';
+    return out;
+}
+
+/* "kind name value" per line: i and %d, f and %a (exact), s and the escaped text. */
+static char *attrs_text(const exr_attr *attrs, int nattrs)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&text, &len);
+    if (!m)
+        return NULL;
+    for (int i = 0; i < nattrs; i++) {
+        const exr_attr *a = &attrs[i];
+        fputc(a->kind == EXR_ATTR_INT ? 'i' : a->kind == EXR_ATTR_FLOAT ? 'f' : 's', m);
+        fputc(' ', m);
+        put_escaped(m, a->name);
+        fputc(' ', m);
+        if (a->kind == EXR_ATTR_INT)
+            fprintf(m, "%d", a->i);
+        else if (a->kind == EXR_ATTR_FLOAT)
+            fprintf(m, "%a", (double)a->f);
+        else
+            put_escaped(m, a->s ? a->s : "");
+        fputc('\n', m);
+    }
+    if (fclose(m) != 0) {
+        free(text);
+        return NULL;
+    }
+    return text;
+}
+
+static char *names_text(const film *f)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&text, &len);
+    if (!m)
+        return NULL;
+    for (int l = 0; l < f->nlayers; l++) {
+        fputc('[', m); /* so that the main layer's empty name is a word */
+        put_escaped(m, f->names[l]);
+        fputc('\n', m);
+    }
+    if (fclose(m) != 0) {
+        free(text);
+        return NULL;
+    }
+    return text;
+}
+
+sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
+                        const uint8_t *held, const float *main_rgb, const exr_attr *attrs,
+                        int nattrs, const partial_info *info)
+{
+    size_t npix = (size_t)f->width * (size_t)f->height;
+    int nl = f->nlayers;
+    float *buf = malloc(npix * (3 * (size_t)nl + 3) * sizeof(float));
+    exr_layer *layers = calloc((size_t)nl + 4, sizeof *layers);
+    char(*lnames)[32] = calloc((size_t)nl, sizeof *lnames);
+    char *atext = attrs_text(attrs, nattrs), *ntext = names_text(f);
+    exr_attr *all = calloc((size_t)nattrs + 10, sizeof *all);
+    sl_status st = SL_OK;
+    if (!buf || !layers || !lnames || !atext || !ntext || !all) {
+        st = error_msg("out of memory");
+        goto done;
+    }
+    float *weight = buf, *samples = buf + npix, *hold = buf + 2 * npix;
+    for (size_t i = 0; i < npix; i++) {
+        weight[i] = f->data[i * f->stride];
+        samples[i] = (float)counts[i];
+        hold[i] = held[i] ? 1.0f : 0.0f;
+    }
+    int n = 0;
+    layers[n++] = (exr_layer){"", 3, main_rgb};
+    layers[n++] = (exr_layer){"farm.weight", 1, weight};
+    layers[n++] = (exr_layer){"farm.samples", 1, samples};
+    layers[n++] = (exr_layer){"farm.held", 1, hold};
+    for (int l = 0; l < nl; l++) {
+        float *sums = buf + 3 * npix + (size_t)l * 3 * npix;
+        for (size_t i = 0; i < npix; i++)
+            for (int c = 0; c < 3; c++)
+                sums[3 * i + (size_t)c] = f->data[i * f->stride + 1 + 3 * (size_t)l + (size_t)c];
+        snprintf(lnames[l], sizeof lnames[l], "farm.sum.%d", l);
+        layers[n++] = (exr_layer){lnames[l], 3, sums};
+    }
+    char fp[32], part[64], range[64];
+    snprintf(fp, sizeof fp, "%016" PRIx64, info->fingerprint);
+    snprintf(part, sizeof part, "%d/%d", info->part, info->nparts);
+    snprintf(range, sizeof range, "%u:%u", info->sample_begin, info->sample_end);
+    memcpy(all, attrs, (size_t)nattrs * sizeof *all);
+    int na = nattrs;
+    all[na++] = (exr_attr){"shadowlayers.farm.format", EXR_ATTR_STRING, FORMAT, 0, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.fingerprint", EXR_ATTR_STRING, fp, 0, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.part", EXR_ATTR_STRING, part, 0, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.samples", EXR_ATTR_STRING, range, 0, 0};
+    all[na++] =
+        (exr_attr){"shadowlayers.farm.patternSpp", EXR_ATTR_INT, NULL, (int)info->pattern_spp, 0};
+    all[na++] =
+        (exr_attr){"shadowlayers.farm.interrupted", EXR_ATTR_INT, NULL, info->interrupted, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.adaptive", EXR_ATTR_INT, NULL, info->adaptive, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.layers", EXR_ATTR_STRING, ntext, 0, 0};
+    all[na++] = (exr_attr){"shadowlayers.farm.attrs", EXR_ATTR_STRING, atext, 0, 0};
+    st = exr_write(path, f->width, f->height, layers, n, all, na);
+done:
+    free(buf);
+    free(layers);
+    free(lnames);
+    free(atext);
+    free(ntext);
+    free(all);
+    return st;
+}
+
+static bool parse_u32(const char *s, char stop, uint32_t *v, const char **end)
+{
+    char *e;
+    errno = 0;
+    unsigned long long x = strtoull(s, &e, 10);
+    if (errno || e == s || *e != stop || x > UINT32_MAX)
+        return false;
+    *v = (uint32_t)x;
+    *end = e;
+    return true;
+}
+
+/* The lines of farm.layers into p->names. */
+static bool read_names(partial *p, const char *text)
+{
+    int n = 0;
+    for (const char *s = text; *s; s++)
+        n += *s == '\n';
+    if (n < 1 || n > FILM_MAX_LAYERS)
+        return false;
+    p->names = calloc((size_t)n, sizeof *p->names);
+    if (!p->names)
+        return false;
+    const char *s = text;
+    for (int l = 0; l < n; l++) {
+        const char *e = strchr(s, '\n');
+        if (*s != '[' || !e)
+            return false;
+        p->names[l] = unescape(s + 1, e);
+        p->nlayers = l + 1;
+        if (!p->names[l])
+            return false;
+        s = e + 1;
+    }
+    return true;
+}
+
+/* The lines of farm.attrs into p->attrs. */
+static bool read_attrs(partial *p, const char *text)
+{
+    int n = 0;
+    for (const char *s = text; *s; s++)
+        n += *s == '\n';
+    p->attrs = calloc((size_t)n + 1, sizeof *p->attrs);
+    if (!p->attrs)
+        return false;
+    const char *s = text;
+    for (int i = 0; i < n; i++) {
+        const char *e = strchr(s, '\n');
+        const char *sp =
+            e && e - s > 2 && s[1] == ' ' ? memchr(s + 2, ' ', (size_t)(e - s - 2)) : NULL;
+        if (!sp)
+            return false;
+        exr_attr *a = &p->attrs[i];
+        a->name = unescape(s + 2, sp);
+        p->nattrs = i + 1;
+        if (!a->name)
+            return false;
+        char *value = unescape(sp + 1, e), *end;
+        if (!value)
+            return false;
+        if (s[0] == 's') {
+            a->kind = EXR_ATTR_STRING;
+            a->s = value;
+        } else {
+            errno = 0;
+            if (s[0] == 'i') {
+                a->kind = EXR_ATTR_INT;
+                long v = strtol(value, &end, 10);
+                a->i = (int)v;
+                if (v < INT32_MIN || v > INT32_MAX)
+                    errno = ERANGE;
+            } else {
+                a->kind = EXR_ATTR_FLOAT;
+                a->f = strtof(value, &end);
+            }
+            bool ok = !errno && end != value && !*end && (s[0] == 'i' || s[0] == 'f');
+            free(value);
+            if (!ok)
+                return false;
+        }
+        s = e + 1;
+    }
+    return true;
+}
+
+sl_status partial_read(const char *path, partial *out)
+{
+    memset(out, 0, sizeof *out);
+    if (exr_read(path, &out->img) != SL_OK)
+        return SL_ERROR;
+    exr_image *img = &out->img;
+    const char *format = exr_image_attr(img, "shadowlayers.farm.format");
+    if (!format) {
+        partial_free(out);
+        return error_msg("%s: not a partial render (made by render --part or --sample-range)",
+                         path);
+    }
+    const char *why = NULL;
+    const char *fp = exr_image_attr(img, "shadowlayers.farm.fingerprint");
+    const char *part = exr_image_attr(img, "shadowlayers.farm.part");
+    const char *range = exr_image_attr(img, "shadowlayers.farm.samples");
+    const char *pspp = exr_image_attr(img, "shadowlayers.farm.patternSpp");
+    const char *intr = exr_image_attr(img, "shadowlayers.farm.interrupted");
+    const char *adap = exr_image_attr(img, "shadowlayers.farm.adaptive");
+    const char *names = exr_image_attr(img, "shadowlayers.farm.layers");
+    const char *attrs = exr_image_attr(img, "shadowlayers.farm.attrs");
+    partial_info *pi = &out->info;
+    const char *e;
+    uint32_t u, u2;
+    char *fe;
+    out->width = img->width;
+    out->height = img->height;
+    if (strcmp(format, FORMAT) != 0)
+        why = "a partial-render format this version does not read";
+    else if (!fp || !part || !range || !pspp || !intr || !adap || !names || !attrs)
+        why = "a shadowlayers.farm attribute is missing";
+    else if ((pi->fingerprint = strtoull(fp, &fe, 16), *fe || fe == fp))
+        why = "a bad fingerprint";
+    else if (!parse_u32(part, '/', &u, &e) || !parse_u32(e + 1, '\0', &u2, &e) || u > u2 ||
+             u2 > 1u << 20)
+        why = "a bad part";
+    else if (!parse_u32(range, ':', &pi->sample_begin, &e) ||
+             !parse_u32(e + 1, '\0', &pi->sample_end, &e) || pi->sample_begin > pi->sample_end)
+        why = "a bad sample range";
+    else if (!read_names(out, names))
+        why = "a bad layer list";
+    else if (!read_attrs(out, attrs))
+        why = "a bad attribute list";
+    if (!why) {
+        pi->part = (int)u;
+        pi->nparts = (int)u2;
+        pi->pattern_spp = (uint32_t)atol(pspp);
+        pi->interrupted = atoi(intr) != 0;
+        pi->adaptive = atoi(adap) != 0;
+        out->weight = exr_image_channel(img, "farm.weight");
+        out->samples = exr_image_channel(img, "farm.samples");
+        out->held = exr_image_channel(img, "farm.held");
+        out->sums = calloc((size_t)out->nlayers, sizeof *out->sums);
+        if (!out->weight || !out->samples || !out->held || !out->sums)
+            why = "a channel is missing";
+        for (int l = 0; !why && l < out->nlayers; l++) {
+            out->sums[l] = calloc(3, sizeof *out->sums[l]);
+            if (!out->sums[l]) {
+                why = "too little memory";
+                break;
+            }
+            for (int c = 0; c < 3 && !why; c++) {
+                char name[64];
+                snprintf(name, sizeof name, "farm.sum.%d.%c", l, "RGB"[c]);
+                out->sums[l][c] = exr_image_channel(img, name);
+                if (!out->sums[l][c])
+                    why = "a channel is missing";
+            }
+        }
+    }
+    if (why) {
+        partial_free(out);
+        return error_msg("%s: a damaged partial render (%s)", path, why);
+    }
+    return SL_OK;
+}
+
+void partial_free(partial *p)
+{
+    for (int l = 0; p->names && l < p->nlayers; l++)
+        free(p->names[l]);
+    free(p->names);
+    for (int l = 0; p->sums && l < p->nlayers; l++)
+        free((void *)p->sums[l]);
+    free((void *)p->sums);
+    for (int i = 0; p->attrs && i < p->nattrs; i++) {
+        free((char *)p->attrs[i].name);
+        free((char *)p->attrs[i].s);
+    }
+    free(p->attrs);
+    exr_image_free(&p->img);
+    memset(p, 0, sizeof *p);
+}

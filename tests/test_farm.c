@@ -1,0 +1,221 @@
+/* Render farms: --part I/N parts merged give the full render bit for bit
+ * (every channel and every header attribute but the time), with casters,
+ * splits and adaptive sampling; a missing part, an overlap and a part of
+ * another seed are refused, naming them, and nothing is written;
+ * --sample-range parts merged agree with the full render within the float
+ * rounding bound of docs/NOTES.md. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include "check.h"
+#include "io/exr.h"
+
+static char dir[256];
+static const char *binary;
+static char scene[1024];
+
+/* Runs the binary with args in dir; its exit status, stderr in err. */
+static int run(const char *args, char *err, size_t n)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>%s/stderr.txt >/dev/null", dir, binary, args, dir);
+    int st = system(cmd);
+    char p[512];
+    snprintf(p, sizeof p, "%s/stderr.txt", dir);
+    FILE *f = fopen(p, "rb");
+    size_t len = f ? fread(err, 1, n - 1, f) : 0;
+    err[len] = '\0';
+    if (f)
+        fclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static bool exists(const char *name)
+{
+    char p[512];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return stat(p, &sb) == 0;
+}
+
+static bool load(const char *name, exr_image *img)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return exr_read(p, img) == SL_OK;
+}
+
+/* The same channels with the same bits, and the same attributes but the time. */
+static bool identical(const char *a_name, const char *b_name)
+{
+    exr_image a, b;
+    bool ok = load(a_name, &a) && load(b_name, &b);
+    ok = ok && a.width == b.width && a.height == b.height && a.nchannels == b.nchannels &&
+         a.nattrs == b.nattrs;
+    size_t n = ok ? (size_t)a.width * (size_t)a.height : 0;
+    for (int c = 0; ok && c < a.nchannels; c++) {
+        const float *o = exr_image_channel(&b, a.names[c]);
+        ok = o && memcmp(a.data[c], o, n * sizeof(float)) == 0;
+        if (!ok)
+            fprintf(stderr, "%s and %s: channel %s differs\n", a_name, b_name, a.names[c]);
+    }
+    for (int i = 0; ok && i < a.nattrs; i++) {
+        if (strcmp(a.attr_names[i], "shadowlayers.seconds") == 0)
+            continue;
+        const char *o = exr_image_attr(&b, a.attr_names[i]);
+        ok = o && strcmp(o, a.attr_values[i]) == 0;
+        if (!ok)
+            fprintf(stderr, "%s and %s: attribute %s differs\n", a_name, b_name, a.attr_names[i]);
+    }
+    exr_image_free(&a);
+    exr_image_free(&b);
+    return ok;
+}
+
+#define COMMON "--seed 5 --width 40 --threads 2 --quiet --no-preview"
+#define LAYERS "--split-lights --split-direct --scattered"
+
+static void test_parts(void)
+{
+    char err[8192], args[4096];
+    snprintf(args, sizeof args, "render %s --spp 8 %s %s -o full.exr", scene, COMMON, LAYERS);
+    CHECK(run(args, err, sizeof err) == 0);
+    for (int i = 1; i <= 3; i++) {
+        snprintf(args, sizeof args, "render %s --spp 8 %s %s --part %d/3 -o p%d.exr", scene, COMMON,
+                 LAYERS, i, i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge p3.exr p1.exr p2.exr -o merged.exr --no-preview --quiet", err, sizeof err) ==
+          0);
+    CHECK(identical("full.exr", "merged.exr"));
+    /* A part alone is not the frame: its pixels differ from the full render's. */
+    CHECK(!identical("full.exr", "p1.exr"));
+
+    /* Refused, naming the parts, and nothing written. */
+    CHECK(run("merge p1.exr p3.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "part 2/3") && strstr(err, "missing"));
+    for (int i = 1; i <= 2; i++) {
+        snprintf(args, sizeof args, "render %s --spp 8 %s %s --part %d/2 -o h%d.exr", scene, COMMON,
+                 LAYERS, i, i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge p1.exr p2.exr p3.exr h1.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "part 2/2") && strstr(err, "missing"));
+    CHECK(run("merge p1.exr p2.exr p3.exr h1.exr h2.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "overlap") && strstr(err, "h") && strstr(err, "p"));
+    CHECK(run("merge p1.exr p2.exr p3.exr p2.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "both part 2/3") != NULL);
+    snprintf(args, sizeof args, "render %s --spp 8 %s %s --part 3/3 --seed 6 -o s3.exr", scene,
+             COMMON, LAYERS);
+    CHECK(run(args, err, sizeof err) == 0);
+    CHECK(run("merge p1.exr p2.exr s3.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "s3.exr") && strstr(err, "different") && strstr(err, "seed"));
+    CHECK(run("merge full.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "full.exr") && strstr(err, "not a partial"));
+    CHECK(!exists("bad.exr"));
+}
+
+static void test_adaptive_parts(void)
+{
+    char err[8192], args[4096];
+    const char *ad = "--target-noise 0.1 --min-spp 4 --max-spp 32";
+    snprintf(args, sizeof args, "render %s %s %s -o afull.exr", scene, ad, COMMON);
+    CHECK(run(args, err, sizeof err) == 0);
+    for (int i = 1; i <= 2; i++) {
+        snprintf(args, sizeof args, "render %s %s %s --part %d/2 -o a%d.exr", scene, ad, COMMON, i,
+                 i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge a1.exr a2.exr -o amerged.exr --no-preview --quiet", err, sizeof err) == 0);
+    CHECK(identical("afull.exr", "amerged.exr"));
+    exr_image img;
+    CHECK(load("amerged.exr", &img) && exr_image_channel(&img, "Samples"));
+    exr_image_free(&img);
+    snprintf(args, sizeof args, "render %s %s %s --sample-range 0:4 -o bad.exr", scene, ad, COMMON);
+    CHECK(run(args, err, sizeof err) == 1);
+    CHECK(strstr(err, "adaptive") && !exists("bad.exr"));
+}
+
+/* Float sums of n non-negative terms in two orders differ by at most 2
+ * gamma_{n-1} of the sum; the weight sum likewise, and the ratio's two
+ * roundings add 4u: relative (4n + 4) u, u = 2^-24. */
+static void test_sample_ranges(void)
+{
+    char err[8192], args[4096];
+    const int spp = 12;
+    snprintf(args, sizeof args, "render %s --spp %d %s %s -o rfull.exr", scene, spp, COMMON,
+             LAYERS);
+    CHECK(run(args, err, sizeof err) == 0);
+    const char *ranges[] = {"0:5", "5:6", "6:12"};
+    for (int i = 0; i < 3; i++) {
+        snprintf(args, sizeof args, "render %s --spp %d %s %s --sample-range %s -o r%d.exr", scene,
+                 spp, COMMON, LAYERS, ranges[i], i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge r2.exr r0.exr r1.exr -o rmerged.exr --no-preview --quiet", err, sizeof err) ==
+          0);
+    exr_image a, b;
+    CHECK(load("rfull.exr", &a) && load("rmerged.exr", &b));
+    CHECK(a.nchannels == b.nchannels && a.nchannels > 40);
+    const double bound = (4.0 * spp + 4) * 0x1p-24;
+    double worst = 0;
+    long differing = 0;
+    size_t n = (size_t)a.width * (size_t)a.height;
+    for (int c = 0; c < a.nchannels; c++) {
+        const float *o = exr_image_channel(&b, a.names[c]);
+        CHECK(o != NULL);
+        for (size_t i = 0; o && i < n; i++) {
+            double d = fabs((double)o[i] - (double)a.data[c][i]);
+            double lim = bound * fabs((double)a.data[c][i]) + 1e-30;
+            worst = fmax(worst, d / lim);
+            differing += d > 0;
+        }
+    }
+    printf("sample ranges: %ld values differ from the full render, worst at %.3f of the bound\n",
+           differing, worst);
+    CHECK(worst <= 1);
+    CHECK(strcmp(exr_image_attr(&b, "shadowlayers.spp"), "12") == 0);
+    exr_image_free(&a);
+    exr_image_free(&b);
+
+    /* A missing range, an overlap and a range past the sampler's spp are refused. */
+    CHECK(run("merge r0.exr r2.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "samples 5 to 5") != NULL);
+    CHECK(run("merge r0.exr r0.exr r1.exr r2.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "overlap") != NULL);
+    snprintf(args, sizeof args, "render %s --spp %d %s --sample-range 6:13 -o r9.exr", scene, spp,
+             COMMON);
+    CHECK(run(args, err, sizeof err) == 1);
+    CHECK(!exists("bad.exr") && !exists("r9.exr"));
+    /* A prefix of the ranges is a frame of its own: 0..5 of a 12-sample pattern. */
+    CHECK(run("merge r0.exr r1.exr -o prefix.exr --no-preview --quiet", err, sizeof err) == 0);
+}
+
+int main(void)
+{
+    binary = getenv("SL_BINARY");
+    const char *src = getenv("SL_SOURCE_DIR");
+    if (!binary || !src) {
+        printf("SL_BINARY or SL_SOURCE_DIR is not set; skipped\n");
+        return 77;
+    }
+    snprintf(scene, sizeof scene, "%s/scenes/demo.pbrt", src);
+    snprintf(dir, sizeof dir, "/tmp/sl_farm_XXXXXX");
+    if (!mkdtemp(dir))
+        return 1;
+    error_set_quiet(true);
+    test_parts();
+    test_adaptive_parts();
+    test_sample_ranges();
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "ls %s | grep -q tmp", dir);
+    CHECK(system(cmd) != 0);
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", dir);
+    return check_done("test_farm");
+}
