@@ -1,18 +1,57 @@
 #include "layers/shadow_layers.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 /* ---- configuration ---- */
 
-/* Splits a list of names: commas on the command line, and also separate
- * strings of a scene parameter; returns the number of items. */
-static int split_list(const char *text, char items[][256], int max)
+/* Where a name list came from: a scene parameter (loc) or a flag. Errors
+ * about the list say so. */
+typedef struct list_origin {
+    src_loc loc;      /* the Integrator directive; file NULL for a flag */
+    const char *flag; /* "--casters"... */
+} list_origin;
+
+static sl_status origin_error(list_origin o, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+
+static sl_status origin_error(list_origin o, const char *fmt, ...)
 {
-    int n = 0;
-    const char *p = text;
-    while (p && *p && n < max) {
+    char msg[8192];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (o.loc.file)
+        return error_at(o.loc, "%s", msg);
+    return error_msg("%s: %s", o.flag, msg);
+}
+
+/* A list of names, each owned. */
+typedef struct name_list {
+    char **items;
+    int n;
+} name_list;
+
+static void name_list_free(name_list *l)
+{
+    for (int i = 0; i < l->n; i++)
+        free(l->items[i]);
+    free(l->items);
+    l->items = NULL;
+    l->n = 0;
+}
+
+/* Splits a comma-separated list of names (spaces around them dropped, empty
+ * ones skipped); at most SL_MAX_LIST_ITEMS names of SL_MAX_NAME_LEN chars. */
+static sl_status split_list(const char *text, list_origin o, name_list *out)
+{
+    out->items = NULL;
+    out->n = 0;
+    int cap = 0;
+    for (const char *p = text; p && *p;) {
         while (*p == ',' || *p == ' ')
             p++;
         if (!*p)
@@ -21,37 +60,36 @@ static int split_list(const char *text, char items[][256], int max)
         size_t len = end ? (size_t)(end - p) : strlen(p);
         while (len > 0 && p[len - 1] == ' ')
             len--;
-        if (len >= 256)
-            len = 255;
-        memcpy(items[n], p, len);
-        items[n][len] = '\0';
-        n++;
+        if (len > SL_MAX_NAME_LEN) {
+            name_list_free(out);
+            return origin_error(o, "a name of %zu characters; at most %d are supported", len,
+                                SL_MAX_NAME_LEN);
+        }
+        if (out->n == SL_MAX_LIST_ITEMS) {
+            name_list_free(out);
+            return origin_error(o, "more than %d names in a list", SL_MAX_LIST_ITEMS);
+        }
+        if (out->n == cap) {
+            cap = cap ? 2 * cap : 8;
+            char **grown = realloc(out->items, (size_t)cap * sizeof *grown);
+            if (!grown) {
+                name_list_free(out);
+                return error_msg("out of memory");
+            }
+            out->items = grown;
+        }
+        char *item = strndup(p, len);
+        if (!item) {
+            name_list_free(out);
+            return error_msg("out of memory");
+        }
+        out->items[out->n++] = item;
         p = end ? end + 1 : NULL;
     }
-    return n;
+    return SL_OK;
 }
 
-/* A scene string-array parameter joined with commas. */
-static char *param_joined(param_list *l, const char *name)
-{
-    param *p = l ? params_find(l, name) : NULL;
-    if (!p || !p->strs)
-        return NULL;
-    size_t len = 1;
-    for (size_t i = 0; i < p->count; i++)
-        len += strlen(p->strs[i]) + 1;
-    char *out = calloc(len, 1);
-    if (!out)
-        return NULL;
-    for (size_t i = 0; i < p->count; i++) {
-        if (i)
-            strcat(out, ",");
-        strcat(out, p->strs[i]);
-    }
-    return out;
-}
-
-static sl_status unknown_object(const scene *s, src_loc loc, const char *what, const char *name)
+static sl_status unknown_object(const scene *s, list_origin o, const char *what, const char *name)
 {
     char list[4096] = "";
     size_t off = 0;
@@ -62,10 +100,8 @@ static sl_status unknown_object(const scene *s, src_loc loc, const char *what, c
         snprintf(list, sizeof list,
                  "(none: name objects with NamedMaterial, Material "
                  "\"identifier\" or ObjectBegin)");
-    if (loc.file)
-        return error_at(loc, "%s \"%s\" is not an object of the scene; objects: %s", what, name,
+    return origin_error(o, "%s \"%s\" is not an object of the scene; objects: %s", what, name,
                         list);
-    return error_msg("%s \"%s\" is not an object of the scene; objects: %s", what, name, list);
 }
 
 static int find_caster(const shadow_config *c, const char *name)
@@ -77,44 +113,131 @@ static int find_caster(const shadow_config *c, const char *name)
     return obj >= 0 ? c->object_caster[obj] : -1;
 }
 
-static sl_status add_casters(shadow_config *c, const scene *s, const char *list, src_loc loc)
+/* One caster: "Name" (an object) or "Group=A+B" (objects A and B). */
+static sl_status add_caster(shadow_config *c, const scene *s, char *item, list_origin o)
 {
-    static char items[SL_MAX_CASTERS + 1][256];
-    int n = split_list(list, items, SL_MAX_CASTERS + 1);
-    if (n > SL_MAX_CASTERS)
-        return error_msg("at most %d casters are supported", SL_MAX_CASTERS);
-    for (int i = 0; i < n; i++) {
-        char *item = items[i];
-        char *eq = strchr(item, '=');
-        const char *members = item;
-        const char *name = item;
-        if (eq) {
-            *eq = '\0';
-            members = eq + 1;
-        }
-        int ci = c->ncasters;
-        for (int k = 0; k < ci; k++)
-            if (strcmp(c->caster_names[k], name) == 0)
-                return error_msg("caster \"%s\" is named twice", name);
-        c->caster_names[ci] = strdup(name);
-        c->ncasters++;
-        char buf[256];
-        size_t ml = strlen(members);
-        if (ml >= sizeof buf)
-            ml = sizeof buf - 1;
-        memcpy(buf, members, ml);
-        buf[ml] = '\0';
-        char *save = NULL;
-        for (char *tok = strtok_r(buf, "+", &save); tok; tok = strtok_r(NULL, "+", &save)) {
-            int obj = scene_find_object(s, tok);
-            if (obj < 0)
-                return unknown_object(s, loc, "caster", tok);
-            if (c->object_caster[obj] >= 0 && c->object_caster[obj] != ci)
-                return error_msg("object \"%s\" belongs to two casters", tok);
-            c->object_caster[obj] = ci;
-        }
+    char *eq = strchr(item, '=');
+    const char *name = item;
+    char *members = item;
+    if (eq) {
+        *eq = '\0';
+        members = eq + 1;
+    }
+    int ci = c->ncasters;
+    if (ci == SL_MAX_CASTERS)
+        return origin_error(o, "at most %d casters are supported", SL_MAX_CASTERS);
+    for (int k = 0; k < ci; k++)
+        if (strcmp(c->caster_names[k], name) == 0)
+            return origin_error(o, "caster \"%s\" is named twice", name);
+    if (!(c->caster_names[ci] = strdup(name)))
+        return error_msg("out of memory");
+    c->ncasters++;
+    /* The name is copied: members can be split in place ("A+B" alone is a
+     * caster of that name with two members). */
+    char *save = NULL;
+    for (char *tok = strtok_r(members, "+", &save); tok; tok = strtok_r(NULL, "+", &save)) {
+        int obj = scene_find_object(s, tok);
+        if (obj < 0)
+            return unknown_object(s, o, "caster", tok);
+        if (c->object_caster[obj] >= 0 && c->object_caster[obj] != ci)
+            return origin_error(o, "object \"%s\" belongs to two casters", tok);
+        c->object_caster[obj] = ci;
     }
     return SL_OK;
+}
+
+static sl_status add_casters(shadow_config *c, const scene *s, const char *list, list_origin o)
+{
+    name_list items;
+    sl_status st = split_list(list, o, &items);
+    for (int i = 0; i < items.n && st == SL_OK; i++)
+        st = add_caster(c, s, items.items[i], o);
+    name_list_free(&items);
+    return st;
+}
+
+/* Catchers: objects, or a caster group's name for its members; "*" or an
+ * empty list mean every surface. */
+static sl_status add_catchers(shadow_config *c, const scene *s, const char *list, list_origin o)
+{
+    name_list items;
+    sl_status st = split_list(list, o, &items);
+    for (int i = 0; i < items.n && st == SL_OK; i++) {
+        const char *name = items.items[i];
+        if (strcmp(name, "*") == 0)
+            continue;
+        int obj = scene_find_object(s, name);
+        if (obj >= 0) {
+            c->object_catcher[obj] = true;
+        } else {
+            int cg = -1;
+            for (int g = 0; g < c->ncasters; g++)
+                if (strcmp(c->caster_names[g], name) == 0)
+                    cg = g;
+            if (cg < 0) {
+                st = unknown_object(s, o, "catcher", name);
+                break;
+            }
+            for (int ob = 0; ob < s->nobjects; ob++)
+                if (c->object_caster[ob] == cg)
+                    c->object_catcher[ob] = true;
+        }
+        c->all_catchers = false;
+    }
+    name_list_free(&items);
+    return st;
+}
+
+static uint64_t all_casters_mask(int ncasters)
+{
+    return ncasters >= SL_MAX_CASTERS ? ~0ull : (1ull << ncasters) - 1;
+}
+
+/* Casters that do not separate their own shadow; "*" means all of them. */
+static sl_status add_noself(shadow_config *c, const scene *s, const char *list, list_origin o)
+{
+    name_list items;
+    sl_status st = split_list(list, o, &items);
+    for (int i = 0; i < items.n && st == SL_OK; i++) {
+        const char *name = items.items[i];
+        if (strcmp(name, "*") == 0) {
+            c->noself = all_casters_mask(c->ncasters);
+            continue;
+        }
+        int ci = find_caster(c, name);
+        if (ci >= 0) {
+            c->noself |= 1ull << ci;
+        } else if (scene_find_object(s, name) >= 0) {
+            /* Casters chosen on the command line may leave the scene's list behind. */
+            error_warn("no-self-shadow object \"%s\" is not a caster; ignored", name);
+        } else {
+            st = unknown_object(s, o, "no-self-shadow caster", name);
+        }
+    }
+    name_list_free(&items);
+    return st;
+}
+
+/* --reference invisible:NAME or blackbody:NAME; a NAME that is not a caster
+ * becomes the only one. */
+static sl_status set_reference(shadow_config *c, const scene *s, const char *ref)
+{
+    list_origin o = {{0}, "--reference"};
+    const char *colon = strchr(ref, ':');
+    size_t kind_len = colon ? (size_t)(colon - ref) : 0;
+    if (colon && kind_len == strlen("invisible") && strncmp(ref, "invisible", kind_len) == 0)
+        c->reference = REFERENCE_INVISIBLE;
+    else if (colon && kind_len == strlen("blackbody") && strncmp(ref, "blackbody", kind_len) == 0)
+        c->reference = REFERENCE_BLACKBODY;
+    else
+        return error_msg("--reference takes invisible:NAME or blackbody:NAME, not \"%s\"", ref);
+    c->reference_caster = find_caster(c, colon + 1);
+    if (c->reference_caster >= 0)
+        return SL_OK;
+    int before = c->ncasters;
+    sl_status st = add_casters(c, s, colon + 1, o);
+    c->reference_caster = before;
+    return st;
 }
 
 sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_options *o)
@@ -123,8 +246,7 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
     c->s = s;
     c->reference_caster = -1;
     c->nlights = s->nlights;
-    param_list *ip = s->integrator_params;
-    src_loc loc = s->integrator.loc;
+    c->all_catchers = true;
     int n = s->nobjects ? s->nobjects : 1;
     c->object_caster = malloc((size_t)n * sizeof *c->object_caster);
     c->object_catcher = calloc((size_t)n, sizeof *c->object_catcher);
@@ -133,122 +255,35 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
     for (int i = 0; i < n; i++)
         c->object_caster[i] = -1;
 
-    bool from_scene = s->integrator.kind == INTEGRATOR_SHADOW;
-    char *scene_casters = from_scene ? param_joined(ip, "casters") : NULL;
-    char *scene_catchers = from_scene ? param_joined(ip, "catchers") : NULL;
-    char *scene_noself = from_scene ? param_joined(ip, "noselfshadow") : NULL;
-    float skip = from_scene && ip ? params_get_float(ip, "skipprob", 0.5f) : 0.5f;
-    const char *skip_mode =
-        from_scene && ip ? params_get_string(ip, "skipmode", "random") : "random";
-    int maxskips = from_scene && ip ? params_get_int(ip, "maxskips", s->integrator.maxdepth)
-                                    : s->integrator.maxdepth;
-    bool split_lights = from_scene && ip ? params_get_bool(ip, "splitlights", false) : false;
-    bool split_direct = from_scene && ip ? params_get_bool(ip, "splitdirect", false) : false;
-    bool single = from_scene && ip ? params_get_bool(ip, "singlefile", true) : true;
-    if (from_scene && ip)
-        params_report_unused(ip, "Integrator \"shadow\"");
-    if (!(skip >= 0 && skip <= 1)) {
-        free(scene_casters), free(scene_catchers), free(scene_noself);
-        return error_at(loc, "skipprob must lie in [0, 1], not %g", (double)skip);
-    }
-    if (strcmp(skip_mode, "random") != 0 && strcmp(skip_mode, "both") != 0) {
-        free(scene_casters), free(scene_catchers), free(scene_noself);
-        return error_at(loc, "skipmode must be \"random\" or \"both\", not \"%s\"", skip_mode);
-    }
+    /* The scene's description, or its defaults when the integrator is not "shadow". */
+    const shadow_desc def = shadow_desc_default(s->integrator.maxdepth);
+    const shadow_desc *d = s->shadow.given ? &s->shadow : &def;
     /* The command line overrides the scene. */
-    const char *casters = o->casters ? o->casters : scene_casters;
-    const char *catchers = o->catchers ? o->catchers : scene_catchers;
-    const char *noself = o->noselfshadow ? o->noselfshadow : scene_noself;
-    c->skip_prob = o->skip_prob >= 0 ? o->skip_prob : skip;
-    c->skip_both = strcmp(o->skip_mode ? o->skip_mode : skip_mode, "both") == 0;
-    c->max_skips = o->max_skips >= 0 ? o->max_skips : maxskips;
-    c->split_lights = o->split_lights >= 0 ? o->split_lights : split_lights;
-    c->split_direct = o->split_direct >= 0 ? o->split_direct : split_direct;
-    c->single_file = o->single_file >= 0 ? o->single_file : single;
+    c->skip_prob = o->skip_prob >= 0 ? o->skip_prob : d->skip_prob;
+    c->skip_both = o->skip_mode ? strcmp(o->skip_mode, "both") == 0 : d->skip_both;
+    c->max_skips = o->max_skips >= 0 ? o->max_skips : d->max_skips;
+    c->split_lights = o->split_lights >= 0 ? o->split_lights : d->split_lights;
+    c->split_direct = o->split_direct >= 0 ? o->split_direct : d->split_direct;
+    c->single_file = o->single_file >= 0 ? o->single_file : d->single_file;
     c->scattered = o->scattered > 0;
-    src_loc cl_loc = o->casters ? (src_loc){0} : loc;
-
-    sl_status st = SL_OK;
     if (!(c->skip_prob >= 0 && c->skip_prob <= 1))
-        st = error_msg("--skip-prob must lie in [0, 1], not %g", (double)c->skip_prob);
-    if (st == SL_OK && o->skip_mode && strcmp(o->skip_mode, "random") != 0 &&
-        strcmp(o->skip_mode, "both") != 0)
-        st = error_msg("--skip-mode must be \"random\" or \"both\", not \"%s\"", o->skip_mode);
-    if (st == SL_OK && casters)
-        st = add_casters(c, s, casters, cl_loc);
+        return error_msg("--skip-prob must lie in [0, 1], not %g", (double)c->skip_prob);
+    if (o->skip_mode && strcmp(o->skip_mode, "random") != 0 && strcmp(o->skip_mode, "both") != 0)
+        return error_msg("--skip-mode must be \"random\" or \"both\", not \"%s\"", o->skip_mode);
 
-    /* Catchers: objects; empty means every surface. */
-    static char items[1024][256];
-    c->all_catchers = true;
-    if (st == SL_OK && catchers && *catchers) {
-        int k = split_list(catchers, items, 1024);
-        for (int i = 0; i < k && st == SL_OK; i++) {
-            if (strcmp(items[i], "*") == 0)
-                continue;
-            int obj = scene_find_object(s, items[i]);
-            if (obj < 0) {
-                /* A caster group's name stands for its members. */
-                int cg = -1;
-                for (int g = 0; g < c->ncasters; g++)
-                    if (strcmp(c->caster_names[g], items[i]) == 0)
-                        cg = g;
-                if (cg < 0) {
-                    st = unknown_object(s, o->catchers ? (src_loc){0} : loc, "catcher", items[i]);
-                    break;
-                }
-                for (int ob = 0; ob < s->nobjects; ob++)
-                    if (c->object_caster[ob] == cg)
-                        c->object_catcher[ob] = true;
-            } else {
-                c->object_catcher[obj] = true;
-            }
-            c->all_catchers = false;
-        }
-    }
-    if (st == SL_OK && noself && *noself) {
-        int k = split_list(noself, items, 1024);
-        for (int i = 0; i < k && st == SL_OK; i++) {
-            if (strcmp(items[i], "*") == 0) {
-                c->noself = c->ncasters >= 64 ? ~0ull : ((1ull << c->ncasters) - 1);
-                continue;
-            }
-            int ci = find_caster(c, items[i]);
-            if (ci < 0) {
-                if (scene_find_object(s, items[i]) >= 0) {
-                    /* Casters chosen on the command line may leave the scene's list behind. */
-                    error_warn("no-self-shadow object \"%s\" is not a caster; ignored", items[i]);
-                    continue;
-                }
-                st = unknown_object(s, o->noselfshadow ? (src_loc){0} : loc,
-                                    "no-self-shadow caster", items[i]);
-                break;
-            }
-            c->noself |= 1ull << ci;
-        }
-    }
-    if (st == SL_OK && o->reference) {
-        const char *colon = strchr(o->reference, ':');
-        if (!colon)
-            st = error_msg("--reference takes invisible:NAME or blackbody:NAME, not \"%s\"",
-                           o->reference);
-        else if (strncmp(o->reference, "invisible", (size_t)(colon - o->reference)) == 0)
-            c->reference = REFERENCE_INVISIBLE;
-        else if (strncmp(o->reference, "blackbody", (size_t)(colon - o->reference)) == 0)
-            c->reference = REFERENCE_BLACKBODY;
-        else
-            st = error_msg("--reference takes invisible:NAME or blackbody:NAME, not \"%s\"",
-                           o->reference);
-        if (st == SL_OK) {
-            c->reference_caster = find_caster(c, colon + 1);
-            if (c->reference_caster < 0) {
-                /* Not among the casters: make it the only one. */
-                int before = c->ncasters;
-                st = add_casters(c, s, colon + 1, (src_loc){0});
-                c->reference_caster = before;
-            }
-        }
-    }
-    free(scene_casters), free(scene_catchers), free(scene_noself);
+    list_origin scene_origin = {d->loc, NULL};
+    sl_status st = SL_OK;
+    if (o->casters || d->casters)
+        st = add_casters(c, s, o->casters ? o->casters : d->casters,
+                         o->casters ? (list_origin){{0}, "--casters"} : scene_origin);
+    if (st == SL_OK && (o->catchers || d->catchers))
+        st = add_catchers(c, s, o->catchers ? o->catchers : d->catchers,
+                          o->catchers ? (list_origin){{0}, "--catchers"} : scene_origin);
+    if (st == SL_OK && (o->noselfshadow || d->noselfshadow))
+        st = add_noself(c, s, o->noselfshadow ? o->noselfshadow : d->noselfshadow,
+                        o->noselfshadow ? (list_origin){{0}, "--noselfshadow"} : scene_origin);
+    if (st == SL_OK && o->reference)
+        st = set_reference(c, s, o->reference);
     return st;
 }
 
@@ -326,6 +361,8 @@ static bool is_catcher(const shadow_config *c, int obj)
 
 void shadow_path_vertex(const shadow_config *c, shadow_path *p, int shape_idx)
 {
+    if (!c)
+        return;
     int obj = c->s->shapes[shape_idx].object;
     int cs = obj >= 0 ? c->object_caster[obj] : -1;
     if (!p->altered) {
@@ -360,11 +397,10 @@ static int passed_caster(const shadow_config *c, const shadow_path *p)
 const accel_filter *shadow_continuation_filter(const shadow_config *c, const shadow_path *p,
                                                accel_filter *storage, shadow_filter_data *data)
 {
-    int pass = passed_caster(c, p);
+    int pass = c ? passed_caster(c, p) : -1;
     if (pass < 0)
         return NULL;
-    data->c = c;
-    data->pass = pass;
+    *data = (shadow_filter_data){c, pass, 0, 0};
     storage->accept = accept_not_passed;
     storage->user = data;
     return storage;
@@ -373,7 +409,7 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
 shadow_hit shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx, rng *skip_rng,
                            bool can_branch, vec3 *beta)
 {
-    if (!p->altered)
+    if (!c || !p->altered)
         return SHADOW_HIT_SCATTER;
     int cs = shadow_caster_of_shape(c, c->s, shape_idx);
     if (cs < 0)
@@ -422,41 +458,53 @@ static bool accept_blocker(void *user, int shape_idx, int inst_idx, float t)
     return false;
 }
 
-int shadow_connect(const shadow_config *c, const shadow_path *p, const accel *a, const ray *r,
-                   bool *direct)
+shadow_dest shadow_connection_dest(const shadow_config *c, const shadow_path *p, const accel *a,
+                                   const ray *r)
 {
-    *direct = false;
-    if (!p->altered || c->reference == REFERENCE_BLACKBODY)
-        return accel_occluded(a, r, NULL) ? SL_NONE : SL_MAIN;
-    shadow_filter_data d = {c, -1, p->encountered, 0, false};
+    const shadow_dest main = {SL_MAIN, false}, none = {SL_NONE, false};
+    if (!c || !p->altered || c->reference == REFERENCE_BLACKBODY)
+        return accel_occluded(a, r, NULL) ? none : main;
+    shadow_filter_data d = {c, -1, p->encountered, 0};
     accel_filter f;
     int pass = passed_caster(c, p);
     if (pass >= 0 || c->reference != REFERENCE_NONE) {
+        /* The invisible reference's light goes to the main layer; an assigned
+         * caster's is its indirect shadow. */
         const accel_filter *pf = shadow_continuation_filter(c, p, &f, &d);
         if (accel_occluded(a, r, pf))
-            return SL_NONE;
-        return c->reference != REFERENCE_NONE ? SL_MAIN : pass;
+            return none;
+        return c->reference != REFERENCE_NONE ? main : (shadow_dest){pass, false};
     }
     f.accept = accept_blocker;
     f.user = &d;
     if (accel_occluded(a, r, &f))
-        return SL_NONE;
+        return none;
     if (!d.crossed)
-        return SL_MAIN;
-    *direct = true;
-    return __builtin_ctzll(d.crossed);
+        return main;
+    /* A blocker crossed by the connection itself: its direct shadow. */
+    return (shadow_dest){__builtin_ctzll(d.crossed), true};
 }
 
-void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, int caster,
-                  int light_idx, bool direct, vec3 L)
+shadow_dest shadow_emission_dest(const shadow_config *c, const shadow_path *p)
 {
-    if (caster == SL_MAIN) {
+    if (!c)
+        return (shadow_dest){SL_MAIN, false};
+    return (shadow_dest){p->assigned >= 0 ? p->assigned : SL_MAIN, p->skipped_here};
+}
+
+void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
+                  int light_idx, vec3 L)
+{
+    if (d.layer == SL_NONE)
+        return;
+    if (d.layer == SL_MAIN) {
         film_sample_add(fs, 0, L);
-        if (c->scattered && c->reference == REFERENCE_NONE)
+        if (c && c->scattered && c->reference == REFERENCE_NONE)
             for (uint64_t m = p->scattered; m; m &= m - 1)
                 film_sample_add(fs, c->layer_scattered[__builtin_ctzll(m)], L);
         return;
     }
+    int caster = d.layer;
     film_sample_add(fs, c->layer_shadow[caster], L);
     if (!c->split_lights && !c->split_direct)
         return;
@@ -468,5 +516,5 @@ void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs,
     if (sp[0] >= 0)
         film_sample_add(fs, sp[0], L);
     if (c->split_direct)
-        film_sample_add(fs, sp[direct ? 1 : 2], L);
+        film_sample_add(fs, sp[d.direct ? 1 : 2], L);
 }

@@ -1,30 +1,51 @@
-/* shadow_layers: the bookkeeping of METHOD.md, kept out of the integrator.
+/* shadow_layers: every rule of METHOD.md, kept out of the integrators.
  *
  * Holds which objects are casters (possibly grouped), catchers and
- * no-self-shadow casters; the per-path state (altered, encountered,
+ * no-self-shadow casters (shadow_config, from the scene's shadow_desc and the
+ * command line); the per-path state (shadow_path: altered, encountered,
  * assigned); the skip decisions; the Embree filters that pass casters in one
- * traversal; and the routing of a contribution to its film layer. */
+ * traversal; and the routing of each kind of contribution to its film layer,
+ * direct or indirect.
+ *
+ * An integrator uses it in this order along a path:
+ *   shadow_path_init                       once per path
+ *   shadow_path_segment, shadow_continuation_filter   for each continuation ray
+ *   shadow_path_hit (+ shadow_path_branch) on its closest hit
+ *   shadow_path_absorbed                   the path ends there?
+ *   shadow_emission_dest + shadow_route    emission the continuation ray found
+ *   shadow_path_vertex                     the path scatters at the hit
+ *   shadow_connection_dest + shadow_route  a light connection from the vertex
+ * Every function taking a shadow_config accepts NULL: plain path tracing,
+ * everything in the main layer. The fields of shadow_path belong to this
+ * module; integrators only copy the record (skip branches). */
 #ifndef SL_SHADOW_LAYERS_H
 #define SL_SHADOW_LAYERS_H
 
 #include <stdint.h>
 
-#include "trace/accel.h"
-#include "trace/film.h"
-#include "pbrt/params.h"
 #include "base/rng.h"
 #include "scene/scene.h"
+#include "trace/accel.h"
+#include "trace/film.h"
 
+/* Casters are bits of a uint64_t in the per-path masks. */
 #define SL_MAX_CASTERS 64
+_Static_assert(SL_MAX_CASTERS <= 64, "caster masks are uint64_t");
+/* Limits of the name lists (casters, catchers, no-self-shadow): a longer
+ * name or a longer list is an error that says where it came from. */
+#define SL_MAX_NAME_LEN 255
+#define SL_MAX_LIST_ITEMS 1024
 
-/* What the user asked for; strings are comma-separated lists as on the
- * command line ("Boxes=TallBox+ShortBox,Glass"). NULL: take the scene's. */
+/* What the user asked for on the command line; overrides the scene's
+ * shadow_desc. Strings are comma-separated lists ("Boxes=TallBox+ShortBox,Glass");
+ * NULL: take the scene's. */
 typedef struct shadow_options {
     const char *casters, *catchers, *noselfshadow;
-    float skip_prob;       /* < 0: the scene's (default 0.5) */
-    const char *skip_mode; /* "random", "both"; NULL: the scene's */
-    int max_skips;         /* < 0: the scene's */
-    int split_lights, split_direct, scattered, single_file; /* -1: the scene's */
+    float skip_prob;                             /* < 0: the scene's */
+    const char *skip_mode;                       /* "random", "both"; NULL: the scene's */
+    int max_skips;                               /* < 0: the scene's */
+    int split_lights, split_direct, single_file; /* -1: the scene's */
+    int scattered;                               /* > 0: Scattered.<caster> layers */
     /* --reference invisible:NAME or blackbody:NAME */
     const char *reference;
 } shadow_options;
@@ -39,7 +60,7 @@ typedef struct shadow_config {
     int ncasters;
     char *caster_names[SL_MAX_CASTERS];
     int *object_caster;   /* object id -> caster index, -1 */
-    bool *object_catcher; /* object id -> catcher (all true when catchers is empty) */
+    bool *object_catcher; /* object id -> catcher (all false when all_catchers) */
     bool all_catchers;
     uint64_t noself; /* casters that do not separate their own shadow */
     float skip_prob;
@@ -49,28 +70,34 @@ typedef struct shadow_config {
     reference_kind reference;
     int reference_caster;
     int nlights;
-    /* Film layers: shadow[c], light[c][i] (split lights), part[c][(i*2)+direct?0:1] */
+    /* Film layers, -1 where absent: layer_shadow[c]; layer_scattered[c];
+     * layer_split[(c * nsplit + light) * 3 + k], nsplit = the number of
+     * lights with split_lights, else 1, and k = 0 the light's total
+     * (Shadow.<c>.Light<i>), 1 its direct part, 2 its indirect part. */
     int *layer_shadow;
     int *layer_scattered;
-    int *layer_split; /* [c][light][2] flattened; -1 where absent */
+    int *layer_split;
     const scene *s;
 } shadow_config;
 
-/* Reads the Integrator's shadow parameters and the overrides, resolves the
- * names against the scene's objects (an unknown name is an error listing the
- * objects that exist), and reports unused integrator parameters. */
+/* Builds the configuration from the scene's shadow_desc (s->shadow) and the
+ * command line's overrides *o, resolving the names against the scene's
+ * objects (an unknown name is an error listing the objects that exist).
+ * Errors name the Integrator directive's location or the flag. On failure
+ * the caller still calls shadow_config_free. */
 sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_options *o);
 void shadow_config_free(shadow_config *c);
 /* Adds this configuration's layers to the film (after its main layer). */
 sl_status shadow_config_add_layers(shadow_config *c, film *f);
 
+/* The caster index of a shape's object, -1 if it is not a caster. */
 static inline int shadow_caster_of_shape(const shadow_config *c, const scene *s, int shape_idx)
 {
     int obj = s->shapes[shape_idx].object;
     return obj >= 0 ? c->object_caster[obj] : -1;
 }
 
-/* Per-path state. */
+/* Per-path state; its fields are this module's. */
 typedef struct shadow_path {
     bool altered;
     int assigned; /* the caster the path passes through, -1 */
@@ -93,27 +120,34 @@ static inline void shadow_path_init(shadow_path *p)
     p->absorbed = false;
 }
 
-/* A continuation ray is about to be traced: its segment passed the assigned
- * caster first only if it is a skip branch's first segment. */
+/* True when the path ended on the blackbody reference's caster (its last
+ * shadow_path_hit): nothing is found or scattered beyond. */
+static inline bool shadow_path_absorbed(const shadow_path *p)
+{
+    return p->absorbed;
+}
+
+/* A path vertex where the path scatters, on shape `shape_idx`: alteration
+ * begins at the first catcher, and scattering on a caster after that is
+ * remembered for the scattered layers. */
+void shadow_path_vertex(const shadow_config *c, shadow_path *p, int shape_idx);
+
+/* A continuation ray is about to be traced (once per ray, before
+ * shadow_continuation_filter): its segment passed the assigned caster first
+ * only if it is a skip branch's first segment. */
 static inline void shadow_path_segment(shadow_path *p)
 {
     p->skipped_here = p->resumed;
     p->resumed = false;
 }
 
-/* A path vertex where the path scatters, on object `object` of shape `shape`:
- * alteration begins at the first catcher, and scattering on a caster after
- * that is remembered for the scattered layers. */
-void shadow_path_vertex(const shadow_config *c, shadow_path *p, int shape_idx);
-
-/* The surfaces the current continuation ray must pass: filter for
- * accel_intersect, or NULL when none. The filter data lives in *storage. */
+/* The surfaces the continuation ray must pass: a filter for accel_intersect,
+ * or NULL when none. The filter's data lives in *data. */
 typedef struct shadow_filter_data {
     const shadow_config *c;
     int pass;             /* caster to pass through */
     uint64_t encountered; /* shadow rays: casters that block */
     uint64_t crossed;     /* shadow rays: caster passed, out */
-    bool two;             /* shadow rays: two casters crossed */
 } shadow_filter_data;
 
 const accel_filter *shadow_continuation_filter(const shadow_config *c, const shadow_path *p,
@@ -122,12 +156,13 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
 /* What the continuation ray's hit on a caster means for the path. */
 typedef enum shadow_hit {
     SHADOW_HIT_SCATTER, /* the path goes on from the hit */
-    SHADOW_HIT_SKIP,    /* trace the same ray again: the assigned caster's surfaces pass */
+    SHADOW_HIT_SKIP,    /* trace the same ray again, with a new shadow_continuation_filter:
+                           the assigned caster's surfaces pass */
     SHADOW_HIT_BOTH     /* scatter here, and also follow a skip branch (shadow_path_branch) */
 } shadow_hit;
 
-/* After the continuation ray found its closest hit on `shape`: the skip
- * decision of METHOD.md. At random (skipmode "random"), SKIP or SCATTER
+/* After the continuation ray found its closest hit on shape `shape_idx`: the
+ * skip decision of METHOD.md. At random (skipmode "random"), SKIP or SCATTER
  * with *beta scaled by 1/p or 1/(1-p). With skipmode "both" and can_branch,
  * BOTH and no weight: both outcomes are estimated, the skip one by a copy of
  * the path made with shadow_path_branch. For the blackbody reference, marks
@@ -139,18 +174,34 @@ shadow_hit shadow_path_hit(const shadow_config *c, shadow_path *p, int shape_idx
  * skip branch: it passes that caster, from the same ray on. */
 void shadow_path_branch(const shadow_config *c, shadow_path *p, int shape_idx);
 
-/* Tests a light connection. Returns the caster whose layer receives it
- * (SL_MAIN = -1 for the main layer, SL_NONE = -2 if occluded) and sets
- * *direct. */
+/* Where a contribution goes: `layer` is a caster index (its Shadow.<caster>
+ * layer and splits), SL_MAIN (the main layer, and the Scattered layers of
+ * the casters the path scattered on) or SL_NONE (nowhere: the connection is
+ * blocked). `direct` chooses the .Direct or .Indirect split. */
 #define SL_MAIN (-1)
 #define SL_NONE (-2)
-int shadow_connect(const shadow_config *c, const shadow_path *p, const accel *a, const ray *r,
-                   bool *direct);
+typedef struct shadow_dest {
+    int layer;
+    bool direct;
+} shadow_dest;
 
-/* Adds L (from light index `light`, -1 if unknown) to the film sample: the
- * main layer (and the scattered layers of the casters the path scattered
- * on) when caster is SL_MAIN, else the caster's shadow layer and its splits. */
-void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, int caster,
-                  int light_idx, bool direct, vec3 L);
+/* Routing of a light connection from the path's current vertex: traces the
+ * shadow ray `r` with the filters the path state asks for. A blocker caster
+ * crossed by the shadow ray makes a direct shadow; a connection of a path
+ * with an assigned caster goes to that caster's layer as indirect shadow. */
+shadow_dest shadow_connection_dest(const shadow_config *c, const shadow_path *p, const accel *a,
+                                   const ray *r);
+
+/* Routing of emission (an area light or the infinite light) that the
+ * current continuation ray, or the camera ray, found: the assigned caster's
+ * layer, else the main layer; direct when the segment is the first after the
+ * skip (it passed the caster before reaching the light). */
+shadow_dest shadow_emission_dest(const shadow_config *c, const shadow_path *p);
+
+/* Adds L (from light `light_idx`, the light record's index; -1 if unknown)
+ * to the film sample at d. Nothing for SL_NONE; with no configuration, the
+ * main layer. */
+void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
+                  int light_idx, vec3 L);
 
 #endif

@@ -572,6 +572,54 @@ static sl_status cb_pixel_filter(void *u, src_loc loc, const char *type, param_l
     return SL_OK;
 }
 
+/* A string parameter's values joined with commas into *out (NULL when
+ * absent): "string casters" ["A" "B,C"] reads as the list "A,B,C". */
+static sl_status joined_list(param_list *l, const char *name, char **out)
+{
+    *out = NULL;
+    param *p = params_find(l, name);
+    if (!p)
+        return SL_OK;
+    if (p->type != PARAM_STRING || !p->strs)
+        return error_at(p->loc, "\"%s\" takes strings (object names)", name);
+    size_t len = 1;
+    for (size_t i = 0; i < p->count; i++)
+        len += strlen(p->strs[i]) + 1;
+    char *s = calloc(len, 1);
+    if (!s)
+        return error_msg("out of memory");
+    for (size_t i = 0; i < p->count; i++) {
+        if (i)
+            strcat(s, ",");
+        strcat(s, p->strs[i]);
+    }
+    *out = s;
+    return SL_OK;
+}
+
+/* The shadow integrator's own parameters into the scene's shadow_desc. */
+static sl_status read_shadow_params(shadow_desc *d, src_loc loc, param_list *params)
+{
+    d->given = true;
+    d->loc = loc;
+    if (joined_list(params, "casters", &d->casters) != SL_OK ||
+        joined_list(params, "catchers", &d->catchers) != SL_OK ||
+        joined_list(params, "noselfshadow", &d->noselfshadow) != SL_OK)
+        return SL_ERROR;
+    d->skip_prob = params_get_float(params, "skipprob", SHADOW_DEFAULT_SKIP_PROB);
+    const char *mode = params_get_string(params, "skipmode", "random");
+    d->max_skips = params_get_int(params, "maxskips", d->max_skips);
+    d->split_lights = params_get_bool(params, "splitlights", false);
+    d->split_direct = params_get_bool(params, "splitdirect", false);
+    d->single_file = params_get_bool(params, "singlefile", SHADOW_DEFAULT_SINGLE_FILE);
+    if (!(d->skip_prob >= 0 && d->skip_prob <= 1))
+        return error_at(loc, "skipprob must lie in [0, 1], not %g", (double)d->skip_prob);
+    if (strcmp(mode, "random") != 0 && strcmp(mode, "both") != 0)
+        return error_at(loc, "skipmode must be \"random\" or \"both\", not \"%s\"", mode);
+    d->skip_both = strcmp(mode, "both") == 0;
+    return SL_OK;
+}
+
 static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_list *params)
 {
     builder *b = u;
@@ -599,19 +647,13 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
     params_find(params, "pixelbounds");
     if (d->maxdepth < 0)
         return error_at(loc, "maxdepth must not be negative");
-    /* The shadow-layer module reads and reports the rest later. */
-    param_list *keep = malloc(sizeof *keep);
-    if (!keep || params_copy(params, keep) != SL_OK) {
-        free(keep);
-        return error_msg("out of memory");
-    }
-    if (b->s->integrator_params) {
-        params_free(b->s->integrator_params);
-        free(b->s->integrator_params);
-    }
-    b->s->integrator_params = keep;
-    if (d->kind != INTEGRATOR_SHADOW)
-        params_report_unused(params, "Integrator");
+    /* A later Integrator replaces an earlier one, shadow parameters too. */
+    scene_shadow_desc_free(&b->s->shadow);
+    b->s->shadow = shadow_desc_default(d->maxdepth);
+    if (d->kind == INTEGRATOR_SHADOW && read_shadow_params(&b->s->shadow, loc, params) != SL_OK)
+        return SL_ERROR;
+    params_report_unused(params,
+                         d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\"" : "Integrator");
     return SL_OK;
 }
 
@@ -1228,6 +1270,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
     out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f};
+    out->shadow = shadow_desc_default(out->integrator.maxdepth);
 
     sl_status st = SL_OK;
     /* The default material: matte, Kd 0.5. */

@@ -15,25 +15,6 @@ typedef struct path {
     shadow_path sl;
 } path;
 
-/* Where a contribution goes: the main layer, or a caster's shadow layer. */
-static void emit(const integrator *it, const path *pa, film_sample *fs, int caster, int light_idx,
-                 bool direct, vec3 L)
-{
-    if (!it->shadow) {
-        film_sample_add(fs, 0, L);
-        return;
-    }
-    shadow_route(it->shadow, &pa->sl, fs, caster, light_idx, direct, L);
-}
-
-/* The caster layer of what a continuation ray finds: its assigned caster, or
- * the main layer. Emission found right after the skip is a direct shadow. */
-static int continuation_layer(const path *pa, bool *direct)
-{
-    *direct = pa->sl.skipped_here;
-    return pa->sl.assigned >= 0 ? pa->sl.assigned : SL_MAIN;
-}
-
 /* Skip branches waiting to be traced (skipmode "both"): the path as it was at
  * the caster, with its ray and sampler. When full, decisions fall back to
  * the random choice, which is just as unbiased. */
@@ -56,8 +37,6 @@ static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit 
                               const sampler *smp, rng *skip_rng, branches *br, integrator_stats *st)
 {
     st->rays++;
-    if (!it->shadow)
-        return accel_intersect(it->a, r, h, NULL);
     accel_filter f;
     shadow_filter_data d;
     shadow_path_segment(&pa->sl);
@@ -97,10 +76,8 @@ static void shade_background(const integrator *it, const path *pa, const ray *r,
         float lp = lights_select_pdf(s, s->infinite_light) * lights_infinite_pdf(s, r->d);
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
-    bool direct;
-    int layer = continuation_layer(pa, &direct);
-    emit(it, pa, fs, layer, s->lights[s->infinite_light].index, direct,
-         v3_scale(v3_mul(pa->beta, L), w));
+    shadow_route(it->shadow, &pa->sl, fs, shadow_emission_dest(it->shadow, &pa->sl),
+                 s->lights[s->infinite_light].index, v3_scale(v3_mul(pa->beta, L), w));
 }
 
 /* Stage: emission of an area light that the path hits. */
@@ -119,9 +96,8 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
                    lights_area_pdf(s, sf->light, pa->prev_p, sf->p, sf->ng);
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
-    bool direct;
-    int layer = continuation_layer(pa, &direct);
-    emit(it, pa, fs, layer, s->lights[sf->light].index, direct, v3_scale(v3_mul(pa->beta, L), w));
+    shadow_route(it->shadow, &pa->sl, fs, shadow_emission_dest(it->shadow, &pa->sl),
+                 s->lights[sf->light].index, v3_scale(v3_mul(pa->beta, L), w));
 }
 
 /* Stage: next-event estimation, one light chosen by power, with MIS. */
@@ -142,10 +118,8 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
     if (v3_is_black(f))
         return;
     st->shadow_rays++;
-    bool direct;
-    int layer = it->shadow ? shadow_connect(it->shadow, &pa->sl, it->a, &ls.shadow, &direct)
-                           : (accel_occluded(it->a, &ls.shadow, NULL) ? SL_NONE : SL_MAIN);
-    if (layer == SL_NONE) {
+    shadow_dest dest = shadow_connection_dest(it->shadow, &pa->sl, it->a, &ls.shadow);
+    if (dest.layer == SL_NONE) {
         st->zero_connections++;
         return;
     }
@@ -153,8 +127,7 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
     if (!ls.delta && !it->direct_only)
         w = sampling_power_heuristic(1, ls.pdf * sel, 1, bsdf_pdf(b, wo, ls.wi));
     vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, f), ls.L), w / (ls.pdf * sel));
-    /* An assigned caster's light is indirect shadow; a blocker crossed here is direct. */
-    emit(it, pa, fs, layer, s->lights[l].index, layer >= 0 && pa->sl.assigned < 0, L);
+    shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
 }
 
 /* Stage: the next direction, by BSDF sampling; false ends the path. */
@@ -190,19 +163,22 @@ static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
     return true;
 }
 
+/* Surfaces without material a path may cross, against loops. */
+#define MAX_PASSTHROUGH 64
+
 /* Follows one path (the camera's or a skip branch) to its end. */
 static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
                        branches *br, film_sample *fs, integrator_stats *st)
 {
     const scene *s = it->s;
-    int passes = 0; /* surfaces without material crossed, bounded against loops */
+    int passes = 0; /* surfaces without material crossed */
     for (;;) {
         hit h;
         if (!intersect_closest(it, pa, &r, &h, smp, skip_rng, br, st)) {
             shade_background(it, pa, &r, fs);
             break;
         }
-        if (pa->sl.absorbed)
+        if (shadow_path_absorbed(&pa->sl))
             break; /* blackbody reference: the caster takes the path */
         surface sf;
         surface_from_hit(s, &r, &h, &sf);
@@ -211,19 +187,17 @@ static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng 
             break;
         bsdf b;
         vec3 wo = v3_neg(r.d);
-        /* Normals keep the shape's orientation: refraction needs to know the inside. */
         /* A ray cone grows by the pixel's spread along every segment; enough for
          * texture filtering without full ray differentials. */
         pa->cone += it->pixel_spread * h.t;
         surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
         if (!materials_bsdf(s, sf.material, &sc, &b)) {
-            if (++passes > 64)
+            if (++passes > MAX_PASSTHROUGH)
                 break;
             r = surface_spawn(&sf, r.d);
             continue;
         }
-        if (it->shadow)
-            shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
+        shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
         if (bsdf_has_nonspecular(&b))
             shade_direct(it, pa, &sf, &b, wo, smp, fs, st);
         if (!sample_continuation(it, pa, &sf, &b, wo, smp, &r))

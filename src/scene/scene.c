@@ -4,7 +4,6 @@
 #include <string.h>
 
 #include "io/image_cache.h"
-#include "pbrt/params.h"
 
 void scene_light_free(light *l)
 {
@@ -15,6 +14,14 @@ void scene_light_free(light *l)
     free(l->map);
     l->map = NULL;
     l->map_w = l->map_h = 0;
+}
+
+void scene_shadow_desc_free(shadow_desc *d)
+{
+    free(d->casters);
+    free(d->catchers);
+    free(d->noselfshadow);
+    d->casters = d->catchers = d->noselfshadow = NULL;
 }
 
 void scene_free(scene *s)
@@ -36,10 +43,7 @@ void scene_free(scene *s)
         free(s->objects[i]);
     if (s->nlights > 0)
         distrib1d_free(&s->light_select);
-    if (s->integrator_params) {
-        params_free(s->integrator_params);
-        free(s->integrator_params);
-    }
+    scene_shadow_desc_free(&s->shadow);
     free(s->textures);
     free(s->materials);
     free(s->shapes);

@@ -216,6 +216,34 @@ typedef struct integrator_desc {
     float rrthreshold;
 } integrator_desc;
 
+/* Defaults of the `Integrator "shadow"` parameters (METHOD.md). */
+#define SHADOW_DEFAULT_SKIP_PROB 0.5f
+#define SHADOW_DEFAULT_SINGLE_FILE true
+
+/* The `Integrator "shadow"` parameters as the scene gives them, read by the
+ * builder at load time (so a misspelt one is reported even when no layers
+ * are rendered); layers/shadow_layers resolves the names against the objects
+ * and applies the command line's overrides. */
+typedef struct shadow_desc {
+    bool given;  /* the scene's integrator is "shadow" */
+    src_loc loc; /* the Integrator directive */
+    /* Comma-joined lists as on the command line ("Boxes=TallBox+ShortBox,Glass"):
+     * the strings of the parameter joined; NULL when absent (owned). */
+    char *casters, *catchers, *noselfshadow;
+    float skip_prob; /* in [0, 1] */
+    bool skip_both;  /* skipmode "both" (else "random") */
+    int max_skips;   /* default: the integrator's maxdepth */
+    bool split_lights, split_direct, single_file;
+} shadow_desc;
+
+/* The description of a scene without shadow parameters. */
+static inline shadow_desc shadow_desc_default(int maxdepth)
+{
+    return (shadow_desc){.skip_prob = SHADOW_DEFAULT_SKIP_PROB,
+                         .max_skips = maxdepth,
+                         .single_file = SHADOW_DEFAULT_SINGLE_FILE};
+}
+
 /* ---- the scene ---- */
 
 typedef struct scene {
@@ -245,9 +273,7 @@ typedef struct scene {
     filter_desc filter;
     sampler_desc sampler;
     integrator_desc integrator;
-    /* The Integrator directive's parameters, kept for the shadow-layer module
-     * (casters, catchers...); a param_list, opaque here. */
-    void *integrator_params;
+    shadow_desc shadow; /* the shadow integrator's parameters */
 
     vec3 bounds_min, bounds_max; /* world bounds of all geometry */
 } scene;
@@ -256,6 +282,8 @@ typedef struct scene {
 void scene_free(scene *s);
 /* Frees what one light record owns (triangle and map distributions, the map). */
 void scene_light_free(light *l);
+/* Frees the lists of a shadow description (they become NULL). */
+void scene_shadow_desc_free(shadow_desc *d);
 
 /* Index of the object with this name, -1 if none. */
 int scene_find_object(const scene *s, const char *name);
