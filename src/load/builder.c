@@ -6,6 +6,7 @@
 
 #include "shading/lights.h"
 #include "shading/materials.h"
+#include "shading/medium.h"
 #include "pbrt/params.h"
 #include "pbrt/parser.h"
 #include "scene/ply.h"
@@ -25,6 +26,7 @@ typedef struct gstate {
     bool area_twosided;
     src_loc area_loc;
     bool end_time_only; /* ActiveTransform EndTime: the scene is static at its start time */
+    int medium_inside, medium_outside; /* MediumInterface: scene.media indices, -1 vacuum */
 } gstate;
 
 typedef struct named {
@@ -47,7 +49,7 @@ typedef struct builder {
     int depth;
     bool in_world;
     int current_proto; /* inside ObjectBegin: the prototype being defined, else -1 */
-    named_table materials, textures, coordsys, protos;
+    named_table materials, textures, coordsys, protos, media;
     transform *coordsys_xf;
     int ncoordsys_xf;
     int default_material;
@@ -470,6 +472,7 @@ static sl_status cb_camera(void *u, src_loc loc, const char *type, param_list *p
         /* pbrt-v3 only reads halffov when fov is absent; keep fov authoritative. */
     }
     params_report_unused(params, "Camera");
+    b->s->camera_medium = b->gs.medium_outside; /* pbrt-v3's CameraMedium */
     if (cb_coordinate_system(u, loc, "camera") != SL_OK)
         return SL_ERROR;
     b->coordsys_xf[table_find(&b->coordsys, "camera", false)->index] = c->camera_to_world;
@@ -586,6 +589,8 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         params_find(params, "strategy");
     } else if (strcmp(type, "shadow") == 0) {
         d->kind = INTEGRATOR_SHADOW;
+    } else if (strcmp(type, "volpath") == 0) {
+        d->kind = INTEGRATOR_VOLPATH;
     } else {
         error_warn_at(loc, "integrator \"%s\" is not supported; using \"path\"", type);
         d->kind = INTEGRATOR_PATH;
@@ -623,18 +628,63 @@ static sl_status cb_accelerator(void *u, src_loc loc, const char *type, param_li
     return SL_OK;
 }
 
+/* ---- participating media ---- */
+
+static int cap_media;
+
+/* MakeNamedMedium: the medium is defined under the current transform (grids
+ * are placed by it) and its name is an object, for casters and catchers. A
+ * later definition of the same name replaces the earlier one for the
+ * directives that follow, as pbrt-v3's named media do. */
 static sl_status cb_make_named_medium(void *u, src_loc loc, const char *name, param_list *params)
 {
-    error_warn_at(loc, "participating media are not supported; medium \"%s\" is ignored", name);
-    for (size_t i = 0; i < params->count; i++)
-        params->items[i].used = true;
+    builder *b = u;
+    const char *type = params_get_string(params, "type", NULL);
+    if (!type)
+        return error_at(loc, "MakeNamedMedium \"%s\" needs \"string type\"", name);
+    if (!*name)
+        return error_at(loc, "MakeNamedMedium needs a name");
+    char type_copy[64];
+    snprintf(type_copy, sizeof type_copy, "%s", type);
+    medium m;
+    if (medium_create(type_copy, params, &b->gs.ctm, loc, &m) != SL_OK)
+        return SL_ERROR;
+    error_warn_at(loc,
+                  "participating media are read but not rendered yet; medium \"%s\" has no "
+                  "effect on the image",
+                  name);
+    m.name = error_intern(name);
+    m.object = object_id(b, name);
+    medium *slot = PUSH(b->s->media, b->s->nmedia, cap_media);
+    if (!slot || m.object < 0) {
+        free(m.density);
+        return SL_ERROR;
+    }
+    *slot = m;
+    return table_put(&b->media, name, false, b->s->nmedia - 1, m.object);
+}
+
+/* A medium by name: "" is vacuum (-1); an unknown name is an error. */
+static sl_status medium_by_name(builder *b, src_loc loc, const char *name, int *out)
+{
+    *out = -1;
+    if (!name || !*name)
+        return SL_OK;
+    named *n = table_find(&b->media, name, false);
+    if (!n)
+        return error_at(loc, "MediumInterface: no medium named \"%s\"", name);
+    *out = n->index;
     return SL_OK;
 }
 
 static sl_status cb_medium_interface(void *u, src_loc loc, const char *in, const char *out)
 {
-    if ((in && *in) || (out && *out))
-        error_warn_at(loc, "participating media are not supported; MediumInterface ignored");
+    builder *b = u;
+    int mi, mo;
+    if (medium_by_name(b, loc, in, &mi) != SL_OK || medium_by_name(b, loc, out, &mo) != SL_OK)
+        return SL_ERROR;
+    b->gs.medium_inside = mi;
+    b->gs.medium_outside = mo;
     return SL_OK;
 }
 
@@ -800,6 +850,8 @@ static shape *new_shape(builder *b, shape_kind kind, src_loc loc)
     sh->prototype = b->current_proto;
     sh->xf = b->gs.ctm;
     sh->flip = b->gs.reverse != transform_swaps_handedness(&b->gs.ctm);
+    sh->medium_inside = b->gs.medium_inside;
+    sh->medium_outside = b->gs.medium_outside;
     return sh;
 }
 
@@ -1217,9 +1269,12 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     b.s = out;
     b.gs.ctm = transform_identity();
     b.gs.material_object = -1;
+    b.gs.medium_inside = b.gs.medium_outside = -1;
     b.current_proto = -1;
+    cap_media = 0;
     out->path = error_intern(path ? path : name);
     out->infinite_light = -1;
+    out->camera_medium = -1;
     /* pbrt-v3's defaults. */
     out->camera.camera_to_world = transform_identity();
     out->camera.fov = 90;
@@ -1254,6 +1309,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     table_free(&b.textures);
     table_free(&b.coordsys);
     table_free(&b.protos);
+    table_free(&b.media);
     free(b.coordsys_xf);
     if (st != SL_OK) {
         scene_free(out);

@@ -34,6 +34,9 @@ void scene_free(scene *s)
         free(s->prototypes[i].shapes);
     for (int i = 0; i < s->nobjects; i++)
         free(s->objects[i]);
+    for (int i = 0; i < s->nmedia; i++)
+        free(s->media[i].density);
+    free(s->media);
     if (s->nlights > 0)
         distrib1d_free(&s->light_select);
     if (s->integrator_params) {

@@ -126,6 +126,9 @@ typedef struct shape {
     float radius, inner_radius, height;
     float zmin, zmax, phimax; /* sphere: z range; sphere and disk: sweep in radians */
     float area;               /* world-space surface area (top-level shapes) */
+    /* MediumInterface at the Shape directive: media inside and outside (-1 vacuum). Only a
+     * shape whose two differ changes the medium of a ray that crosses it (pbrt-v3). */
+    int medium_inside, medium_outside;
 } shape;
 
 typedef struct prototype {
@@ -178,6 +181,30 @@ typedef struct light {
     float tan_half_fov;       /* projection */
 } light;
 
+/* ---- participating media (pbrt-v3's MakeNamedMedium) ---- */
+
+typedef enum medium_kind {
+    MEDIUM_HOMOGENEOUS,
+    MEDIUM_GRID, /* pbrt-v3 "heterogeneous": sigma_a, sigma_s times a density grid */
+} medium_kind;
+
+typedef struct medium {
+    medium_kind kind;
+    src_loc loc;
+    const char *name;      /* interned */
+    int object;            /* object id of the medium's name (casters, catchers) */
+    vec3 sigma_a, sigma_s; /* per unit length, "scale" applied; grids: at density 1 */
+    float g;               /* Henyey-Greenstein asymmetry, in (-1, 1) */
+    /* MEDIUM_GRID: nx*ny*nz densities, x fastest (pbrt-v3's order), trilinear between
+     * sample centres, 0 outside the box; world_to_grid maps world points to [0,1]^3
+     * (the CTM at MakeNamedMedium, then p0..p1). */
+    int nx, ny, nz;
+    float *density;
+    float max_density;
+    transform world_to_grid;
+    transform grid_to_world;
+} medium;
+
 /* ---- camera, film, sampler, filter, integrator ---- */
 
 typedef enum filter_kind { FILTER_BOX, FILTER_TRIANGLE, FILTER_GAUSSIAN } filter_kind;
@@ -206,7 +233,8 @@ typedef struct filter_desc {
 typedef enum integrator_kind {
     INTEGRATOR_PATH,
     INTEGRATOR_DIRECT,
-    INTEGRATOR_SHADOW
+    INTEGRATOR_SHADOW,
+    INTEGRATOR_VOLPATH /* the path tracer; media are honoured by every integrator */
 } integrator_kind;
 
 typedef struct integrator_desc {
@@ -236,7 +264,11 @@ typedef struct scene {
     distrib1d light_select; /* lights by power */
     int infinite_light;     /* the (first) infinite light, -1 if none */
 
-    /* Object names: shapes that share a name form one object. */
+    medium *media;
+    int nmedia;
+    int camera_medium; /* the medium the camera sits in (CameraMedium), -1 vacuum */
+
+    /* Object names: shapes that share a name form one object; a medium is one too. */
     char **objects;
     int nobjects;
 
