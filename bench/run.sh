@@ -384,7 +384,7 @@ section_naive() {
     md "multiplies the second moment of the paths that meet a caster by 1/p or 1/(1-p), but caustic"
     md "fireflies through the Glass make this MSE heavy-tailed: read the standard errors)."
     md "With \`both\` each layer's MSE equals the naive one seed by seed (the layer is exactly"
-    md "\`T_c - B_c\` of the same seed, tests/test_shadow_layers.c), so its efficiency ratio is the"
+    md "\`T_c - B_c\` of the same seed, tests/test_layers_statistics.c), so its efficiency ratio is the"
     md "time ratio alone; \`random\`'s is noisier to measure, being dominated by a few seeds"
     md "with a caustic firefly that it finds half as often and weighs twice."
     md ""
