@@ -50,6 +50,16 @@ typedef struct shadow_options {
     const char *reference;
 } shadow_options;
 
+/* Nothing overridden: everything as the scene says. */
+static inline shadow_options shadow_options_default(void)
+{
+    return (shadow_options){.skip_prob = -1,
+                            .max_skips = -1,
+                            .split_lights = -1,
+                            .split_direct = -1,
+                            .single_file = -1};
+}
+
 typedef enum reference_kind {
     REFERENCE_NONE,
     REFERENCE_INVISIBLE,
