@@ -15,6 +15,7 @@ find_package(embree 3 REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(MPI REQUIRED COMPONENTS C)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wundef -Wdouble-promotion -Wmissing-prototypes
                     -Wstrict-prototypes -Wno-unused-parameter)
@@ -32,7 +33,7 @@ file(GLOB SL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.c)
 list(REMOVE_ITEM SL_SOURCES ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 add_library(slcore STATIC ${SL_SOURCES})
 target_include_directories(slcore PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(slcore PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG Threads::Threads m)
+target_link_libraries(slcore PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG Threads::Threads MPI::MPI_C m)
 
 add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 target_link_libraries(shadowlayers PRIVATE slcore)

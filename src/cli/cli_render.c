@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include "load/builder.h"
+#include "render/cluster.h"
 #include "render/render.h"
 #include "render/stats.h"
 
@@ -284,6 +285,13 @@ int cli_render(int argc, char **argv)
         return cli_usage_error("%s", "--min-spp is above --max-spp");
     if (o.resume && !o.checkpoint)
         o.checkpoint = o.resume;
+    /* MPI: only rank 0 reads and writes files and talks. */
+    bool rank0 = cluster_rank() == 0;
+    if (!rank0) {
+        o.checkpoint = o.resume = NULL;
+        o.quiet = true;
+        stats_path = NULL;
+    }
     /* The statistics report per-pixel errors. */
     if (stats_path)
         o.squares = true;
@@ -308,6 +316,11 @@ int cli_render(int argc, char **argv)
         catch_signals(false);
     if (st != SL_OK) {
         rc = 1;
+    } else if (!rank0) {
+        /* The tiles went to rank 0, which writes the frame. */
+        render_result_free(&r);
+        if (sig)
+            rc = sig == SIGTERM ? 143 : 130;
     } else {
         if (render_write(&s, &o, &r, out_path) != SL_OK)
             rc = 1;

@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "cli/cli.h"
+#include "render/cluster.h"
 
 typedef struct command {
     const char *name;
@@ -35,8 +36,17 @@ int main(int argc, char **argv)
         help(stdout);
         return 0;
     }
+    /* Under mpirun: MPI for the whole run; a failure on one rank ends the job. */
+    if (cluster_start(&argc, &argv) != SL_OK)
+        return 1;
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
-        if (strcmp(argv[1], commands[i].name) == 0)
-            return commands[i].run(argc - 2, argv + 2);
+        if (strcmp(argv[1], commands[i].name) == 0) {
+            int rc = commands[i].run(argc - 2, argv + 2);
+            if ((rc == 1 || rc == 2) && cluster_size() > 1)
+                cluster_abort(rc);
+            cluster_end();
+            return rc;
+        }
+    cluster_end();
     return cli_usage_error("unknown command \"%s\"", argv[1]);
 }

@@ -16,6 +16,7 @@
 #include "io/exr.h"
 #include "render/integrator.h"
 #include "io/pngio.h"
+#include "render/cluster.h"
 #include "render/partial.h"
 #include "render/tiles.h"
 
@@ -69,6 +70,8 @@ typedef struct job {
     atomic_ullong rays, shadow_rays, zero_connections, paths;
     atomic_ullong length_hist[LENGTH_BINS];
     sl_status status;
+    /* MPI ranks other than 0: each rendering thread's sample and counters */
+    struct remote_thread *remote;
 } job;
 
 /* A filter offset in pixels for u, and its weight: box and triangle are
@@ -144,13 +147,14 @@ static bool converged(const job *jb, int x, int y, uint32_t n)
 
 /* Brings pixel (x, y) up to the pass target, deciding at the fixed counts.
  * A stop request is honoured between samples. Returns the samples taken. */
-static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, integrator_stats *st)
+static uint32_t render_pixel(job *jb, int x, int y, uint32_t target, film_sample *fs,
+                             integrator_stats *st)
 {
     size_t idx = (size_t)y * (size_t)jb->film->width + (size_t)x;
     if (jb->done[idx])
         return 0;
     uint32_t c0 = jb->counts[idx], c = c0;
-    uint32_t limit = jb->target < jb->cap ? jb->target : jb->cap;
+    uint32_t limit = target < jb->cap ? target : jb->cap;
     uint32_t decide = jb->adaptive ? next_decision(jb->min_spp, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
@@ -170,6 +174,17 @@ static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, integrator_
     }
     jb->counts[idx] = c;
     return c - c0;
+}
+
+static void add_stats(job *jb, const integrator_stats *st)
+{
+    atomic_fetch_add(&jb->rays, st->rays + st->shadow_rays);
+    atomic_fetch_add(&jb->shadow_rays, st->shadow_rays);
+    atomic_fetch_add(&jb->zero_connections, st->zero_connections);
+    atomic_fetch_add(&jb->paths, st->paths);
+    for (int i = 0;
+         i < LENGTH_BINS && i < (int)(sizeof st->length_hist / sizeof st->length_hist[0]); i++)
+        atomic_fetch_add(&jb->length_hist[i], st->length_hist[i]);
 }
 
 static void *worker(void *arg)
@@ -196,18 +211,119 @@ static void *worker(void *arg)
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
             for (int x = tx; x < xe; x++)
-                n += render_pixel(jb, x, y, &fs, &st);
+                n += render_pixel(jb, x, y, jb->target, &fs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
-    atomic_fetch_add(&jb->rays, st.rays + st.shadow_rays);
-    atomic_fetch_add(&jb->shadow_rays, st.shadow_rays);
-    atomic_fetch_add(&jb->zero_connections, st.zero_connections);
-    atomic_fetch_add(&jb->paths, st.paths);
-    for (int i = 0; i < LENGTH_BINS && i < (int)(sizeof st.length_hist / sizeof st.length_hist[0]);
-         i++)
-        atomic_fetch_add(&jb->length_hist[i], st.length_hist[i]);
+    add_stats(jb, &st);
     film_sample_free(&fs);
     return NULL;
+}
+
+/* ---- MPI (render/cluster): a tile's state travels between ranks as its
+ * pixels' counts (u32), decisions (u8) and film sums (floats), row by row. */
+
+typedef struct remote_thread {
+    film_sample fs;
+    integrator_stats st;
+} remote_thread;
+
+static size_t tile_bytes(const job *jb)
+{
+    return (size_t)TILE * TILE * (sizeof(uint32_t) + 1 + jb->film->stride * sizeof(float));
+}
+
+/* Copies tile t's state to buf (to_buf) or from it; the bytes. */
+static size_t tile_copy(job *jb, int t, unsigned char *buf, bool to_buf)
+{
+    const film *f = jb->film;
+    int x0, y0, x1, y1;
+    tiles_rect(f->width, f->height, t, &x0, &y0, &x1, &y1);
+    size_t w = (size_t)(x1 - x0), off = 0;
+    for (int y = y0; y < y1; y++) {
+        size_t i = (size_t)y * (size_t)f->width + (size_t)x0;
+        void *parts[3] = {jb->counts + i, jb->done + i, f->data + i * f->stride};
+        size_t sizes[3] = {w * sizeof(uint32_t), w, w * f->stride * sizeof(float)};
+        for (int k = 0; k < 3; k++) {
+            if (to_buf)
+                memcpy(buf + off, parts[k], sizes[k]);
+            else
+                memcpy(parts[k], buf + off, sizes[k]);
+            off += sizes[k];
+        }
+    }
+    return off;
+}
+
+static size_t pack_tile(void *ctx, int t, unsigned char *buf)
+{
+    return tile_copy(ctx, t, buf, true);
+}
+
+/* Rank 0: a tile back; its newly finished pixels and samples are counted. */
+static void unpack_tile(void *ctx, int t, const unsigned char *buf, size_t n,
+                        unsigned long long samples)
+{
+    job *jb = ctx;
+    const film *f = jb->film;
+    int x0, y0, x1, y1;
+    tiles_rect(f->width, f->height, t, &x0, &y0, &x1, &y1);
+    if (t < 0 || t >= jb->tiles_x * ((f->height + TILE - 1) / TILE) ||
+        n != (size_t)((x1 - x0) * (y1 - y0)) * (tile_bytes(jb) / (TILE * TILE)))
+        return; /* not a tile of this frame: cluster checks sizes, this cannot happen */
+    unsigned long long before = 0, after = 0;
+    for (int y = y0; y < y1; y++)
+        for (int x = x0; x < x1; x++)
+            before += jb->done[(size_t)y * (size_t)f->width + (size_t)x];
+    tile_copy(jb, t, (unsigned char *)buf, false);
+    for (int y = y0; y < y1; y++)
+        for (int x = x0; x < x1; x++)
+            after += jb->done[(size_t)y * (size_t)f->width + (size_t)x];
+    atomic_fetch_add(&jb->pixels_done, after - before);
+    atomic_fetch_add(&jb->samples_done, samples);
+}
+
+static sl_status remote_begin(void *ctx, int thread)
+{
+    job *jb = ctx;
+    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+    memset(&jb->remote[thread].st, 0, sizeof jb->remote[thread].st);
+    return film_sample_init(&jb->remote[thread].fs, jb->film);
+}
+
+static void remote_end(void *ctx, int thread)
+{
+    job *jb = ctx;
+    add_stats(jb, &jb->remote[thread].st);
+    film_sample_free(&jb->remote[thread].fs);
+}
+
+/* Another rank: tile t from its state in buf up to target, as worker() renders it. */
+static unsigned long long remote_render(void *ctx, int thread, int t, uint32_t target,
+                                        unsigned char *buf, size_t n)
+{
+    job *jb = ctx;
+    const film *f = jb->film;
+    int x0, y0, x1, y1;
+    if (t < 0 || t >= jb->tiles_x * ((f->height + TILE - 1) / TILE))
+        return 0;
+    tiles_rect(f->width, f->height, t, &x0, &y0, &x1, &y1);
+    if (n != (size_t)((x1 - x0) * (y1 - y0)) * (tile_bytes(jb) / (TILE * TILE)))
+        return 0;
+    tile_copy(jb, t, buf, false);
+    unsigned long long samples = 0;
+    remote_thread *rt = &jb->remote[thread];
+    for (int y = y0; y < y1; y++)
+        for (int x = x0; x < x1; x++)
+            samples += render_pixel(jb, x, y, target, &rt->fs, &rt->st);
+    tile_copy(jb, t, buf, true);
+    return samples;
+}
+
+static cluster_tiles cluster_tiles_of(job *jb)
+{
+    return (cluster_tiles){jb,          jb->ntiles,   jb->tile_list, tile_bytes(jb), pack_tile,
+                           unpack_tile, remote_begin, remote_end,    remote_render};
 }
 
 static void format_time(double s, char *buf, size_t n)
@@ -333,9 +449,84 @@ static void counters_from(const job *jb, const render_result *out, uint32_t targ
 
 static volatile sig_atomic_t never_stop; /* never set */
 
-/* One pass: every active pixel up to jb->target, over the threads. */
-static void run_pass(job *jb, int nthreads, bool tty, double t0, double budget,
-                     unsigned long long samples_before, unsigned long long total_goal)
+/* A rank other than 0: renders what rank 0 hands out. True if rank 0 sums the
+ * counters next (it does unless the render was stopped). */
+static bool remote_work(job *jb, int nthreads)
+{
+    jb->remote = calloc((size_t)nthreads, sizeof *jb->remote);
+    if (!jb->remote) {
+        error_msg("out of memory");
+        cluster_abort(1);
+    }
+    cluster_tiles ct = cluster_tiles_of(jb);
+    bool reduce = cluster_work(&ct, nthreads) == SL_OK;
+    free(jb->remote);
+    jb->remote = NULL;
+    return reduce;
+}
+
+/* The counters of every rank into rank 0's, and what each rank sent. */
+static void sum_over_ranks(job *jb, film *f, bool quiet)
+{
+    enum { N = 5 + LENGTH_BINS };
+    unsigned long long v[N] = {atomic_load(&jb->rays), atomic_load(&jb->shadow_rays),
+                               atomic_load(&jb->zero_connections), atomic_load(&jb->paths),
+                               f->dropped};
+    for (int i = 0; i < LENGTH_BINS; i++)
+        v[5 + i] = atomic_load(&jb->length_hist[i]);
+    cluster_sum(v, N);
+    unsigned long long *sent = calloc((size_t)cluster_size(), sizeof *sent);
+    if (!sent) {
+        error_msg("out of memory");
+        cluster_abort(1);
+    }
+    cluster_gather_bytes(sent);
+    if (cluster_rank() == 0) {
+        atomic_store(&jb->rays, v[0]);
+        atomic_store(&jb->shadow_rays, v[1]);
+        atomic_store(&jb->zero_connections, v[2]);
+        atomic_store(&jb->paths, v[3]);
+        f->dropped = v[4];
+        for (int i = 0; i < LENGTH_BINS; i++)
+            atomic_store(&jb->length_hist[i], v[5 + i]);
+        if (!quiet) {
+            fprintf(stderr, "MPI: %d ranks; bytes of tiles sent:", cluster_size());
+            for (int r = 0; r < cluster_size(); r++)
+                fprintf(stderr, " rank %d %llu", r, sent[r]);
+            fputc('\n', stderr);
+        }
+    }
+    free(sent);
+}
+
+typedef struct progress_state {
+    job *jb;
+    double t0, budget, shown;
+    unsigned long long samples_before, goal;
+} progress_state;
+
+static void progress_tick(void *arg)
+{
+    progress_state *ps = arg;
+    const job *jb = ps->jb;
+    double el = now_seconds() - ps->t0, frac;
+    if (el - ps->shown < 0.25)
+        return;
+    ps->shown = el;
+    size_t npix = (size_t)jb->film->width * (size_t)jb->film->height;
+    if (ps->budget > 0)
+        frac = el / ps->budget;
+    else if (jb->adaptive)
+        frac = (double)atomic_load(&jb->pixels_done) / (double)npix;
+    else
+        frac = (double)(ps->samples_before + atomic_load(&jb->samples_done)) / (double)ps->goal;
+    progress(frac, el);
+}
+
+/* One pass: every active pixel up to jb->target, over the threads (and, with
+ * MPI, the other ranks, served from this thread). */
+static sl_status run_pass(job *jb, int nthreads, bool tty, double t0, double budget,
+                          unsigned long long samples_before, unsigned long long total_goal)
 {
     atomic_store(&jb->next_tile, 0);
     atomic_store(&jb->samples_done, 0);
@@ -348,28 +539,22 @@ static void run_pass(job *jb, int nthreads, bool tty, double t0, double budget,
     }
     if (started == 0)
         worker(jb);
-    if (tty && started > 0) {
-        size_t npix = (size_t)jb->film->width * (size_t)jb->film->height;
-        double shown = 0;
+    progress_state ps = {jb, t0, budget, 0, samples_before, total_goal};
+    sl_status st = SL_OK;
+    if (cluster_size() > 1) {
+        cluster_tiles ct = cluster_tiles_of(jb);
+        st = cluster_serve_pass(&ct, &jb->next_tile, jb->target, jb->stop,
+                                tty ? progress_tick : NULL, &ps);
+    } else if (tty && started > 0) {
         while (atomic_load(&jb->next_tile) < jb->ntiles + started && !*jb->stop) {
             struct timespec ts = {0, 20 * 1000 * 1000};
             nanosleep(&ts, NULL);
-            double el = now_seconds() - t0, frac;
-            if (el - shown < 0.25)
-                continue;
-            shown = el;
-            if (budget > 0)
-                frac = el / budget;
-            else if (jb->adaptive)
-                frac = (double)atomic_load(&jb->pixels_done) / (double)npix;
-            else
-                frac =
-                    (double)(samples_before + atomic_load(&jb->samples_done)) / (double)total_goal;
-            progress(frac, el);
+            progress_tick(&ps);
         }
     }
     for (int i = 0; i < started; i++)
         pthread_join(threads[i], NULL);
+    return st;
 }
 
 /* The next pass target: double the samples, but keep a pass within the time
@@ -575,14 +760,25 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     bool tty = !o->quiet && isatty(2);
     unsigned long long goal = (unsigned long long)(npix - pixels_done) * jb->cap;
     double t0 = now_seconds(), last_checkpoint = t0, per_spp = 0;
-    for (;;) {
+    /* MPI: every rank has set the frame up; rank 0 runs the passes, the others
+     * render the tiles it hands out until it releases them. */
+    int remote_threads = 0;
+    bool reduce = false;
+    if (cluster_size() > 1) {
+        if (!cluster_frame_ok(true, nthreads, &remote_threads))
+            jb->status = error_msg("another MPI rank could not set the frame up");
+        else if (cluster_rank() > 0)
+            reduce = remote_work(jb, nthreads);
+    }
+    while (cluster_rank() == 0 && jb->status == SL_OK) {
         if (*jb->stop || atomic_load(&jb->pixels_done) >= npix)
             break;
         if (o->time_budget > 0 && now_seconds() - t0 >= o->time_budget)
             break;
         double tp = now_seconds();
         unsigned long long active = npix - atomic_load(&jb->pixels_done);
-        run_pass(jb, nthreads, tty, t0, o->time_budget, out->samples, goal);
+        if (run_pass(jb, nthreads, tty, t0, o->time_budget, out->samples, goal) != SL_OK)
+            jb->status = SL_ERROR;
         unsigned long long n = atomic_load(&jb->samples_done);
         out->samples += n;
         out->passes++;
@@ -608,6 +804,12 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
         }
     }
     double session = now_seconds() - t0;
+    if (cluster_size() > 1 && cluster_rank() == 0 && jb->status == SL_OK && !*jb->stop) {
+        cluster_release(remote_threads);
+        reduce = true;
+    }
+    if (reduce)
+        sum_over_ranks(jb, &out->film, o->quiet);
     out->seconds = prev.seconds + session;
     out->interrupted = *jb->stop != 0 && atomic_load(&jb->pixels_done) < npix;
     if (o->time_budget > 0 && session > o->time_budget)
@@ -632,7 +834,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     }
     /* The final state, so that a finished or interrupted render can be resumed. */
     st = jb->status;
-    if (st == SL_OK && o->checkpoint) {
+    if (st == SL_OK && o->checkpoint && cluster_rank() == 0) {
         checkpoint_counters cc;
         counters_from(jb, out, jb->target, &cc);
         st = checkpoint_write(o->checkpoint, settings, shash, &out->film, out->counts, jb->done,

@@ -1,0 +1,309 @@
+/* One frame over MPI ranks (mpirun, loopback only): -n 1, 2 and 3 give the
+ * single-process render's file bit for bit (every channel, every header
+ * attribute but the time), with casters and split layers, with adaptive
+ * sampling, and for a farm part; SIGINT to a 3-rank mpirun leaves a valid
+ * image and a checkpoint whose resume with 2 ranks completes it bit for bit;
+ * a rank killed mid-render fails the job (no hang) and the checkpoint stays
+ * usable; a run without mpirun says nothing about MPI. */
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "io/exr.h"
+
+static char dir[256];
+static const char *binary;
+static char scene[1024];
+static bool quick;
+
+/* Root in CI, 2 cores, no network: run as root, oversubscribe, loopback and
+ * shared memory only. */
+#define MPIRUN                                                                                     \
+    "mpirun --allow-run-as-root --oversubscribe --mca btl self,vader "                             \
+    "--mca btl_vader_single_copy_mechanism none --mca oob_tcp_if_include lo --mca pml ob1 "
+
+static void sleep_ms(int ms)
+{
+    struct timespec ts = {ms / 1000, (long)(ms % 1000) * 1000000L};
+    nanosleep(&ts, NULL);
+}
+
+/* Runs a shell command line in dir; its exit status, stderr in err. */
+static int sh(const char *line, char *err, size_t n)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd,
+             "cd %s && ASAN_OPTIONS=detect_leaks=0 %s 2>%s/stderr.txt >%s/stdout.txt", dir, line,
+             dir, dir);
+    int st = system(cmd);
+    char p[512];
+    snprintf(p, sizeof p, "%s/stderr.txt", dir);
+    FILE *f = fopen(p, "rb");
+    size_t len = f ? fread(err, 1, n - 1, f) : 0;
+    err[len] = '\0';
+    if (f)
+        fclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static bool exists(const char *name)
+{
+    char p[512];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return stat(p, &sb) == 0;
+}
+
+static bool load(const char *name, exr_image *img)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return exr_read(p, img) == SL_OK;
+}
+
+/* The same channels with the same bits, and the same attributes but the time. */
+static bool identical(const char *a_name, const char *b_name)
+{
+    exr_image a, b;
+    memset(&a, 0, sizeof a);
+    memset(&b, 0, sizeof b);
+    bool ok = load(a_name, &a) && load(b_name, &b);
+    ok = ok && a.width == b.width && a.height == b.height && a.nchannels == b.nchannels &&
+         a.nattrs == b.nattrs;
+    size_t n = ok ? (size_t)a.width * (size_t)a.height : 0;
+    for (int c = 0; ok && c < a.nchannels; c++) {
+        const float *o = exr_image_channel(&b, a.names[c]);
+        ok = o && memcmp(a.data[c], o, n * sizeof(float)) == 0;
+        if (!ok)
+            fprintf(stderr, "%s and %s: channel %s differs\n", a_name, b_name, a.names[c]);
+    }
+    for (int i = 0; ok && i < a.nattrs; i++) {
+        /* The time, and a partial EXR's copy of all attributes (which holds it too). */
+        if (strcmp(a.attr_names[i], "shadowlayers.seconds") == 0 ||
+            strcmp(a.attr_names[i], "shadowlayers.farm.attrs") == 0)
+            continue;
+        const char *o = exr_image_attr(&b, a.attr_names[i]);
+        ok = o && strcmp(o, a.attr_values[i]) == 0;
+        if (!ok)
+            fprintf(stderr, "%s and %s: attribute %s differs (%s, %s)\n", a_name, b_name,
+                    a.attr_names[i], a.attr_values[i], o ? o : "absent");
+    }
+    exr_image_free(&a);
+    exr_image_free(&b);
+    return ok;
+}
+
+#define COMMON "--seed 5 --width 48 --threads 1 --quiet --no-preview"
+#define LAYERS "--split-lights --split-direct --scattered"
+
+static void render_both(const char *flags, const char *name, int ranks[], int nranks)
+{
+    char err[8192], line[4096];
+    snprintf(line, sizeof line, "%s render %s %s %s -o %s.exr", binary, scene, flags, COMMON, name);
+    CHECK(sh(line, err, sizeof err) == 0);
+    for (int k = 0; k < nranks; k++) {
+        char out[256];
+        snprintf(out, sizeof out, "%s_n%d.exr", name, ranks[k]);
+        snprintf(line, sizeof line, MPIRUN "-n %d %s render %s %s %s -o %s", ranks[k], binary,
+                 scene, flags, COMMON, out);
+        int rc = sh(line, err, sizeof err);
+        CHECK(rc == 0);
+        if (rc != 0)
+            fprintf(stderr, "%s\n", err);
+        char ref[256];
+        snprintf(ref, sizeof ref, "%s.exr", name);
+        CHECK(identical(ref, out));
+    }
+}
+
+static void test_identical(void)
+{
+    int all[] = {1, 2, 3}, three[] = {3};
+    render_both("--spp 8 " LAYERS, "layers", all, 3);
+    render_both("--target-noise 0.1 --min-spp 4 --max-spp 32", "adaptive", three, 1);
+    render_both("--spp 8 --part 2/3 " LAYERS, "part", three, 1);
+}
+
+/* The pid of rank r among mpirun's children, or -1. */
+static pid_t rank_pid(pid_t mpirun, int r)
+{
+    DIR *d = opendir("/proc");
+    pid_t found = -1;
+    char want[64];
+    snprintf(want, sizeof want, "OMPI_COMM_WORLD_RANK=%d", r);
+    for (struct dirent *e; d && found < 0 && (e = readdir(d));) {
+        pid_t pid = (pid_t)atoi(e->d_name);
+        if (pid <= 0)
+            continue;
+        char p[64], buf[65536];
+        snprintf(p, sizeof p, "/proc/%d/stat", (int)pid);
+        FILE *f = fopen(p, "r");
+        int ppid = -1;
+        if (f) {
+            if (fscanf(f, "%*d %*s %*c %d", &ppid) != 1)
+                ppid = -1;
+            fclose(f);
+        }
+        if (ppid != mpirun)
+            continue;
+        snprintf(p, sizeof p, "/proc/%d/environ", (int)pid);
+        int fd = open(p, O_RDONLY);
+        ssize_t n = fd >= 0 ? read(fd, buf, sizeof buf - 1) : -1;
+        if (fd >= 0)
+            close(fd);
+        for (ssize_t i = 0; i < n; i += (ssize_t)strlen(buf + i) + 1) {
+            buf[n] = '\0';
+            if (strcmp(buf + i, want) == 0)
+                found = pid;
+        }
+    }
+    if (d)
+        closedir(d);
+    return found;
+}
+
+/* Starts mpirun -n ranks with the render's arguments (a shell line) in dir. */
+static pid_t start_mpirun(int ranks, const char *args)
+{
+    pid_t pid = fork();
+    if (pid == 0) {
+        char line[8192];
+        snprintf(line, sizeof line,
+                 "cd %s && ASAN_OPTIONS=detect_leaks=0 exec " MPIRUN
+                 "-n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
+                 dir, ranks, binary, args, dir);
+        execl("/bin/sh", "sh", "-c", line, (char *)NULL);
+        _exit(127);
+    }
+    return pid;
+}
+
+static int wait_exit(pid_t pid)
+{
+    int st;
+    while (waitpid(pid, &st, 0) < 0 && errno == EINTR)
+        ;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* Long enough (seconds) that the signal comes well before the end. */
+#define LONG "--seed 5 --width 64 --threads 1 --quiet --no-preview --split-lights"
+
+static void test_interrupt_resume(void)
+{
+    char err[8192], line[4096], args[4096];
+    const char *spp = quick ? "128" : "512";
+    snprintf(line, sizeof line, "%s render %s --spp %s %s -o full.exr", binary, scene, spp, LONG);
+    CHECK(sh(line, err, sizeof err) == 0);
+
+    snprintf(args, sizeof args,
+             "render %s --spp %s %s -o cut.exr --checkpoint ck.bin --checkpoint-every 0", scene,
+             spp, LONG);
+    pid_t pid = start_mpirun(3, args);
+    CHECK(pid > 0);
+    for (int i = 0; i < 60000 && !exists("ck.bin"); i++)
+        sleep_ms(1);
+    CHECK(exists("ck.bin"));
+    sleep_ms(200);
+    kill(pid, SIGINT);
+    int rc = wait_exit(pid);
+    CHECK(rc != 0); /* mpirun reports the job it ended */
+    exr_image img;
+    memset(&img, 0, sizeof img);
+    CHECK(load("cut.exr", &img));
+    const char *intr = exr_image_attr(&img, "shadowlayers.interrupted");
+    CHECK(intr && strcmp(intr, "1") == 0);
+    CHECK(exr_image_channel(&img, "Samples") != NULL);
+    exr_image_free(&img);
+    CHECK(!identical("full.exr", "cut.exr"));
+
+    /* Resumed with another rank count: the uninterrupted render. */
+    snprintf(line, sizeof line,
+             MPIRUN "-n 2 %s render %s --spp %s %s -o resumed.exr --resume ck.bin", binary, scene,
+             spp, LONG);
+    rc = sh(line, err, sizeof err);
+    CHECK(rc == 0);
+    if (rc)
+        fprintf(stderr, "%s\n", err);
+    CHECK(identical("full.exr", "resumed.exr"));
+}
+
+static void test_dead_rank(void)
+{
+    char err[8192], line[4096], args[4096];
+    const char *spp = quick ? "128" : "512";
+    snprintf(args, sizeof args,
+             "render %s --spp %s %s -o dead.exr --checkpoint ck2.bin --checkpoint-every 0", scene,
+             spp, LONG);
+    pid_t pid = start_mpirun(3, args);
+    CHECK(pid > 0);
+    for (int i = 0; i < 60000 && !exists("ck2.bin"); i++)
+        sleep_ms(1);
+    pid_t victim = rank_pid(pid, 2);
+    CHECK(victim > 0);
+    if (victim > 0)
+        kill(victim, SIGKILL);
+    time_t t0 = time(NULL);
+    int rc = wait_exit(pid);
+    CHECK(rc != 0);
+    CHECK(time(NULL) - t0 < 60); /* it did not hang */
+    char p[512];
+    snprintf(p, sizeof p, "%s/mpirun_stderr.txt", dir);
+    FILE *f = fopen(p, "rb");
+    size_t len = f ? fread(err, 1, sizeof err - 1, f) : 0;
+    err[len] = '\0';
+    if (f)
+        fclose(f);
+    CHECK(strstr(err, "rank 2") != NULL);
+    /* The last checkpoint completes the frame, here without MPI. */
+    snprintf(line, sizeof line, "%s render %s --spp %s %s -o dead_resumed.exr --resume ck2.bin",
+             binary, scene, spp, LONG);
+    CHECK(sh(line, err, sizeof err) == 0);
+    CHECK(identical("full.exr", "dead_resumed.exr"));
+}
+
+static void test_no_mpi_message(void)
+{
+    char err[8192], line[4096];
+    snprintf(line, sizeof line, "%s render %s --spp 2 %s -o quiet.exr", binary, scene, COMMON);
+    CHECK(sh(line, err, sizeof err) == 0);
+    CHECK(err[0] == '\0');
+}
+
+int main(void)
+{
+    binary = getenv("SL_BINARY");
+    const char *src = getenv("SL_SOURCE_DIR");
+    quick = getenv("SL_TEST_QUICK") != NULL;
+    if (!binary || !src) {
+        printf("SL_BINARY or SL_SOURCE_DIR is not set; skipped\n");
+        return 77;
+    }
+    if (system("command -v mpirun >/dev/null 2>&1") != 0) {
+        printf("mpirun is not installed (make deps installs openmpi-bin); skipped\n");
+        return 77;
+    }
+    snprintf(scene, sizeof scene, "%s/scenes/demo.pbrt", src);
+    snprintf(dir, sizeof dir, "/tmp/sl_mpi_XXXXXX");
+    if (!mkdtemp(dir))
+        return 1;
+    error_set_quiet(true);
+    test_no_mpi_message();
+    test_identical();
+    test_interrupt_resume();
+    test_dead_rank();
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", dir);
+    return check_done("test_mpi");
+}
