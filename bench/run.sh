@@ -11,7 +11,7 @@
 #   BENCH_BUILD=DIR the build directory with shadowlayers and libslcore.a (default build)
 #   BENCH_OUT=FILE  the report (default docs/BENCHMARKS.md)
 #   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory,
-#                   5 adaptive sampling)
+#                   5 adaptive sampling, 6 MPI)
 set -u
 cd "$(dirname "$0")/.."
 QUICK=${BENCH_QUICK:-0}
@@ -19,7 +19,7 @@ if [ "$QUICK" = 1 ]; then REPEATS=${BENCH_REPEATS:-3}; else REPEATS=${BENCH_REPE
 BUILD=${BENCH_BUILD:-build}
 BIN=$BUILD/shadowlayers
 REPORT=${BENCH_OUT:-docs/BENCHMARKS.md}
-ONLY=${BENCH_ONLY:-1 2 3 4 5}
+ONLY=${BENCH_ONLY:-1 2 3 4 5 6}
 PLOTDIR=$(dirname "$REPORT")
 mkdir -p "$PLOTDIR"
 SCENES=../shared/scenes
@@ -55,7 +55,7 @@ HAVE_TIME=0
 
 # ---- the helper programs in bench/, against the built core library ----
 CFLAGS="-std=c17 -O2 -march=x86-64-v2 -Isrc"
-LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lpthread -lm"
+LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lmpi -lpthread -lm"
 for t in embree_raw exrmse pixelnoise; do
     gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
         say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
@@ -599,11 +599,124 @@ section_adaptive() {
     md ""
 }
 
+# ======================= 6. MPI =======================
+# Strong scaling on this machine (1 rank x 2 threads against 2 ranks x 1
+# thread), the bytes each rank sends, rank 0's time per tile, and from those
+# the estimate for a film frame on big clusters.
+section_mpi() {
+    md "## 6. One frame over MPI ranks"
+    md ""
+    if ! command -v mpirun >/dev/null; then
+        md "(mpirun is absent: not measured.)"
+        md ""
+        return
+    fi
+    local W=320 SPP=64 r
+    [ "$QUICK" = 1 ] && W=160 SPP=32
+    local scene=scenes/demo.pbrt
+    local C="$scene --width $W --spp $SPP --seed 1 --split-lights --no-preview"
+    local M="mpirun --allow-run-as-root --oversubscribe --mca btl self,vader --mca pml ob1"
+    M="$M --mca btl_vader_single_copy_mechanism none --mca oob_tcp_if_include lo"
+    local out=$WORK/mpi
+    mkdir -p "$out"
+    : >"$out/times"
+    say "bench 6: MPI, $REPEATS repeats"
+    for r in $(seq "$REPEATS"); do
+        local t0 t1 t2
+        t0=$(date +%s.%N)
+        "$BIN" render $C --threads 2 -o "$out/one.exr" --stats "$out/one.json" 2>"$out/one.log"
+        t1=$(date +%s.%N)
+        $M -n 2 "$BIN" render $C --threads 1 -o "$out/two.exr" --stats "$out/two.json" \
+            2>"$out/two.log" >/dev/null
+        t2=$(date +%s.%N)
+        echo "$r $(jnum seconds "$out/one.json") $(jnum seconds "$out/two.json")" \
+            "$(awk -v a="$t0" -v b="$t1" -v c="$t2" 'BEGIN { print b - a, c - b }')" >>"$out/times"
+    done
+    local sent tiles serve layers
+    local mpis
+    sent=$(sed -n 's/.*bytes of tiles sent: \(.*\); rank 0 served.*/\1/p' "$out/two.log")
+    tiles=$(sed -n 's/.*rank 0 served \([0-9]*\) tiles: .*/\1/p' "$out/two.log")
+    serve=$(sed -n 's/.*tiles: \([0-9.]*\) s copying.*/\1/p' "$out/two.log")
+    mpis=$(sed -n 's/.*copying states, \([0-9.]*\) s in MPI.*/\1/p' "$out/two.log")
+    layers=$(grep -c '{"name":' "$out/one.json")
+    local ratio wratio sps
+    ratio=$(awk '{ if ($2 > 0) print $3 / $2 }' "$out/times" | median)
+    wratio=$(awk '{ if ($4 > 0) print $5 / $4 }' "$out/times" | median)
+    sps=$(jnum samples_per_second "$out/one.json")
+    md "scenes/demo.pbrt, ${W} px wide, $SPP spp, --split-lights ($layers layers), $REPEATS repeats"
+    md "interleaved; median of the per-repeat ratios. Render time: the passes (--stats seconds);"
+    md "wall: the whole command, with mpirun's start and the scene load on every rank."
+    md ""
+    md "| 2 ranks x 1 thread / 1 rank x 2 threads | render time | wall time |"
+    md "|---|---:|---:|"
+    md "| ratio | $(fmt "$ratio" %.3f) | $(fmt "$wratio" %.3f) |"
+    md ""
+    md "Bytes of tiles each rank sent for the frame (with sums of squares, for --stats): ${sent:-n/a} (rank 0 hands tiles out"
+    md "with their state, the other rank sends them back rendered; every pass moves every tile"
+    md "it renders twice). Rank 0's main thread took ${tiles:-n/a} tiles back: ${serve:-n/a} s copying"
+    md "states out of and into the film (the merge), ${mpis:-n/a} s in the MPI calls (waits for"
+    md "the other rank's progress included: 3 busy threads on 2 cores). (test_mpi checks that"
+    md "such images are bit-identical.)"
+    md ""
+    # The estimate: 1920x1080, 10 layers (31 floats a pixel, no squares), 1024 spp.
+    local per_tile_s bytes_tile
+    per_tile_s=$(awk -v s="${serve:-0}" -v t="${tiles:-0}" -v b="${sent:-}" 'BEGIN {
+        if (t > 0) print s / t; else print "" }')
+    md "### On paper: 1920x1080, 10 layers, 1024 spp, on 64 and 1024 ranks of 16 cores"
+    md ""
+    awk -v pt="${per_tile_s:-0}" -v sps="${sps:-0}" -v tbm="$((256 * (5 + 4 * (1 + 6 * layers))))" 'BEGIN {
+        tiles = 120 * 68; stride = 1 + 3 * 10; tb = 256 * (4 + 1 + 4 * stride)
+        passes = 11                               # targets 1, 2, 4, ..., 1024
+        traffic = tiles * passes * tb             # into rank 0, and as much out
+        samples = 1920 * 1080 * 1024
+        # samples/s of one core, from the 2-thread render here (threads scale about linearly)
+        core = sps / 2
+        # rank 0 per tile, scaled from the measured tile size to this one (copy-bound)
+        printf "| | 64 ranks x 16 cores | 1024 ranks x 16 cores |\n|---|---:|---:|\n"
+        printf "| tiles (16x16) per pass | %d | %d |\n", tiles, tiles
+        printf "| threads | 1024 | 16384 |\n"
+        printf "| tiles per thread per pass | %.1f | %.2f (half the threads idle) |\n", tiles / 1024, tiles / 16384
+        printf "| bytes per tile state | %d | %d |\n", tb, tb
+        printf "| traffic into rank 0 per frame (11 passes) | %.2f GB | %.2f GB |\n", traffic / 1e9, traffic / 1e9
+        pt10 = pt * tb / tbm
+        printf "| rank 0 merge (copies), %.1f us per tile measured here, %.1f us at this size | %.2f s | %.2f s |\n", pt * 1e6, pt10 * 1e6, tiles * passes * pt10, tiles * passes * pt10
+        if (core > 0) {
+            c64 = samples / (core * 1024); c1k = samples / (core * fmin(16384, tiles))
+            printf "| compute at %.2f M samples/s per core | %.0f s | %.0f s (8160 busy threads) |\n", core / 1e6, c64, c1k
+        }
+    }
+    function fmin(a, b) { return a < b ? a : b }' >>"$MD"
+    md ""
+    md "The merge time per tile is measured with this run's tiles ($layers layers) and scaled to"
+    md "10 layers by the bytes copied (twice per tile and pass: out and back). What limits the"
+    md "scaling and what would change:"
+    md ""
+    md "- **Tile count.** 8160 tiles per pass keep 1024 threads busy (8 each, so the last tile of"
+    md "  a pass leaves at most one tile's time idle), but not 16384: half of 1024 x 16 cores"
+    md "  would wait. Smaller tiles (8x8: 32640) or splitting a tile's samples over ranks (the"
+    md "  --sample-range sums, added in index order at rank 0, exact only up to rounding) are"
+    md "  needed there."
+    md "- **Traffic.** Every pass sends every tile's state out and back (the GB in the table, each"
+    md "  way): over 10 GbE about 2.5 s, small against the compute, but it all goes through"
+    md "  rank 0's link. Keeping a tile on the rank that rendered it in the previous pass"
+    md "  (affinity) and sending the state only when work moves, and the sums only once at the"
+    md "  end, would remove most of it; so would fewer passes (no checkpoint or time budget:"
+    md "  one pass to the full spp)."
+    md "- **Rank 0's serving** is serial: its per-tile time (copies plus the MPI calls) times 90k"
+    md "  tile-passes is a floor of the frame time, and the serving thread takes a core from"
+    md "  rendering."
+    md "  Per-host leaders (a two-level hand-out) would divide it by the host count."
+    md "- **Memory.** Every rank holds a whole film (0.26 GB here, 0.51 GB with sums of squares);"
+    md "  ranks other than 0 need only the tiles in flight."
+    md ""
+}
+
 want 1 && section_overhead
 want 2 && section_naive
 want 3 && section_rays
 want 4 && section_memory
 want 5 && section_adaptive
+want 6 && section_mpi
 
 # ======================= the report =======================
 cpu=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)

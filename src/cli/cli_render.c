@@ -285,16 +285,17 @@ int cli_render(int argc, char **argv)
         return cli_usage_error("%s", "--min-spp is above --max-spp");
     if (o.resume && !o.checkpoint)
         o.checkpoint = o.resume;
-    /* MPI: only rank 0 reads and writes files and talks. */
+
+    /* The statistics report per-pixel errors. */
+    if (stats_path)
+        o.squares = true;
+    /* MPI: only rank 0 reads and writes files and talks (the film is the same on every rank). */
     bool rank0 = cluster_rank() == 0;
     if (!rank0) {
         o.checkpoint = o.resume = NULL;
         o.quiet = true;
         stats_path = NULL;
     }
-    /* The statistics report per-pixel errors. */
-    if (stats_path)
-        o.squares = true;
 
     scene s;
     if (builder_load_file(scene_path, &s) != SL_OK)

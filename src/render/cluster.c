@@ -28,6 +28,9 @@ static int (*waiting)[2];
 static int nwaiting, cap_waiting;
 static int released; /* threads of other ranks sent their release */
 static int threads_remote;
+/* Rank 0: time spent copying tiles' states out and back in (the merge), and in MPI calls. */
+static double copy_seconds, mpi_seconds;
+static unsigned long long served_tiles;
 
 sl_status cluster_start(int *argc, char ***argv)
 {
@@ -80,13 +83,21 @@ void cluster_abort(int code)
     exit(code);
 }
 
-bool cluster_frame_ok(bool ok, int threads, int *threads_total)
+bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total)
 {
     *threads_total = 0;
     if (size == 1)
         return ok;
     int mine = ok ? 1 : 0, all = 0, t = rank == 0 ? 0 : threads, sum = 0;
     MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    uint64_t lo = 0, hi = 0;
+    MPI_Allreduce(&shape, &lo, 1, MPI_UINT64_T, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(&shape, &hi, 1, MPI_UINT64_T, MPI_MAX, MPI_COMM_WORLD);
+    if (lo != hi) {
+        if (rank == 0)
+            error_msg("the MPI ranks set up different frames (different files or options?)");
+        all = 0;
+    }
     MPI_Allreduce(&t, &sum, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
     *threads_total = sum;
     threads_remote = sum;
@@ -142,8 +153,11 @@ static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf, int *o
     MPI_Recv(buf, n, MPI_BYTE, st.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
     header h;
     memcpy(&h, buf, HDR);
+    served_tiles++;
+    double t = now();
     if (ct && ct->unpack)
         ct->unpack(ct->ctx, h.tile, buf + HDR, (size_t)n - HDR, (unsigned long long)h.samples);
+    copy_seconds += now() - t;
     (*outstanding)--;
     return SL_OK;
 }
@@ -165,20 +179,27 @@ sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t
             if (k >= ct->ntiles)
                 break;
             int t = ct->list ? ct->list[k] : k;
+            double t_send = now();
             nwaiting--;
             header h = {t, target, 0};
             memcpy(buf, &h, HDR);
             size_t n = HDR + ct->pack(ct->ctx, t, buf + HDR);
+            double t_mpi = now();
+            copy_seconds += t_mpi - t_send;
             MPI_Send(buf, (int)n, MPI_BYTE, waiting[nwaiting][0], TAG_WORK + waiting[nwaiting][1],
                      MPI_COMM_WORLD);
             atomic_fetch_add(&bytes_sent, n);
             outstanding++;
+            mpi_seconds += now() - t_mpi;
         }
         /* Stopped: the tiles still out keep the state they had (the job is ending). */
         if (*stop || (atomic_load(next) >= ct->ntiles && outstanding == 0))
             break;
         bool got;
+        double t = now(), c = copy_seconds;
         status = receive_one(ct, buf, &outstanding, &got);
+        if (got)
+            mpi_seconds += now() - t - (copy_seconds - c);
         if (!got) {
             struct timespec ts = {0, 200 * 1000};
             nanosleep(&ts, NULL);
@@ -317,6 +338,13 @@ void cluster_sum(unsigned long long *v, int n)
         MPI_Reduce(MPI_IN_PLACE, v, n, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
     else
         MPI_Reduce(v, NULL, n, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+}
+
+double cluster_serve_seconds(unsigned long long *tiles, double *mpi)
+{
+    *tiles = served_tiles;
+    *mpi = mpi_seconds;
+    return copy_seconds;
 }
 
 unsigned long long cluster_bytes_sent(void)

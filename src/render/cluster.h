@@ -55,9 +55,10 @@ typedef struct cluster_tiles {
 } cluster_tiles;
 
 /* All ranks, after setting up the frame: false on every rank if it failed on
- * any (so that none waits for another). *threads_total: the rendering threads
- * of the other ranks. */
-bool cluster_frame_ok(bool ok, int threads, int *threads_total);
+ * any (so that none waits for another) or if their frames' shapes (a number
+ * that sums up the film's size and layout) differ. *threads_total: the
+ * rendering threads of the other ranks. */
+bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total);
 
 /* Rank 0, during a pass whose local threads take tiles from *next: hands the
  * other ranks tiles from the same counter until every tile is taken and every
@@ -73,6 +74,10 @@ sl_status cluster_work(const cluster_tiles *ct, int nthreads);
 
 /* Sums n counters over the ranks into rank 0's v. */
 void cluster_sum(unsigned long long *v, int n);
+/* Rank 0: seconds spent copying tiles' states out and back into the film
+ * (the merge), *mpi in the MPI calls that moved them (waits included), and
+ * *tiles the tiles that came back. */
+double cluster_serve_seconds(unsigned long long *tiles, double *mpi);
 /* Bytes this rank sent to other ranks so far (tile messages). */
 unsigned long long cluster_bytes_sent(void);
 /* Sums over the ranks the bytes each sent: out[rank] on rank 0 (size entries). */

@@ -493,7 +493,10 @@ static void sum_over_ranks(job *jb, film *f, bool quiet)
             fprintf(stderr, "MPI: %d ranks; bytes of tiles sent:", cluster_size());
             for (int r = 0; r < cluster_size(); r++)
                 fprintf(stderr, " rank %d %llu", r, sent[r]);
-            fputc('\n', stderr);
+            unsigned long long tiles;
+            double mpi, copies = cluster_serve_seconds(&tiles, &mpi);
+            fprintf(stderr, "; rank 0 served %llu tiles: %.6f s copying states, %.4f s in MPI\n",
+                    tiles, copies, mpi);
         }
     }
     free(sent);
@@ -765,7 +768,9 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     int remote_threads = 0;
     bool reduce = false;
     if (cluster_size() > 1) {
-        if (!cluster_frame_ok(true, nthreads, &remote_threads))
+        uint64_t frame_shape = checkpoint_hash(&out->film.stride, sizeof out->film.stride,
+                                               (uint64_t)npix * 1000003u + (uint64_t)jb->ntiles);
+        if (!cluster_frame_ok(true, frame_shape, nthreads, &remote_threads))
             jb->status = error_msg("another MPI rank could not set the frame up");
         else if (cluster_rank() > 0)
             reduce = remote_work(jb, nthreads);
