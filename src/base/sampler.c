@@ -36,6 +36,21 @@ static const halton_base halton_bases[SAMPLER_HALTON_MAX_DIM] = {
 };
 #undef H
 
+const char *sampler_kind_name(sampler_kind kind)
+{
+    switch (kind) {
+    case SAMPLER_RANDOM:
+        return "random";
+    case SAMPLER_STRATIFIED:
+        return "stratified";
+    case SAMPLER_HALTON:
+        return "halton";
+    case SAMPLER_SOBOL:
+        return "sobol";
+    }
+    return "?";
+}
+
 sampler_desc sampler_desc_default(sampler_kind kind)
 {
     sampler_desc d = {.kind = kind, .spp = 16, .xsamples = 4, .ysamples = 4, .jitter = true};

@@ -60,6 +60,10 @@ typedef struct sampler {
  * halton and sobol 16 spp; seed 0. */
 sampler_desc sampler_desc_default(sampler_kind kind);
 
+/* The kind's name as the EXR attributes and checkpoints write it ("sobol"
+ * also stands for pbrt-v3's 02sequence and lowdiscrepancy). */
+const char *sampler_kind_name(sampler_kind kind);
+
 /* Sets the samples per pixel (e.g. a command-line override; 0 becomes 1).
  * For stratified, also sets xsamples x ysamples = spp, choosing the most
  * square factorisation (xsamples >= ysamples; a prime spp gives spp x 1). */

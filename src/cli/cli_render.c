@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include "load/builder.h"
+#include "render/output.h"
 #include "render/render.h"
 #include "render/stats.h"
 
@@ -281,7 +282,7 @@ int cli_render(int argc, char **argv)
     if (o.output)
         snprintf(out_path, sizeof out_path, "%s", o.output);
     else
-        render_default_output(&s, out_path, sizeof out_path);
+        output_default_path(&s, out_path, sizeof out_path);
     render_result r;
     int rc = 0;
     stop_signal = 0;
@@ -295,7 +296,7 @@ int cli_render(int argc, char **argv)
     if (st != SL_OK) {
         rc = 1;
     } else {
-        if (render_write(&s, &o, &r, out_path) != SL_OK)
+        if (output_write(&s, &o, &r, out_path) != SL_OK)
             rc = 1;
         else if (!o.quiet)
             fprintf(stderr, "wrote %s\n", out_path);

@@ -35,7 +35,7 @@ bool checkpoint_hash_file(const char *path, uint64_t *out)
 
 static size_t counters_size(void)
 {
-    return 8 + 6 * 8 + CHECKPOINT_LENGTH_BINS * 8 + 4 + 4;
+    return 8 + 6 * 8 + INTEGRATOR_LENGTH_BINS * 8 + 4 + 4;
 }
 
 static size_t body_size(size_t settings_len, size_t npix, size_t stride)

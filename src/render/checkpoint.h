@@ -15,14 +15,13 @@
 
 #include <stdint.h>
 
+#include "render/integrator.h"
 #include "trace/film.h"
-
-#define CHECKPOINT_LENGTH_BINS 32
 
 typedef struct checkpoint_counters {
     double seconds; /* rendering time spent so far, over every session */
     unsigned long long samples, rays, shadow_rays, zero_connections, paths, dropped;
-    unsigned long long length_hist[CHECKPOINT_LENGTH_BINS];
+    unsigned long long length_hist[INTEGRATOR_LENGTH_BINS];
     uint32_t pass_target; /* the spp the pass in progress renders to */
     int passes;
 } checkpoint_counters;

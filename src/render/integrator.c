@@ -243,7 +243,8 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
     branches br;
     br.n = 0;
     trace_path(it, &pa, r, smp, skip_rng, &br, fs, st);
-    st->length_hist[pa.depth < 31 ? pa.depth : 31]++;
+    st->length_hist[pa.depth < INTEGRATOR_LENGTH_BINS - 1 ? pa.depth
+                                                          : INTEGRATOR_LENGTH_BINS - 1]++;
     /* Skip branches, last first; they may not branch again (they have a caster
      * assigned), so this ends. */
     while (br.n > 0) {

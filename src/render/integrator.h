@@ -21,10 +21,13 @@ typedef struct integrator {
     float pixel_spread; /* angle a pixel subtends at the camera: ray-cone texture footprints */
 } integrator;
 
+/* Bins of the path length histogram; the last holds every longer path. */
+#define INTEGRATOR_LENGTH_BINS 32
+
 typedef struct integrator_stats {
     unsigned long long paths, rays, shadow_rays, zero_connections;
-    /* paths by their number of bounces (pa.depth at the end); the last bin holds 31 or more */
-    unsigned long long length_hist[32];
+    /* paths by their number of bounces (pa.depth at the end) */
+    unsigned long long length_hist[INTEGRATOR_LENGTH_BINS];
 } integrator_stats;
 
 /* Traces one camera path with camera weight w, adding its contributions to fs.

@@ -1,6 +1,8 @@
-/* render: passes of tiles over threads, deterministic per-pixel seeding,
- * time budgets, adaptive sampling, interruption, checkpoints, progress, and
- * writing the results.
+/* render: one render of a scene, from the options to the film's sums.
+ *
+ * render.c sets it up; render/passes runs the passes over tiles and threads,
+ * render/adaptive decides when a pixel stops, render/checkpoint keeps the
+ * state on disk, render/output writes the EXR and previews.
  *
  * A render is a series of passes; each brings every pixel still active up to
  * the pass's sample count. A pixel's samples are always summed in index
@@ -18,6 +20,10 @@
 #include "trace/film.h"
 #include "scene/scene.h"
 #include "layers/shadow_layers.h"
+#include "render/integrator.h"
+
+/* At most this many rendering threads. */
+#define RENDER_MAX_THREADS 1024
 
 typedef struct render_options {
     const char *output; /* NULL: the Film's filename with extension .exr */
@@ -53,6 +59,8 @@ typedef struct render_result {
     int full_w, full_h;
     uint32_t spp;     /* the most samples a pixel has */
     uint32_t spp_min; /* the fewest */
+    uint32_t spp_cap; /* no pixel could take more */
+    int threads;      /* rendering threads used */
     uint32_t *counts; /* samples of each pixel, row by row */
     bool adaptive;
     bool interrupted; /* stopped by options.stop before the end */
@@ -63,7 +71,7 @@ typedef struct render_result {
     /* samples traced; rays of all kinds; shadow rays (light connections) and those that
      * reach no layer; camera paths and their lengths (bounces) */
     unsigned long long samples, rays, shadow_rays, zero_connections, paths;
-    unsigned long long length_hist[32];
+    unsigned long long length_hist[INTEGRATOR_LENGTH_BINS];
 } render_result;
 
 /* Options with every field at its default. */
@@ -77,15 +85,6 @@ render_options render_options_default(void);
 sl_status render_scene(const scene *s, const render_options *o, render_result *out);
 void render_result_free(render_result *r);
 
-/* Writes the EXR (one multi-layer file, or one per layer when the scene's
- * shadow integrator says singlefile false) and PNG previews. Adaptive and
- * interrupted renders, whose pixels have different sample counts, also get a
- * per-pixel `Samples` channel. */
-sl_status render_write(const scene *s, const render_options *o, const render_result *r,
-                       const char *path);
-
-/* The default output path for s: the Film filename with extension .exr,
- * in the working directory. */
-void render_default_output(const scene *s, char *buf, size_t n);
+/* Writing the results: render/output.h. */
 
 #endif

@@ -65,8 +65,10 @@ sl_status film_sample_init(film_sample *s, const film *f)
     s->L = calloc((size_t)f->nlayers, sizeof *s->L);
     s->touched = calloc((size_t)f->nlayers, sizeof *s->touched);
     s->ntouched = 0;
-    if (!s->L || !s->touched)
+    if (!s->L || !s->touched) {
+        film_sample_free(s);
         return error_msg("out of memory");
+    }
     return SL_OK;
 }
 

@@ -41,6 +41,7 @@ sl_status film_allocate(film *f);
 int film_find_layer(const film *f, const char *name);
 void film_free(film *f);
 
+/* On failure nothing is left allocated (s is zeroed). */
 sl_status film_sample_init(film_sample *s, const film *f);
 void film_sample_free(film_sample *s);
 static inline void film_sample_add(film_sample *s, int layer, vec3 L)
