@@ -76,6 +76,14 @@ int main(void)
     CHECK(run("render --help", err, sizeof err) == 0);
     CHECK(run("", err, sizeof err) == 2);
     CHECK(run("frobnicate", err, sizeof err) == 2 && strstr(err, "unknown command"));
+    /* ... says where help is, not how to render. */
+    CHECK(!strstr(err, "SCENE.pbrt") && strstr(err, "shadowlayers --help"));
+    CHECK(run("info --help", err, sizeof err) == 0);
+    CHECK(run("composite --help", err, sizeof err) == 0);
+    CHECK(run("view --help", err, sizeof err) == 0);
+    CHECK(run("view x.exr", err, sizeof err) == 2 && strstr(err, "view --help"));
+    CHECK(run("composite x.exr -o y.jpg", err, sizeof err) == 2 && strstr(err, ".exr or .png"));
+    CHECK(run("info x.exr --thumb 3", err, sizeof err) == 2 && strstr(err, "--thumb"));
     CHECK(run("render", err, sizeof err) == 2 && strstr(err, "needs a scene"));
     CHECK(run("render x.pbrt --spp", err, sizeof err) == 2 && strstr(err, "--spp needs a value"));
     CHECK(run("render x.pbrt --spp -3", err, sizeof err) == 2 && strstr(err, "--spp"));

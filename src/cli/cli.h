@@ -1,12 +1,12 @@
-/* cli: the subcommands behind main. Each parses its own flags, prints its own
- * usage, and returns the process exit status (0 ok, 1 failure, 2 bad usage). */
+/* cli: the subcommands behind main. Each declares its flags as a table
+ * (cli/args.h), from which its --help is generated, and returns the process
+ * exit status (0 ok, 1 failure, 2 bad usage). */
 #ifndef SL_CLI_H
 #define SL_CLI_H
 
-/* "shadowlayers: <message>" and a usage hint on stderr; returns 2. */
-int cli_usage_error(const char *fmt, const char *arg);
+#include "cli/args.h"
 
-extern const char cli_render_usage[];
+extern const cli_command cli_render_command;
 int cli_render(int argc, char **argv);
 
 int cli_info(int argc, char **argv);

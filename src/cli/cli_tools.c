@@ -1,6 +1,8 @@
 /* cli_tools: the flags of info, composite and view. */
 #include "cli/cli.h"
 
+#include <stddef.h>
+
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -13,89 +15,6 @@
 #include "tools/info.h"
 #include "io/pngio.h"
 #include "tools/view.h"
-
-static const char cli_info_usage[] =
-    "usage: shadowlayers info FILE.exr [--json] [--contact-sheet SHEET.png]\n"
-    "                         [--exposure EV] [--thumb N]\n"
-    "\n"
-    "Prints the image size, every layer with its channels and their mean and max\n"
-    "(over finite values; non-finite ones are counted), and the render settings\n"
-    "stored in the header (attributes shadowlayers.*).\n"
-    "\n"
-    "  --json                 the same as one JSON object: {file, width, height,\n"
-    "                         layers: [{name, channels: [{name, channel, mean, max,\n"
-    "                         nonfinite}]}], settings: {name: value}}\n"
-    "  --contact-sheet FILE   also write a PNG with every layer shrunk to a thumbnail\n"
-    "                         and its name under it (the image is \"(image)\")\n"
-    "  --exposure EV          scale the thumbnails by 2^EV (default 0)\n"
-    "  --thumb N              largest thumbnail side in pixels (default 256)\n"
-    "  -h, --help             this text\n";
-
-static const char cli_composite_usage[] =
-    "usage: shadowlayers composite FILE.exr -o OUT.exr|OUT.png [edits] [--exposure EV]\n"
-    "       shadowlayers composite FILE.exr --ratio LAYER -o RATIO.exr|RATIO.png [edits]\n"
-    "\n"
-    "Edits the shadows of a render with shadow layers, without rendering again.\n"
-    "LAYER is a caster (Glass), or one of its sub-layers when the file has them\n"
-    "(Glass.Light0, Glass.Light0.Direct, Glass.Indirect); \"Shadow.Glass\" works too.\n"
-    "\n"
-    "Edits (repeat them for other layers; a later value replaces an earlier one):\n"
-    "  --strength LAYER=K     shadow strength: 1 keeps it, 0 removes it, 2 doubles it\n"
-    "  --tint LAYER=R,G,B     multiplies the strength per channel (the shadow's colour\n"
-    "                         grading: 1,0.8,0.6 keeps its red and weakens its blue);\n"
-    "                         also LAYER=#rrggbb (components / 255) or LAYER=V (grey)\n"
-    "  --blur LAYER=SIGMA     blurs the shadow ratio: Gaussian, SIGMA pixels\n"
-    "                         (0 to 256), 3 SIGMA either side, edges clamped\n"
-    "  --offset LAYER=DX,DY   moves the shadow ratio DX pixels right and DY down\n"
-    "                         (bilinear for fractions, edges clamped)\n"
-    "  --matte LAYER=FILE     a grey matte (PNG: grey or the mean of R, G, B, as stored\n"
-    "                         / max code; EXR: channel Y, else R), the image's size:\n"
-    "                         1 keeps the shadow, 0 removes it\n"
-    "\n"
-    "Output:\n"
-    "  -o, --output FILE      .exr: the image as float R, G, B with the source's\n"
-    "                         shadowlayers.* settings and shadowlayers.composite;\n"
-    "                         .png: the sRGB preview (2^EV, clamped, sRGB curve)\n"
-    "  --exposure EV          PNG previews only (default 0)\n"
-    "  --ratio LAYER          write LAYER's shadow ratio after its edits instead\n"
-    "                         (I / (I + S) when it has none)\n"
-    "\n"
-    "The maths, per channel, I the image, P an edited layer, k t its strength times\n"
-    "tint, m its matte (1 without one):\n"
-    "  U  = I + P                 the image without P's shadow\n"
-    "  r  = I / U (1 where U = 0) the shadow ratio\n"
-    "  r' = 1 - m (1 - offset(blur(r)))   blur, then offset, then matte\n"
-    "  P' = U (1 - r')            the reshaped shadow; m P without blur or offset\n"
-    "  D  = P - k t P'            the light the edit gives back\n"
-    "  O  = I + (D_1 + D_2 + ...) edits summed in the file's (sorted) layer order\n"
-    "So one edit gives O = (I + S)(1 - k t (1 - r')), and without reshaping\n"
-    "O = I + (1 - k t) S. Strength 1, tint 1 and no reshaping return I exactly;\n"
-    "strength 0 returns I + S. Edits may not overlap (a caster and its own\n"
-    "sub-layers); layers without edits keep their shadows. The ratio written by\n"
-    "--ratio is O_P / U = 1 - k t (1 - r'). `shadowlayers view` computes the same.\n"
-    "\n"
-    "  -h, --help             this text\n";
-
-static const char cli_view_usage[] =
-    "usage: shadowlayers view FILE.exr -o PAGE.html\n"
-    "\n"
-    "Writes one self-contained HTML page (no network; the layers are embedded as\n"
-    "float32) that recomposites the image live in the browser: an exposure slider\n"
-    "and, per caster, an on/off toggle, a strength slider (0 to 3) and a tint\n"
-    "picker. It computes what `shadowlayers composite` writes to a PNG for the same\n"
-    "settings (--exposure, --strength C=k, 0 when off, --tint C=#rrggbb) and shows\n"
-    "that command. Sub-layers, blur, offset and mattes are composite-only.\n"
-    "\n"
-    "  -o, --output FILE      the page\n"
-    "  -h, --help             this text\n";
-
-static int usage_error(const char *cmd, const char *fmt, const char *arg)
-{
-    fputs("shadowlayers: ", stderr);
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\n(try shadowlayers %s --help)\n", cmd);
-    return 2;
-}
 
 static bool parse_float(const char *s, float *out)
 {
@@ -136,50 +55,55 @@ static bool has_ext(const char *path, const char *ext)
 
 /* ------------------------------------------------------------ info */
 
+typedef struct info_args {
+    const char *in, *sheet;
+    bool json;
+    float exposure;
+    int thumb;
+} info_args;
+
+#define CLI_CTX info_args
+static const cli_opt info_opts[] = {
+    CLI_TRUE("--json", json,
+             "the same as one JSON object: {file, width, height,\n"
+             "layers: [{name, channels: [{name, channel, mean, max,\n"
+             "nonfinite}]}], settings: {name: value}}"),
+    CLI_STRING(NULL, "--contact-sheet", "FILE", sheet,
+               "also write a PNG with every layer shrunk to a thumbnail\n"
+               "and its name under it (the image is \"(image)\")"),
+    CLI_FLOAT("--exposure", "EV", exposure, -HUGE_VAL, HUGE_VAL, false,
+              "scale the thumbnails by 2^EV (default 0)"),
+    CLI_INT("--thumb", "N", thumb, 8, 4096, "largest thumbnail side in pixels (default 256)"),
+};
+#undef CLI_CTX
+
+static const cli_command info_command = {
+    .name = "info",
+    .synopsis = "info FILE.exr [--json] [--contact-sheet SHEET.png]\n"
+                "                         [--exposure EV] [--thumb N]",
+    .about = "Prints the image size, every layer with its channels and their mean and max\n"
+             "(over finite values; non-finite ones are counted), and the render settings\n"
+             "stored in the header (attributes shadowlayers.*).\n\n",
+    .input_offset = offsetof(info_args, in),
+    .input_noun = "input",
+    .input_desc = "an EXR file",
+    .opts = info_opts,
+    .nopts = CLI_COUNT(info_opts),
+};
+
 int cli_info(int argc, char **argv)
 {
-    const char *in = NULL, *sheet = NULL;
-    bool json = false;
-    float exposure = 0.0f;
-    int thumb = 256;
-    for (int i = 0; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        bool takes = strcmp(a, "--contact-sheet") == 0 || strcmp(a, "--exposure") == 0 ||
-                     strcmp(a, "--thumb") == 0;
-        if (takes && !v)
-            return usage_error("info", "%s needs a value", a);
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            fputs(cli_info_usage, stdout);
-            return 0;
-        } else if (strcmp(a, "--json") == 0) {
-            json = true;
-        } else if (strcmp(a, "--contact-sheet") == 0) {
-            sheet = argv[++i];
-        } else if (strcmp(a, "--exposure") == 0) {
-            if (!parse_float(argv[++i], &exposure))
-                return usage_error("info", "--exposure takes a number, not \"%s\"", v);
-        } else if (strcmp(a, "--thumb") == 0) {
-            float t;
-            if (!parse_float(argv[++i], &t) || t != floorf(t) || t < 8 || t > 4096)
-                return usage_error("info", "--thumb takes an integer from 8 to 4096, not \"%s\"",
-                                   v);
-            thumb = (int)t;
-        } else if (a[0] == '-' && a[1]) {
-            return usage_error("info", "unknown option \"%s\"", a);
-        } else if (!in) {
-            in = a;
-        } else {
-            return usage_error("info", "more than one input given (\"%s\")", a);
-        }
-    }
-    if (!in)
-        return usage_error("info", "%s", "info needs an EXR file");
+    info_args args = {.thumb = 256};
+    int rc = args_parse(&info_command, argc, argv, &args);
+    if (rc >= 0)
+        return rc;
+    const char *in = args.in, *sheet = args.sheet;
     exr_image img = {0};
     if (exr_read(in, &img) != SL_OK)
         return 1;
-    info_print(stdout, &img, in, json);
-    int rc = 0;
-    if (sheet && info_contact_sheet(&img, sheet, exposure, thumb) != SL_OK)
+    info_print(stdout, &img, in, args.json);
+    rc = 0;
+    if (sheet && info_contact_sheet(&img, sheet, args.exposure, args.thumb) != SL_OK)
         rc = 1;
     exr_image_free(&img);
     return rc;
@@ -249,7 +173,7 @@ static int parse_edit(edit_list *l, const char *flag, const char *arg)
 {
     const char *eq = strrchr(arg, '=');
     if (!eq || eq == arg || !eq[1])
-        return usage_error("composite", "edits are LAYER=VALUE, not \"%s\"", arg);
+        return args_usage_error("composite", "edits are LAYER=VALUE, not \"%s\"", arg);
     int i = edit_for(l, arg, (size_t)(eq - arg));
     if (i < 0) {
         error_msg("out of memory");
@@ -259,20 +183,20 @@ static int parse_edit(edit_list *l, const char *flag, const char *arg)
     const char *v = eq + 1;
     if (strcmp(flag, "--strength") == 0) {
         if (!parse_float(v, &e->strength))
-            return usage_error("composite", "--strength takes LAYER=K, not \"%s\"", arg);
+            return args_usage_error("composite", "--strength takes LAYER=K, not \"%s\"", arg);
     } else if (strcmp(flag, "--tint") == 0) {
         if (!parse_tint(v, e->tint))
-            return usage_error("composite", "--tint takes LAYER=R,G,B or LAYER=#rrggbb, not \"%s\"",
-                               arg);
+            return args_usage_error("composite",
+                                    "--tint takes LAYER=R,G,B or LAYER=#rrggbb, not \"%s\"", arg);
     } else if (strcmp(flag, "--blur") == 0) {
         if (!parse_float(v, &e->blur) || !(e->blur >= 0.0f && e->blur <= COMPOSITE_MAX_BLUR))
-            return usage_error("composite",
-                               "--blur takes LAYER=SIGMA with SIGMA in [0, 256], "
-                               "not \"%s\"",
-                               arg);
+            return args_usage_error("composite",
+                                    "--blur takes LAYER=SIGMA with SIGMA in [0, 256], "
+                                    "not \"%s\"",
+                                    arg);
     } else if (strcmp(flag, "--offset") == 0) {
         if (parse_floats(v, e->offset, 2) != 2)
-            return usage_error("composite", "--offset takes LAYER=DX,DY, not \"%s\"", arg);
+            return args_usage_error("composite", "--offset takes LAYER=DX,DY, not \"%s\"", arg);
     } else {
         l->matte_path[i] = v;
     }
@@ -302,78 +226,116 @@ static int write_rgb(const char *path, const exr_image *img, const float *rgb, f
     return st == SL_OK ? 0 : 1;
 }
 
-int cli_composite(int argc, char **argv)
+typedef struct composite_args {
+    const char *in, *out, *ratio;
+    float exposure;
+    edit_list edits;
+    char history[4096]; /* the edits as given, for shadowlayers.composite */
+    size_t hlen;
+} composite_args;
+
+/* One edit flag: parsed into the edit list and kept in the history. */
+static int edit_flag(void *ctx, const char *flag, const char *v)
 {
-    const char *in = NULL, *out = NULL, *ratio = NULL;
-    float exposure = 0.0f;
-    edit_list edits = {0};
-    char history[4096] = "";
-    size_t hlen = 0;
-    int rc = 0;
-    for (int i = 0; i < argc && rc == 0; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        bool is_edit = strcmp(a, "--strength") == 0 || strcmp(a, "--tint") == 0 ||
-                       strcmp(a, "--blur") == 0 || strcmp(a, "--offset") == 0 ||
-                       strcmp(a, "--matte") == 0;
-        bool takes = is_edit || strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0 ||
-                     strcmp(a, "--exposure") == 0 || strcmp(a, "--ratio") == 0;
-        if (takes && !v) {
-            rc = usage_error("composite", "%s needs a value", a);
-        } else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            fputs(cli_composite_usage, stdout);
-            free_edits(&edits);
-            return 0;
-        } else if (is_edit) {
-            rc = parse_edit(&edits, a, v);
-            if (hlen < sizeof history - 1) {
-                int w = snprintf(history + hlen, sizeof history - hlen, "%s%s %s", hlen ? " " : "",
-                                 a, v);
-                hlen += w > 0 ? (size_t)w : 0;
-            }
-            i++;
-        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            out = argv[++i];
-        } else if (strcmp(a, "--ratio") == 0) {
-            ratio = argv[++i];
-        } else if (strcmp(a, "--exposure") == 0) {
-            if (!parse_float(argv[++i], &exposure))
-                rc = usage_error("composite", "--exposure takes a number, not \"%s\"", v);
-        } else if (a[0] == '-' && a[1]) {
-            rc = usage_error("composite", "unknown option \"%s\"", a);
-        } else if (!in) {
-            in = a;
-        } else {
-            rc = usage_error("composite", "more than one input given (\"%s\")", a);
+    composite_args *c = ctx;
+    int rc = parse_edit(&c->edits, flag, v);
+    if (c->hlen < sizeof c->history - 1) {
+        int w = snprintf(c->history + c->hlen, sizeof c->history - c->hlen, "%s%s %s",
+                         c->hlen ? " " : "", flag, v);
+        c->hlen += w > 0 ? (size_t)w : 0;
+    }
+    return rc;
+}
+
+#define CLI_CTX composite_args
+static const cli_opt composite_opts[] = {
+    CLI_SECTION("Edits (repeat them for other layers; a later value replaces an earlier one):"),
+    CLI_CALL("--strength", "LAYER=K", edit_flag,
+             "shadow strength: 1 keeps it, 0 removes it, 2 doubles it"),
+    CLI_CALL("--tint", "LAYER=R,G,B", edit_flag,
+             "multiplies the strength per channel (the shadow's colour\n"
+             "grading: 1,0.8,0.6 keeps its red and weakens its blue);\n"
+             "also LAYER=#rrggbb (components / 255) or LAYER=V (grey)"),
+    CLI_CALL("--blur", "LAYER=SIGMA", edit_flag,
+             "blurs the shadow ratio: Gaussian, SIGMA pixels\n"
+             "(0 to 256), 3 SIGMA either side, edges clamped"),
+    CLI_CALL("--offset", "LAYER=DX,DY", edit_flag,
+             "moves the shadow ratio DX pixels right and DY down\n"
+             "(bilinear for fractions, edges clamped)"),
+    CLI_CALL("--matte", "LAYER=FILE", edit_flag,
+             "a grey matte (PNG: grey or the mean of R, G, B, as stored\n"
+             "/ max code; EXR: channel Y, else R), the image's size:\n"
+             "1 keeps the shadow, 0 removes it"),
+    CLI_SECTION("Output:"),
+    CLI_STRING("-o", "--output", "FILE", out,
+               ".exr: the image as float R, G, B with the source's\n"
+               "shadowlayers.* settings and shadowlayers.composite;\n"
+               ".png: the sRGB preview (2^EV, clamped, sRGB curve)"),
+    CLI_FLOAT("--exposure", "EV", exposure, -HUGE_VAL, HUGE_VAL, false,
+              "PNG previews only (default 0)"),
+    CLI_STRING(NULL, "--ratio", "LAYER", ratio,
+               "write LAYER's shadow ratio after its edits instead\n"
+               "(I / (I + S) when it has none)"),
+};
+#undef CLI_CTX
+
+static const cli_command composite_command = {
+    .name = "composite",
+    .synopsis = "composite FILE.exr -o OUT.exr|OUT.png [edits] [--exposure EV]\n"
+                "       shadowlayers composite FILE.exr --ratio LAYER -o RATIO.exr|RATIO.png "
+                "[edits]",
+    .about = "Edits the shadows of a render with shadow layers, without rendering again.\n"
+             "LAYER is a caster (Glass), or one of its sub-layers when the file has them\n"
+             "(Glass.Light0, Glass.Light0.Direct, Glass.Indirect); \"Shadow.Glass\" works too.\n",
+    .input_offset = offsetof(composite_args, in),
+    .input_noun = "input",
+    .input_desc = "an EXR file",
+    .opts = composite_opts,
+    .nopts = CLI_COUNT(composite_opts),
+    .epilogue = "The maths, per channel, I the image, P an edited layer, k t its strength times\n"
+                "tint, m its matte (1 without one):\n"
+                "  U  = I + P                 the image without P's shadow\n"
+                "  r  = I / U (1 where U = 0) the shadow ratio\n"
+                "  r' = 1 - m (1 - offset(blur(r)))   blur, then offset, then matte\n"
+                "  P' = U (1 - r')            the reshaped shadow; m P without blur or offset\n"
+                "  D  = P - k t P'            the light the edit gives back\n"
+                "  O  = I + (D_1 + D_2 + ...) edits summed in the file's (sorted) layer order\n"
+                "So one edit gives O = (I + S)(1 - k t (1 - r')), and without reshaping\n"
+                "O = I + (1 - k t) S. Strength 1, tint 1 and no reshaping return I exactly;\n"
+                "strength 0 returns I + S. Edits may not overlap (a caster and its own\n"
+                "sub-layers); layers without edits keep their shadows. The ratio written by\n"
+                "--ratio is O_P / U = 1 - k t (1 - r'). `shadowlayers view` computes the same.\n",
+};
+
+/* Loads the mattes the edits name, after checking that their layers exist. */
+static int load_mattes(composite_source *src, edit_list *edits)
+{
+    for (int i = 0; i < edits->n; i++) {
+        if (composite_find_layer(src, edits->e[i].layer) < 0) {
+            composite_unknown_layer(src, edits->e[i].layer);
+            return 1;
+        }
+        float *m;
+        if (edits->matte_path[i]) {
+            if (composite_load_matte(edits->matte_path[i], src->width, src->height, &m) != SL_OK)
+                return 1;
+            edits->e[i].matte = m;
         }
     }
-    if (rc == 0 && !in)
-        rc = usage_error("composite", "%s", "composite needs an EXR file");
-    if (rc == 0 && !out)
-        rc = usage_error("composite", "%s", "composite needs -o OUT.exr or -o OUT.png");
-    if (rc == 0 && !has_ext(out, ".exr") && !has_ext(out, ".png"))
-        rc = usage_error("composite", "the output must end in .exr or .png, not \"%s\"", out);
-    if (rc != 0) {
-        free_edits(&edits);
-        return rc;
-    }
+    return 0;
+}
 
+/* The composite (or with --ratio, the ratio) of the parsed arguments, written. */
+static int run_composite(composite_args *c)
+{
     exr_image img = {0};
     composite_source src = {0};
     float *rgb = NULL;
-    if (exr_read(in, &img) != SL_OK || composite_source_init(&src, &img, in) != SL_OK)
+    int rc = 0;
+    if (exr_read(c->in, &img) != SL_OK || composite_source_init(&src, &img, c->in) != SL_OK)
         rc = 1;
-    for (int i = 0; i < edits.n && rc == 0; i++) {
-        if (composite_find_layer(&src, edits.e[i].layer) < 0) {
-            composite_unknown_layer(&src, edits.e[i].layer);
-            rc = 1;
-        } else if (edits.matte_path[i]) {
-            float *m;
-            if (composite_load_matte(edits.matte_path[i], src.width, src.height, &m) != SL_OK)
-                rc = 1;
-            else
-                edits.e[i].matte = m;
-        }
-    }
+    if (rc == 0)
+        rc = load_mattes(&src, &c->edits);
     if (rc == 0) {
         rgb = malloc((size_t)src.width * (size_t)src.height * 3 * sizeof *rgb);
         if (!rgb) {
@@ -381,62 +343,92 @@ int cli_composite(int argc, char **argv)
             rc = 1;
         }
     }
-    if (rc == 0 && ratio) {
-        composite_edit none = composite_edit_default(ratio);
+    const edit_list *edits = &c->edits;
+    if (rc == 0 && c->ratio) {
+        composite_edit none = composite_edit_default(c->ratio);
         const composite_edit *e = &none;
-        int li = composite_find_layer(&src, ratio);
-        for (int i = 0; i < edits.n; i++)
-            if (li >= 0 && composite_find_layer(&src, edits.e[i].layer) == li)
-                e = &edits.e[i];
+        int li = composite_find_layer(&src, c->ratio);
+        for (int i = 0; i < edits->n; i++)
+            if (li >= 0 && composite_find_layer(&src, edits->e[i].layer) == li)
+                e = &edits->e[i];
         rc = composite_ratio(&src, e, rgb) == SL_OK ? 0 : 1;
         if (rc == 0) {
             char h[4200];
-            snprintf(h, sizeof h, "ratio %s%s%s", ratio, hlen ? "; " : "", history);
-            rc = write_rgb(out, &img, rgb, exposure, h);
+            snprintf(h, sizeof h, "ratio %s%s%s", c->ratio, c->hlen ? "; " : "", c->history);
+            rc = write_rgb(c->out, &img, rgb, c->exposure, h);
         }
     } else if (rc == 0) {
-        rc = composite_apply(&src, edits.e, edits.n, rgb) == SL_OK ? 0 : 1;
+        rc = composite_apply(&src, edits->e, edits->n, rgb) == SL_OK ? 0 : 1;
         if (rc == 0)
-            rc = write_rgb(out, &img, rgb, exposure, history);
+            rc = write_rgb(c->out, &img, rgb, c->exposure, c->history);
     }
     free(rgb);
     composite_source_free(&src);
     exr_image_free(&img);
-    free_edits(&edits);
+    return rc;
+}
+
+int cli_composite(int argc, char **argv)
+{
+    composite_args *c = calloc(1, sizeof *c);
+    if (!c) {
+        error_msg("out of memory");
+        return 1;
+    }
+    int rc = args_parse(&composite_command, argc, argv, c);
+    if (rc < 0 && !c->out)
+        rc = args_usage_error("composite", "%s", "composite needs -o OUT.exr or -o OUT.png");
+    if (rc < 0 && !has_ext(c->out, ".exr") && !has_ext(c->out, ".png"))
+        rc = args_usage_error("composite", "the output must end in .exr or .png, not \"%s\"",
+                              c->out);
+    if (rc < 0)
+        rc = run_composite(c);
+    free_edits(&c->edits);
+    free(c);
     return rc;
 }
 
 /* ------------------------------------------------------------ view */
 
+typedef struct view_args {
+    const char *in, *out;
+} view_args;
+
+#define CLI_CTX view_args
+static const cli_opt view_opts[] = {
+    CLI_STRING("-o", "--output", "FILE", out, "the page"),
+};
+#undef CLI_CTX
+
+static const cli_command view_command = {
+    .name = "view",
+    .synopsis = "view FILE.exr -o PAGE.html",
+    .about = "Writes one self-contained HTML page (no network; the layers are embedded as\n"
+             "float32) that recomposites the image live in the browser: an exposure slider\n"
+             "and, per caster, an on/off toggle, a strength slider (0 to 3) and a tint\n"
+             "picker. It computes what `shadowlayers composite` writes to a PNG for the same\n"
+             "settings (--exposure, --strength C=k, 0 when off, --tint C=#rrggbb) and shows\n"
+             "that command. Sub-layers, blur, offset and mattes are composite-only.\n\n",
+    .input_offset = offsetof(view_args, in),
+    .input_noun = "input",
+    .input_desc = "an EXR file",
+    .opts = view_opts,
+    .nopts = CLI_COUNT(view_opts),
+};
+
 int cli_view(int argc, char **argv)
 {
-    const char *in = NULL, *out = NULL;
-    for (int i = 0; i < argc; i++) {
-        const char *a = argv[i];
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            fputs(cli_view_usage, stdout);
-            return 0;
-        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            if (i + 1 >= argc)
-                return usage_error("view", "%s needs a value", a);
-            out = argv[++i];
-        } else if (a[0] == '-' && a[1]) {
-            return usage_error("view", "unknown option \"%s\"", a);
-        } else if (!in) {
-            in = a;
-        } else {
-            return usage_error("view", "more than one input given (\"%s\")", a);
-        }
-    }
-    if (!in)
-        return usage_error("view", "%s", "view needs an EXR file");
-    if (!out)
-        return usage_error("view", "%s", "view needs -o PAGE.html");
+    view_args args = {0};
+    int rc = args_parse(&view_command, argc, argv, &args);
+    if (rc >= 0)
+        return rc;
+    if (!args.out)
+        return args_usage_error("view", "%s", "view needs -o PAGE.html");
     exr_image img = {0};
     composite_source src = {0};
-    int rc = 0;
-    if (exr_read(in, &img) != SL_OK || composite_source_init(&src, &img, in) != SL_OK ||
-        view_write_page(&src, in, out) != SL_OK)
+    rc = 0;
+    if (exr_read(args.in, &img) != SL_OK || composite_source_init(&src, &img, args.in) != SL_OK ||
+        view_write_page(&src, args.in, args.out) != SL_OK)
         rc = 1;
     composite_source_free(&src);
     exr_image_free(&img);

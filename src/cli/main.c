@@ -23,13 +23,13 @@ static void help(FILE *f)
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
     fputs("\n'shadowlayers COMMAND --help' describes each.\n\n", f);
-    fputs(cli_render_usage, f);
+    args_help(f, &cli_render_command);
 }
 
 int main(int argc, char **argv)
 {
     if (argc < 2)
-        return cli_usage_error("%s", "no command given");
+        return args_usage_error(NULL, "%s", "no command given");
     if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
         help(stdout);
         return 0;
@@ -37,5 +37,5 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (strcmp(argv[1], commands[i].name) == 0)
             return commands[i].run(argc - 2, argv + 2);
-    return cli_usage_error("unknown command \"%s\"", argv[1]);
+    return args_usage_error(NULL, "unknown command \"%s\"", argv[1]);
 }
