@@ -100,7 +100,8 @@ char *fileio_resolve(const char *file, const char *name)
         error_msg("cannot open '%s': out of memory", name);
         return NULL;
     }
-    memcpy(out, file, dir);
+    if (dir)
+        memcpy(out, file, dir);
     memcpy(out + dir, name, len - dir);
     return out;
 }

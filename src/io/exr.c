@@ -13,13 +13,13 @@
 
 #include "io/exr.h"
 
-#include <errno.h>
-#include <fcntl.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+#include "base/fileio.h"
 
 /* Largest image we accept from a file header, so a corrupt header cannot ask
  * for an absurd allocation: 2^28 pixels, 2^30 floats over all channels. */
@@ -291,13 +291,11 @@ sl_status exr_write(const char *path, int width, int height, const exr_layer *la
     if (build_wchans(path, layers, nlayers, &ch, &nch) != SL_OK)
         return SL_ERROR;
 
-    size_t tlen = strlen(path) + 32;
-    char *tmp = malloc(tlen);
+    char *tmp = fileio_temp_path(path);
     if (!tmp) {
         free_wchans(ch, nch);
-        return error_msg("cannot write '%s': out of memory", path);
+        return SL_ERROR;
     }
-    snprintf(tmp, tlen, "%s.tmp.%ld", path, (long)getpid());
 
     exr_errbuf[0] = '\0';
     exr_context_initializer_t init = exr_init_ctx();
@@ -320,17 +318,10 @@ sl_status exr_write(const char *path, int width, int height, const exr_layer *la
         /* exr_finish deletes the file when a chunk failed yet may report success. */
         st = error_msg("cannot write '%s': the OpenEXR library discarded the file", path);
     } else {
-        /* Make the data durable before the rename makes it visible. */
-        int fd = open(tmp, O_RDONLY);
-        if (fd >= 0) {
-            fsync(fd);
-            close(fd);
-        }
-        if (rename(tmp, path) != 0)
-            st = error_msg("cannot write '%s': renaming '%s': %s", path, tmp, strerror(errno));
+        st = fileio_commit(tmp, path);
     }
     if (st != SL_OK)
-        unlink(tmp);
+        fileio_discard(tmp);
     free(tmp);
     free_wchans(ch, nch);
     return st;

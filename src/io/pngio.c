@@ -9,7 +9,6 @@
 #include <png.h>
 
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdint.h>
@@ -17,6 +16,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+#include "base/fileio.h"
 
 #define PNGIO_MAX_PIXELS ((size_t)1 << 27)
 
@@ -74,18 +75,17 @@ sl_status pngio_write_rgb8(const char *path, int width, int height, const unsign
     if (width <= 0 || height <= 0 || (size_t)width * (size_t)height > PNGIO_MAX_PIXELS)
         return error_msg("cannot write '%s': invalid image size %dx%d", path, width, height);
 
-    size_t tlen = strlen(path) + 32;
-    char *tmp = malloc(tlen);
     png_wstate s = {.width = width, .height = height};
     s.rows = malloc((size_t)height * sizeof *s.rows);
-    if (!tmp || !s.rows) {
-        free(tmp);
-        free(s.rows);
+    if (!s.rows)
         return error_msg("cannot write '%s': out of memory", path);
+    char *tmp = fileio_temp_path(path);
+    if (!tmp) {
+        free(s.rows);
+        return SL_ERROR;
     }
     for (int y = 0; y < height; y++)
         s.rows[y] = (png_bytep)(rgb + (size_t)y * (size_t)width * 3);
-    snprintf(tmp, tlen, "%s.tmp.%ld", path, (long)getpid());
 
     sl_status st = SL_OK;
     s.f = fopen(tmp, "wb");
@@ -105,16 +105,12 @@ sl_status pngio_write_rgb8(const char *path, int width, int height, const unsign
         st = error_msg("cannot write '%s': %s", path, s.err.msg);
     png_destroy_write_struct(&s.png, &s.info);
 
-    if (fflush(s.f) != 0 && st == SL_OK)
-        st = error_msg("cannot write '%s': %s", path, strerror(errno));
-    if (st == SL_OK)
-        fsync(fileno(s.f)); /* durable before the rename makes it visible */
     if (fclose(s.f) != 0 && st == SL_OK)
         st = error_msg("cannot write '%s': %s", path, strerror(errno));
-    if (st == SL_OK && rename(tmp, path) != 0)
-        st = error_msg("cannot write '%s': renaming '%s': %s", path, tmp, strerror(errno));
-    if (st != SL_OK)
-        unlink(tmp);
+    if (st == SL_OK)
+        st = fileio_commit(tmp, path);
+    else
+        fileio_discard(tmp);
     free(tmp);
     free(s.rows);
     return st;

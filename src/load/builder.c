@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/fileio.h"
 #include "shading/lights.h"
 #include "shading/materials.h"
 #include "pbrt/params.h"
@@ -880,17 +881,6 @@ static sl_status shape_trianglemesh(builder *b, shape *sh, param_list *params, s
                             idx ? idx->nums : tri, loc);
 }
 
-static const char *dir_of(const char *path, char *buf, size_t n)
-{
-    snprintf(buf, n, "%s", path);
-    char *slash = strrchr(buf, '/');
-    if (slash)
-        slash[1] = '\0';
-    else
-        buf[0] = '\0';
-    return buf;
-}
-
 /* Takes a mesh in object space and moves it to the shape's space. */
 static void adopt_mesh(shape *sh, ply_mesh *m)
 {
@@ -917,17 +907,17 @@ static sl_status shape_plymesh(builder *b, shape *sh, param_list *params, src_lo
     const char *file = params_get_string(params, "filename", NULL);
     if (!file)
         return error_at(loc, "plymesh needs \"string filename\"");
-    char dir[4096], path[8192];
-    if (file[0] == '/')
-        snprintf(path, sizeof path, "%s", file);
-    else
-        snprintf(path, sizeof path, "%s%s", dir_of(loc.file ? loc.file : "", dir, sizeof dir),
-                 file);
+    char *path = fileio_resolve(loc.file, file);
+    if (!path)
+        return SL_ERROR;
     ply_mesh m;
-    if (ply_read(path, &m) != SL_OK)
-        return error_at(loc, "could not read plymesh \"%s\"", path);
-    adopt_mesh(sh, &m);
-    return SL_OK;
+    sl_status st = ply_read(path, &m);
+    if (st != SL_OK)
+        error_at(loc, "could not read plymesh \"%s\"", path);
+    else
+        adopt_mesh(sh, &m);
+    free(path);
+    return st;
 }
 
 static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *params)

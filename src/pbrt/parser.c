@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/fileio.h"
 #include "pbrt/lexer.h"
 
 #define MAX_INCLUDE_DEPTH 64
@@ -20,7 +21,7 @@ typedef struct pfile {
     lexer lx;
     token ahead;
     bool has_ahead;
-    const char *dir; /* directory of this file with a trailing '/', or "" */
+    const char *path; /* this file, against which Include names resolve; NULL for a string */
     int depth;
     const open_file *chain;
 } pfile;
@@ -412,13 +413,9 @@ static sl_status include(pfile *f, const token *dir, const char *dname)
     if (f->depth + 1 > MAX_INCLUDE_DEPTH)
         return error_at(dir->loc, "%s nested deeper than %d files (an include cycle?)", dname,
                         MAX_INCLUDE_DEPTH);
-    const char *inc = name.text;
-    size_t dl = inc[0] == '/' ? 0 : strlen(f->dir), il = strlen(inc);
-    char *path = malloc(dl + il + 1);
+    char *path = fileio_resolve(f->path, name.text);
     if (!path)
-        return error_at(dir->loc, "out of memory");
-    memcpy(path, f->dir, dl);
-    memcpy(path + dl, inc, il + 1);
+        return SL_ERROR;
     sl_status st = parse_file_at(f->t, path, dir->loc, f->depth + 1, f->chain);
     free(path);
     return st;
@@ -679,19 +676,6 @@ static sl_status parse_tokens(pfile *f)
     }
 }
 
-/* The directory part of path, with its trailing '/', or "" (malloc'ed). */
-static char *dir_of(const char *path)
-{
-    const char *slash = strrchr(path, '/');
-    size_t n = slash ? (size_t)(slash - path) + 1 : 0;
-    char *d = malloc(n + 1);
-    if (d) {
-        memcpy(d, path, n);
-        d[n] = '\0';
-    }
-    return d;
-}
-
 static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where, int depth,
                                const open_file *chain)
 {
@@ -709,15 +693,8 @@ static sl_status parse_file_at(const parser_target *t, const char *path, src_loc
         }
     open_file me = {real, chain};
     f.chain = &me;
-    char *dir = dir_of(path);
-    sl_status st = SL_ERROR;
-    if (!dir)
-        error_at(where, "out of memory");
-    else {
-        f.dir = dir;
-        st = parse_tokens(&f);
-    }
-    free(dir);
+    f.path = path;
+    sl_status st = parse_tokens(&f);
     free(real);
     lexer_free(&f.lx);
     return st;
@@ -732,7 +709,6 @@ sl_status parser_parse_string(const char *name, const char *text, const parser_t
 {
     pfile f = {0};
     f.t = target;
-    f.dir = "";
     if (lexer_init_string(&f.lx, name, text) != SL_OK)
         return SL_ERROR;
     sl_status st = parse_tokens(&f);

@@ -5,6 +5,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "base/fileio.h"
+
 static const char magic[8] = {'S', 'L', 'C', 'K', 'P', 'T', '1', '\n'};
 
 uint64_t checkpoint_hash(const void *data, size_t n, uint64_t h)
@@ -107,18 +109,21 @@ sl_status checkpoint_write(const char *path, const char *settings, uint64_t scen
     uint64_t h = checkpoint_hash(buf, n, CHECKPOINT_HASH_INIT);
     put(&p, &h, 8);
 
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
-    FILE *fp = fopen(tmp, "wb");
-    bool ok = fp && fwrite(buf, 1, n + 8, fp) == n + 8 && fflush(fp) == 0 && fsync(fileno(fp)) == 0;
+    char *tmp = fileio_temp_path(path);
+    FILE *fp = tmp ? fopen(tmp, "wb") : NULL;
+    bool ok = fp && fwrite(buf, 1, n + 8, fp) == n + 8;
     if (fp && fclose(fp) != 0)
         ok = false;
     free(buf);
-    if (!ok || rename(tmp, path) != 0) {
-        remove(tmp);
-        return error_msg("cannot write the checkpoint %s", path);
+    sl_status st;
+    if (ok) {
+        st = fileio_commit(tmp, path);
+    } else {
+        fileio_discard(tmp);
+        st = error_msg("cannot write the checkpoint %s", path);
     }
-    return SL_OK;
+    free(tmp);
+    return st;
 }
 
 /* The first line where the two settings texts differ, for the message. */

@@ -3,30 +3,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
-static void json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)(s ? s : ""); *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fprintf(f, "\\%c", *p);
-        else if (*p < 0x20)
-            fprintf(f, "\\u%04x", *p);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
-}
-
-/* JSON has no inf or NaN. */
-static void json_number(FILE *f, double v)
-{
-    if (isfinite(v))
-        fprintf(f, "%.9g", v);
-    else
-        fputs("null", f);
-}
+#include "base/fileio.h"
+#include "base/json.h"
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -74,11 +53,14 @@ static void layer_stats(FILE *f, const render_result *r, int l, double *errs)
 sl_status stats_write_json(const char *path, const scene *s, const render_options *o,
                            const render_result *r)
 {
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    char *tmp = fileio_temp_path(path);
+    if (!tmp)
+        return SL_ERROR;
     FILE *f = fopen(tmp, "wb");
-    if (!f)
+    if (!f) {
+        free(tmp);
         return error_msg("cannot write the statistics %s", path);
+    }
     const film *fm = &r->film;
     size_t npix = (size_t)fm->width * (size_t)fm->height;
     double secs = r->seconds > 0 ? r->seconds : 1e-9;
@@ -148,9 +130,13 @@ sl_status stats_write_json(const char *path, const scene *s, const render_option
     fputs("  ]\n}\n", f);
     if (fclose(f) != 0)
         ok = false;
-    if (!ok || rename(tmp, path) != 0) {
-        remove(tmp);
-        return error_msg("cannot write the statistics %s", path);
+    sl_status st = SL_OK;
+    if (ok) {
+        st = fileio_commit(tmp, path);
+    } else {
+        fileio_discard(tmp);
+        st = error_msg("cannot write the statistics %s", path);
     }
-    return SL_OK;
+    free(tmp);
+    return st;
 }

@@ -5,23 +5,10 @@
 #include <string.h>
 
 #include "io/image.h"
+#include "base/fileio.h"
 #include "base/sampling.h"
 
 /* ---- image maps ---- */
-
-/* name relative to the directory of the scene file that names it. */
-static char *resolve_path(src_loc loc, const char *name)
-{
-    const char *slash = loc.file ? strrchr(loc.file, '/') : NULL;
-    size_t dn = (name[0] == '/' || !slash) ? 0 : (size_t)(slash - loc.file) + 1;
-    size_t nn = strlen(name);
-    char *p = malloc(dn + nn + 1);
-    if (!p)
-        return NULL;
-    memcpy(p, loc.file ? loc.file : "", dn);
-    memcpy(p + dn, name, nn + 1);
-    return p;
-}
 
 /* Reads "mapname" into l->map through image_read (OpenEXR, PFM, PNG, TGA).
  * As pbrt-v3's ReadImage, 8-bit values are taken as stored (no sRGB
@@ -29,9 +16,9 @@ static char *resolve_path(src_loc loc, const char *name)
  * error. Bad texels (negative, NaN, inf) become 0. */
 static sl_status load_map(light *l, const char *name, src_loc loc)
 {
-    char *path = resolve_path(loc, name);
+    char *path = fileio_resolve(loc.file, name);
     if (!path)
-        return error_at(loc, "out of memory");
+        return SL_ERROR;
     FILE *f = fopen(path, "rb");
     if (!f) {
         sl_status st = error_at(loc, "cannot open the image \"%s\"", path);

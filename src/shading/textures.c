@@ -8,6 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "base/fileio.h"
 #include "io/image.h"
 #include "io/image_cache.h"
 
@@ -565,22 +566,6 @@ static void read_noise(param_list *params, src_loc loc, texture *out)
     out->omega = params_get_float(params, "roughness", 0.5f);
 }
 
-/* Resolves a texture file name against the directory of the scene file
- * that names it. The caller frees the result. */
-static char *resolve_path(const char *scene_file, const char *name)
-{
-    const char *slash = scene_file ? strrchr(scene_file, '/') : NULL;
-    if (name[0] == '/' || !slash)
-        return strdup(name);
-    size_t dl = (size_t)(slash - scene_file) + 1, nl = strlen(name);
-    char *p = malloc(dl + nl + 1);
-    if (p) {
-        memcpy(p, scene_file, dl);
-        memcpy(p + dl, name, nl + 1);
-    }
-    return p;
-}
-
 static bool ends_with(const char *s, const char *ext)
 {
     size_t n = strlen(s), e = strlen(ext);
@@ -629,7 +614,7 @@ static void create_imagemap(const char *name, bool is_float, param_list *params,
     char *path = NULL;
     if (!*file)
         why = "no \"string filename\"";
-    else if (!(path = resolve_path(loc.file, file)))
+    else if (!(path = fileio_resolve(loc.file, file)))
         why = "out of memory";
     if (!why) {
         FILE *f = fopen(path, "rb");

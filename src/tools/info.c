@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/json.h"
 #include "io/pngio.h"
 
 /* A layer: the channels that share the name before their last dot. */
@@ -110,35 +111,6 @@ static stats channel_stats(const float *v, size_t n)
     return s;
 }
 
-void info_json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fprintf(f, "\\%c", *p);
-        else if (*p == '\n')
-            fputs("\\n", f);
-        else if (*p < 0x20)
-            fprintf(f, "\\u%04x", *p);
-        else if (*p == '<') /* safe inside an HTML <script> too */
-            fputs("\\u003c", f);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
-}
-
-/* A JSON number when the text is one, else a string. */
-static void json_value(FILE *f, const char *v)
-{
-    char *end;
-    double d = strtod(v, &end);
-    if (*v && !*end && isfinite(d) && v[strspn(v, "0123456789+-.eE")] == '\0')
-        fputs(v, f);
-    else
-        info_json_string(f, v);
-}
-
 void info_print(FILE *f, const exr_image *img, const char *path, bool json)
 {
     int ng = 0;
@@ -150,7 +122,7 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
     size_t npix = (size_t)img->width * (size_t)img->height;
     if (json) {
         fputs("{\"file\": ", f);
-        info_json_string(f, path);
+        json_string(f, path);
         fprintf(f, ", \"width\": %d, \"height\": %d, \"layers\": [", img->width, img->height);
     } else {
         fprintf(f, "%s: %d x %d, %d channels in %d layers\n\n", path, img->width, img->height,
@@ -160,7 +132,7 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
     for (int k = 0; k < ng; k++) {
         if (json) {
             fputs(k ? ", {\"name\": " : "{\"name\": ", f);
-            info_json_string(f, g[k].name);
+            json_string(f, g[k].name);
             fputs(", \"channels\": [", f);
         }
         for (int c = 0; c < g[k].nch; c++) {
@@ -168,13 +140,13 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
             stats s = channel_stats(img->data[g[k].ch[c]], npix);
             if (json) {
                 fputs(c ? ", {\"name\": " : "{\"name\": ", f);
-                info_json_string(f, suffix_of(full));
+                json_string(f, suffix_of(full));
                 fputs(", \"channel\": ", f);
-                info_json_string(f, full);
-                if (s.finite)
-                    fprintf(f, ", \"mean\": %.9g, \"max\": %.9g", s.mean, (double)s.max);
-                else
-                    fputs(", \"mean\": null, \"max\": null", f);
+                json_string(f, full);
+                fputs(", \"mean\": ", f);
+                json_number(f, s.finite ? s.mean : (double)NAN);
+                fputs(", \"max\": ", f);
+                json_number(f, s.finite ? (double)s.max : (double)NAN);
                 fprintf(f, ", \"nonfinite\": %zu}", s.nonfinite);
             } else {
                 const char *label = c ? "" : g[k].name[0] ? g[k].name : "(image)";
@@ -198,9 +170,9 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
             continue;
         if (json) {
             fputs(na ? ", " : "", f);
-            info_json_string(f, img->attr_names[i]);
+            json_string(f, img->attr_names[i]);
             fputs(": ", f);
-            json_value(f, img->attr_values[i]);
+            json_number_or_string(f, img->attr_values[i]);
         } else {
             fprintf(f, "  %-32s %s\n", img->attr_names[i] + 13, img->attr_values[i]);
         }

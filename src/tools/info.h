@@ -20,9 +20,6 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json);
  * 2^exposure, with its name under it, in rows of at most four. */
 sl_status info_contact_sheet(const exr_image *img, const char *out_path, float exposure, int thumb);
 
-/* Writes s as a JSON string literal (quotes, escapes). */
-void info_json_string(FILE *f, const char *s);
-
 /* The 3x5 bitmap font: draws text at (x, y) into an interleaved RGB float
  * image, each font pixel `scale` pixels wide, in colour v; clipped to the
  * image. Characters outside ASCII 32..126 draw as '?'. The advance is

@@ -6,9 +6,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
-#include "tools/info.h"
+#include "base/fileio.h"
+#include "base/json.h"
 
 static const char page_style[] =
     "body{background:#202020;color:#ddd;font:13px sans-serif;margin:12px}\n"
@@ -267,11 +267,11 @@ static void write_page(FILE *f, const composite_source *src, const char *in_path
           "2^exposure, clamped to [0, 1], sRGB. The same as the command above.</p>\n",
           f);
     fputs("<script type=\"application/json\" id=\"meta\">{\"file\": ", f);
-    info_json_string(f, base_name(in_path));
+    json_string(f, base_name(in_path));
     fprintf(f, ", \"width\": %d, \"height\": %d, \"casters\": [", src->width, src->height);
     for (int i = 0; i < ncasters; i++) {
         fputs(i ? ", " : "", f);
-        info_json_string(f, src->layers[casters[i]].name);
+        json_string(f, src->layers[casters[i]].name);
     }
     fputs("]}</script>\n<script type=\"application/octet-stream\" id=\"pixels\">\n", f);
     size_t n = (size_t)src->width * (size_t)src->height;
@@ -298,13 +298,11 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
     for (int i = 0; i < src->nlayers; i++)
         if (strcmp(src->layers[i].name, src->layers[i].caster) == 0)
             casters[nc++] = i;
-    size_t tlen = strlen(out_path) + 32;
-    char *tmp = malloc(tlen);
+    char *tmp = fileio_temp_path(out_path);
     if (!tmp) {
         free(casters);
-        return error_msg("out of memory");
+        return SL_ERROR;
     }
-    snprintf(tmp, tlen, "%s.tmp.%ld", out_path, (long)getpid());
     FILE *f = fopen(tmp, "wb");
     sl_status st = SL_OK;
     if (!f) {
@@ -312,12 +310,12 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
     } else {
         write_page(f, src, in_path, casters, nc);
         bool bad = ferror(f) != 0;
-        if (fclose(f) != 0 || bad)
+        if (fclose(f) != 0 || bad) {
             st = error_msg("cannot write '%s': %s", out_path, strerror(errno));
-        else if (rename(tmp, out_path) != 0)
-            st = error_msg("cannot write '%s': renaming '%s': %s", out_path, tmp, strerror(errno));
-        if (st != SL_OK)
-            unlink(tmp);
+            fileio_discard(tmp);
+        } else {
+            st = fileio_commit(tmp, out_path);
+        }
     }
     free(tmp);
     free(casters);
