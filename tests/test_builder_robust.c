@@ -11,6 +11,15 @@
 #include "render/render.h"
 #include "base/rng.h"
 
+/* Occurrences of word in s. */
+static int count_words(const char *s, const char *word)
+{
+    int k = 0;
+    for (const char *p = strstr(s, word); p; p = strstr(p + 1, word))
+        k++;
+    return k;
+}
+
 int main(void)
 {
     const char *src = getenv("SL_SOURCE_DIR");
@@ -30,22 +39,35 @@ int main(void)
     CHECK(builder_load_string("demo.pbrt", text, &s) == SL_OK);
     scene_free(&s);
 
-    int loaded = 0, failed = 0;
+    /* A prefix without the whole WorldBegin, or one that ends inside an
+     * AttributeBegin block, must be refused; one that ends right after a
+     * block closes loads. */
+    const char *wb = strstr(text, "WorldBegin");
+    const char *first_end = strstr(text, "AttributeEnd\n");
+    CHECK(wb && first_end);
+    size_t world_end = wb ? (size_t)(wb - text) + strlen("WorldBegin") : n;
+    int loaded = 0, failed = 0, wrongly_loaded = 0;
     char *buf = malloc(n + 1);
     size_t step = getenv("SL_TEST_QUICK") ? 7 : 1;
+    size_t closed_len = first_end ? (size_t)(first_end - text) + strlen("AttributeEnd\n") : 0;
     for (size_t len = 0; len < n; len += step) {
+        if (len + step > closed_len && len < closed_len)
+            len = closed_len; /* the prefix that must load is always among them */
         memcpy(buf, text, len);
         buf[len] = '\0';
+        bool open = count_words(buf, "AttributeBegin") > count_words(buf, "AttributeEnd");
         if (builder_load_string("prefix.pbrt", buf, &s) == SL_OK) {
             loaded++;
+            wrongly_loaded += len < world_end || open;
+            CHECK(len != closed_len || !open);
             scene_free(&s);
         } else {
             failed++;
+            CHECK(len != closed_len);
         }
     }
-    /* Without WorldBegin a scene is an error; most prefixes must fail. */
-    CHECK(failed > 0);
-    CHECK(loaded + failed > 0);
+    CHECK(wrongly_loaded == 0);
+    CHECK(loaded > 0 && failed > 0);
 
     static const char junk[] = "\"[]#0-.e \nAWx";
     rng r;

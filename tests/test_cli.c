@@ -116,6 +116,20 @@ int main(void)
     write_file("bad3.pbrt", "WorldBegin\nNamedMaterial \"nothing\"\n");
     CHECK(run("render bad3.pbrt", err, sizeof err) == 1 && strstr(err, "bad3.pbrt:2:"));
 
+    /* A scene that ends inside a block, without WorldEnd: the block, located; nothing written. */
+    write_file("open1.pbrt", "WorldBegin\nAttributeBegin\n  Shape \"sphere\"\n");
+    CHECK(run("render open1.pbrt -o open1.exr", err, sizeof err) == 1);
+    CHECK(strstr(err, "open1.pbrt:2:1:") && strstr(err, "AttributeBegin"));
+    CHECK(!exists("open1.exr"));
+    write_file("open2.pbrt", "WorldBegin\nTransformBegin\nObjectBegin \"A\"\n");
+    CHECK(run("render open2.pbrt -o open2.exr", err, sizeof err) == 1);
+    CHECK(strstr(err, "open2.pbrt:3:1:") && strstr(err, "ObjectBegin"));
+    /* With WorldEnd, pbrt-v3 closes them with a warning. */
+    write_file("open3.pbrt", "Film \"image\" \"integer xresolution\" 4 \"integer yresolution\" 4\n"
+                             "WorldBegin\nAttributeBegin\nShape \"sphere\"\nWorldEnd\n");
+    CHECK(run("render open3.pbrt -o open3.exr --spp 1", err, sizeof err) == 0);
+    CHECK(strstr(err, "unclosed") && exists("open3.exr"));
+
     /* An unsupported parameter is a warning with its location, and the render goes on. */
     write_file("warn.pbrt", "Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8\n"
                             "WorldBegin\nShape \"sphere\" \"float radius\" 1 \"float wobble\" 2\n");

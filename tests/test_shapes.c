@@ -14,12 +14,13 @@
 #include "pbrt/params.h"
 #include "scene/shapes.h"
 
-/* Builds the shape; returns its status. */
+/* Builds the shape (all in one scene); returns its status. */
+static shapes_state scene_state;
 static sl_status make(const char *type, param_list *l, ply_mesh *m)
 {
     bool supported = false;
-    sl_status st =
-        shapes_create_mesh(type, l, (src_loc){error_intern("s.pbrt"), 1, 1}, m, &supported);
+    sl_status st = shapes_create_mesh(&scene_state, type, l,
+                                      (src_loc){error_intern("s.pbrt"), 1, 1}, m, &supported);
     CHECK(supported);
     return st;
 }
@@ -833,8 +834,54 @@ static void test_malformed(void)
     params_init(&l);
     ply_mesh m;
     bool supported = true;
-    CHECK(shapes_create_mesh("nurbs", &l, (src_loc){0}, &m, &supported) == SL_OK);
+    shapes_state state = {0};
+    CHECK(shapes_create_mesh(&state, "nurbs", &l, (src_loc){0}, &m, &supported) == SL_OK);
     CHECK(!supported);
+    params_free(&l);
+}
+
+/* The curve warning is given once per scene: its memory is the caller's
+ * state, so a second scene (a second render in one process) warns again. */
+static void test_curve_warning_per_scene(void)
+{
+    static const double cp[4][3] = {{0, 0, 0}, {1, 1, 0}, {2, -1, 0}, {3, 0, 0}};
+    param_list l;
+    params_init(&l);
+    add_nums(&l, PARAM_POINT3, "P", &cp[0][0], 12);
+    shapes_state first = {0}, second = {0};
+    int w = error_warning_count();
+    for (int i = 0; i < 3; i++) {
+        shapes_state *st = i < 2 ? &first : &second;
+        ply_mesh m;
+        bool supported = false;
+        /* Distinct lines: the error module prints a repeated message only once. */
+        CHECK(shapes_create_mesh(st, "curve", &l, test_loc(501 + i), &m, &supported) == SL_OK);
+        CHECK(supported);
+        ply_mesh_free(&m);
+        CHECK(error_warning_count() == w + (i < 2 ? 1 : 2));
+    }
+    params_free(&l);
+}
+
+/* trianglemesh: the parameters' arrays, in object space; bad indices are located errors. */
+static void test_trianglemesh(void)
+{
+    param_list l;
+    params_init(&l);
+    NUMS(&l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0);
+    NUMS(&l, PARAM_INTEGER, "indices", 0, 1, 2, 2, 1, 3);
+    NUMS(&l, PARAM_FLOAT, "uv", 0, 0, 1, 0, 0, 1, 1, 1);
+    ply_mesh m;
+    CHECK(make("trianglemesh", &l, &m) == SL_OK);
+    CHECK(m.nverts == 4 && m.ntris == 2 && m.uv && !m.N && indices_valid(&m));
+    CHECK(m.P[9] == 1 && m.P[10] == 1 && m.indices[5] == 3 && m.uv[7] == 1);
+    ply_mesh_free(&m);
+    params_free(&l);
+    params_init(&l);
+    NUMS(&l, PARAM_POINT3, "P", 0, 0, 0, 1, 0, 0, 0, 1, 0);
+    NUMS(&l, PARAM_INTEGER, "indices", 0, 1, 3);
+    int e = error_error_count();
+    CHECK(make("trianglemesh", &l, &m) == SL_ERROR && error_error_count() == e + 1);
     params_free(&l);
 }
 
@@ -851,5 +898,7 @@ int main(void)
     test_curve_bezier();
     test_curve_bases();
     test_malformed();
+    test_curve_warning_per_scene();
+    test_trianglemesh();
     return check_done("test_shapes");
 }

@@ -103,7 +103,10 @@ static void warn_v(src_loc loc, const char *fmt, va_list ap)
             abort();
         seen = grown;
     }
-    seen[nseen++] = strdup(msg);
+    /* Out of memory: the warning is still printed, just not remembered. */
+    char *copy = strdup(msg);
+    if (copy)
+        seen[nseen++] = copy;
     warnings++;
     if (!quiet) {
         /* The location prefix goes before "warning:", as compilers print it. */

@@ -4,7 +4,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "base/fileio.h"
 #include "shading/lights.h"
 #include "shading/materials.h"
 #include "pbrt/params.h"
@@ -44,7 +43,8 @@ typedef struct builder {
     scene *s;
     gstate gs;
     gstate stack[MAX_STACK];
-    char stack_kind[MAX_STACK]; /* 'a' attribute, 't' transform, 'o' object */
+    char stack_kind[MAX_STACK];   /* 'a' attribute, 't' transform, 'o' object */
+    src_loc stack_loc[MAX_STACK]; /* where each block began */
     int depth;
     bool in_world;
     int current_proto; /* inside ObjectBegin: the prototype being defined, else -1 */
@@ -52,8 +52,12 @@ typedef struct builder {
     transform *coordsys_xf;
     int ncoordsys_xf;
     int default_material;
-    bool have_camera, have_film, have_sampler, have_filter, have_integrator;
-    param_list *camera_params; /* kept until WorldBegin to compute the camera */
+    /* The scene's arrays use int counts; their capacities live here. */
+    struct {
+        int textures, materials, shapes, protos, instances, lights, objects;
+    } caps;
+    shapes_state shapes; /* what scene/shapes remembers between shapes (warnings given) */
+    bool world_ended;
 } builder;
 
 /* ---- small growable arrays ---- */
@@ -89,10 +93,15 @@ static sl_status table_put(named_table *t, const char *name, bool is_float, int 
 {
     named *n = table_find(t, name, is_float);
     if (!n) {
+        char *copy = strdup(name);
+        if (!copy)
+            return error_msg("out of memory");
         n = PUSH(t->items, t->count, t->cap);
-        if (!n)
+        if (!n) {
+            free(copy);
             return SL_ERROR;
-        n->name = strdup(name);
+        }
+        n->name = copy;
         n->is_float = is_float;
     }
     n->index = index;
@@ -107,20 +116,23 @@ static void table_free(named_table *t)
     free(t->items);
 }
 
-/* The scene's arrays use int counts; their capacities live here. */
-static int cap_textures, cap_materials, cap_shapes, cap_protos, cap_instances, cap_lights,
-    cap_objects;
-
 static int object_id(builder *b, const char *name)
 {
     scene *s = b->s;
     int id = scene_find_object(s, name);
     if (id >= 0)
         return id;
-    char **slot = PUSH(s->objects, s->nobjects, cap_objects);
-    if (!slot)
+    char *copy = strdup(name);
+    if (!copy) {
+        error_msg("out of memory");
         return -1;
-    *slot = strdup(name);
+    }
+    char **slot = PUSH(s->objects, s->nobjects, b->caps.objects);
+    if (!slot) {
+        free(copy);
+        return -1;
+    }
+    *slot = copy;
     return s->nobjects - 1;
 }
 
@@ -128,7 +140,7 @@ static int object_id(builder *b, const char *name)
 
 static int add_constant(builder *b, vec3 v, src_loc loc)
 {
-    texture *t = PUSH(b->s->textures, b->s->ntextures, cap_textures);
+    texture *t = PUSH(b->s->textures, b->s->ntextures, b->caps.textures);
     if (!t)
         return -1;
     memset(t, 0, sizeof *t);
@@ -197,7 +209,7 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
     material_resolver mres = {b, resolve_named_material};
     if (materials_create_ex(type, params, loc, &res, &mres, &m) != SL_OK)
         return -1;
-    material *slot = PUSH(b->s->materials, b->s->nmaterials, cap_materials);
+    material *slot = PUSH(b->s->materials, b->s->nmaterials, b->caps.materials);
     if (!slot)
         return -1;
     *slot = m;
@@ -332,6 +344,7 @@ static sl_status push(builder *b, src_loc loc, char kind)
         return error_at(loc, "too many nested blocks (more than %d)", MAX_STACK);
     b->stack[b->depth] = b->gs;
     b->stack_kind[b->depth] = kind;
+    b->stack_loc[b->depth] = loc;
     b->depth++;
     return SL_OK;
 }
@@ -384,9 +397,24 @@ static sl_status cb_world_begin(void *u, src_loc loc)
 static sl_status cb_world_end(void *u, src_loc loc)
 {
     builder *b = u;
+    /* pbrt-v3 closes them with a warning. */
     if (b->depth > 0)
         error_warn_at(loc, "WorldEnd with %d unclosed Attribute/TransformBegin blocks", b->depth);
+    b->world_ended = true;
     return SL_OK;
+}
+
+/* A scene that ends inside a block, without WorldEnd (pbrt-v4 reports it
+ * too): the innermost open block, where it began. */
+static sl_status check_blocks_closed(const builder *b)
+{
+    if (b->depth == 0 || b->world_ended)
+        return SL_OK;
+    char k = b->stack_kind[b->depth - 1];
+    const char *what = k == 'a' ? "AttributeBegin" : k == 't' ? "TransformBegin" : "ObjectBegin";
+    const char *end = k == 'a' ? "AttributeEnd" : k == 't' ? "TransformEnd" : "ObjectEnd";
+    return error_at(b->stack_loc[b->depth - 1], "%s without %s: the scene ends inside it", what,
+                    end);
 }
 
 static sl_status cb_object_begin(void *u, src_loc loc, const char *name)
@@ -397,7 +425,7 @@ static sl_status cb_object_begin(void *u, src_loc loc, const char *name)
                         b->s->prototypes[b->current_proto].name);
     if (push(b, loc, 'o') != SL_OK)
         return SL_ERROR;
-    prototype *p = PUSH(b->s->prototypes, b->s->nprototypes, cap_protos);
+    prototype *p = PUSH(b->s->prototypes, b->s->nprototypes, b->caps.protos);
     if (!p)
         return SL_ERROR;
     memset(p, 0, sizeof *p);
@@ -424,7 +452,7 @@ static sl_status cb_object_instance(void *u, src_loc loc, const char *name)
         return error_at(loc, "ObjectInstance of undefined object \"%s\"", name);
     if (b->current_proto >= 0)
         return error_at(loc, "ObjectInstance inside ObjectBegin is not supported");
-    instance *in = PUSH(b->s->instances, b->s->ninstances, cap_instances);
+    instance *in = PUSH(b->s->instances, b->s->ninstances, b->caps.instances);
     if (!in)
         return SL_ERROR;
     in->prototype = n->index;
@@ -474,7 +502,6 @@ static sl_status cb_camera(void *u, src_loc loc, const char *type, param_list *p
     if (cb_coordinate_system(u, loc, "camera") != SL_OK)
         return SL_ERROR;
     b->coordsys_xf[table_find(&b->coordsys, "camera", false)->index] = c->camera_to_world;
-    b->have_camera = true;
     return SL_OK;
 }
 
@@ -503,7 +530,6 @@ static sl_status cb_film(void *u, src_loc loc, const char *type, param_list *par
     }
     params_find(params, "diagonal");
     params_report_unused(params, "Film");
-    b->have_film = true;
     return SL_OK;
 }
 
@@ -751,7 +777,7 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
     texture_resolver res = {b, resolve_input};
     if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) != SL_OK)
         return SL_ERROR;
-    texture *slot = PUSH(b->s->textures, b->s->ntextures, cap_textures);
+    texture *slot = PUSH(b->s->textures, b->s->ntextures, b->caps.textures);
     if (!slot)
         return SL_ERROR;
     *slot = t;
@@ -760,7 +786,7 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
 
 static light *new_light(builder *b, light_kind kind, src_loc loc)
 {
-    light *l = PUSH(b->s->lights, b->s->nlights, cap_lights);
+    light *l = PUSH(b->s->lights, b->s->nlights, b->caps.lights);
     if (!l)
         return NULL;
     memset(l, 0, sizeof *l);
@@ -830,7 +856,7 @@ static int shape_object(builder *b)
 
 static shape *new_shape(builder *b, shape_kind kind, src_loc loc)
 {
-    shape *sh = PUSH(b->s->shapes, b->s->nshapes, cap_shapes);
+    shape *sh = PUSH(b->s->shapes, b->s->nshapes, b->caps.shapes);
     if (!sh)
         return NULL;
     memset(sh, 0, sizeof *sh);
@@ -844,83 +870,6 @@ static shape *new_shape(builder *b, shape_kind kind, src_loc loc)
     sh->xf = b->gs.ctm;
     sh->flip = b->gs.reverse != transform_swaps_handedness(&b->gs.ctm);
     return sh;
-}
-
-/* Copies mesh arrays from parameters and moves them to world space. */
-static sl_status mesh_from_arrays(builder *b, shape *sh, size_t nverts, const double *P,
-                                  const double *N, const double *uv, size_t nidx, const double *idx,
-                                  src_loc loc)
-{
-    if (nidx % 3 != 0)
-        return error_at(loc, "the number of indices (%zu) is not a multiple of 3", nidx);
-    sh->nverts = nverts;
-    sh->ntris = nidx / 3;
-    sh->P = malloc(nverts * 3 * sizeof(float));
-    sh->indices = malloc((nidx ? nidx : 1) * sizeof(uint32_t));
-    if (N)
-        sh->N = malloc(nverts * 3 * sizeof(float));
-    if (uv)
-        sh->uv = malloc(nverts * 2 * sizeof(float));
-    if (!sh->P || !sh->indices || (N && !sh->N) || (uv && !sh->uv))
-        return error_msg("out of memory");
-    for (size_t i = 0; i < nidx; i++) {
-        double v = idx[i];
-        if (!(v >= 0 && v < (double)nverts))
-            return error_at(loc, "index %zu is %.0f, outside the %zu vertices", i, v, nverts);
-        sh->indices[i] = (uint32_t)v;
-    }
-    for (size_t i = 0; i < nverts; i++) {
-        vec3 p = v3((float)P[3 * i], (float)P[3 * i + 1], (float)P[3 * i + 2]);
-        vec3 w = transform_point(&sh->xf, p);
-        sh->P[3 * i] = w.x, sh->P[3 * i + 1] = w.y, sh->P[3 * i + 2] = w.z;
-        if (N) {
-            vec3 n = v3((float)N[3 * i], (float)N[3 * i + 1], (float)N[3 * i + 2]);
-            vec3 wn = v3_norm(transform_normal(&sh->xf, n));
-            sh->N[3 * i] = wn.x, sh->N[3 * i + 1] = wn.y, sh->N[3 * i + 2] = wn.z;
-        }
-        if (uv)
-            sh->uv[2 * i] = (float)uv[2 * i], sh->uv[2 * i + 1] = (float)uv[2 * i + 1];
-    }
-    return SL_OK;
-}
-
-static sl_status shape_trianglemesh(builder *b, shape *sh, param_list *params, src_loc loc)
-{
-    param *P = params_find(params, "P");
-    param *idx = params_find(params, "indices");
-    param *N = params_find(params, "N");
-    param *uv = params_find(params, "uv");
-    if (!uv)
-        uv = params_find(params, "st");
-    params_find(params, "S");
-    if (!P || !P->nums || P->count == 0)
-        return error_at(loc, "trianglemesh needs \"point P\"");
-    size_t nverts = P->count / 3;
-    if (!idx) {
-        if (nverts != 3)
-            return error_at(loc, "trianglemesh without \"integer indices\" needs exactly 3 "
-                                 "vertices");
-    } else if (!idx->nums) {
-        return error_at(idx->loc, "indices must be integers");
-    }
-    const double *N_nums = NULL, *uv_nums = NULL;
-    if (N) {
-        if (N->count != P->count || !N->nums)
-            error_warn_at(N->loc, "\"N\" has %zu values for %zu vertices; ignored", N->count / 3,
-                          nverts);
-        else
-            N_nums = N->nums;
-    }
-    if (uv) {
-        if (uv->count != nverts * 2 || !uv->nums)
-            error_warn_at(uv->loc, "\"%s\" has %zu values for %zu vertices; ignored", uv->name,
-                          uv->count, nverts);
-        else
-            uv_nums = uv->nums;
-    }
-    double tri[3] = {0, 1, 2};
-    return mesh_from_arrays(b, sh, nverts, P->nums, N_nums, uv_nums, idx ? idx->count : 3,
-                            idx ? idx->nums : tri, loc);
 }
 
 /* Takes a mesh in object space and moves it to the shape's space. */
@@ -944,24 +893,6 @@ static void adopt_mesh(shape *sh, ply_mesh *m)
     memset(m, 0, sizeof *m);
 }
 
-static sl_status shape_plymesh(builder *b, shape *sh, param_list *params, src_loc loc)
-{
-    const char *file = params_get_string(params, "filename", NULL);
-    if (!file)
-        return error_at(loc, "plymesh needs \"string filename\"");
-    char *path = fileio_resolve(loc.file, file);
-    if (!path)
-        return SL_ERROR;
-    ply_mesh m;
-    sl_status st = ply_read(path, &m);
-    if (st != SL_OK)
-        error_at(loc, "could not read plymesh \"%s\"", path);
-    else
-        adopt_mesh(sh, &m);
-    free(path);
-    return st;
-}
-
 static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *params)
 {
     builder *b = u;
@@ -976,12 +907,10 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
         kind = SHAPE_SPHERE;
     } else if (strcmp(type, "disk") == 0) {
         kind = SHAPE_DISK;
-    } else if (strcmp(type, "trianglemesh") == 0 || strcmp(type, "plymesh") == 0) {
-        kind = SHAPE_MESH;
     } else {
         kind = SHAPE_MESH;
         bool supported;
-        if (shapes_create_mesh(type, params, loc, &made, &supported) != SL_OK)
+        if (shapes_create_mesh(&b->shapes, type, params, loc, &made, &supported) != SL_OK)
             return SL_ERROR;
         if (!supported) {
             error_warn_at(loc, "shape \"%s\" is not supported; ignored", type);
@@ -999,35 +928,15 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
     }
     sl_status st = SL_OK;
     if (kind == SHAPE_SPHERE) {
-        sh->radius = params_get_float(params, "radius", 1.0f);
-        float r = sh->radius;
-        float z0 = params_get_float(params, "zmin", -r), z1 = params_get_float(params, "zmax", r);
-        sh->zmin = sl_clampf(fminf(z0, z1), -r, r);
-        sh->zmax = sl_clampf(fmaxf(z0, z1), -r, r);
-        sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
-        if (!(r > 0))
-            st = error_at(loc, "sphere radius must be positive");
-        else if (!(sh->zmax > sh->zmin) || !(sh->phimax > 0))
-            st = error_at(loc, "the sphere's zmin, zmax and phimax leave no surface");
+        st = shapes_sphere(params, loc, sh);
     } else if (kind == SHAPE_DISK) {
-        sh->radius = params_get_float(params, "radius", 1.0f);
-        sh->inner_radius = params_get_float(params, "innerradius", 0.0f);
-        sh->height = params_get_float(params, "height", 0.0f);
-        sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
-        if (!(sh->radius > 0) || sh->inner_radius < 0 || sh->inner_radius >= sh->radius)
-            st = error_at(loc, "disk radii must satisfy 0 <= innerradius < radius");
-        else if (!(sh->phimax > 0))
-            st = error_at(loc, "the disk's phimax leaves no surface");
-    } else if (have_made) {
+        st = shapes_disk(params, loc, sh);
+    } else {
         /* Meshes with normals ignore ReverseOrientation; pbrt's analytic shapes do not. */
         if (made.N && b->gs.reverse && shapes_reverse_flips_normals(type))
             for (size_t i = 0; i < 3 * made.nverts; i++)
                 made.N[i] = -made.N[i];
         adopt_mesh(sh, &made);
-    } else if (strcmp(type, "plymesh") == 0) {
-        st = shape_plymesh(b, sh, params, loc);
-    } else {
-        st = shape_trianglemesh(b, sh, params, loc);
     }
     if (st != SL_OK)
         return SL_ERROR;
@@ -1242,8 +1151,6 @@ static const parser_target builder_target = {
 static sl_status load(const char *path, const char *name, const char *text, scene *out)
 {
     memset(out, 0, sizeof *out);
-    cap_textures = cap_materials = cap_shapes = cap_protos = cap_instances = cap_lights =
-        cap_objects = 0;
     builder b;
     memset(&b, 0, sizeof b);
     b.s = out;
@@ -1281,6 +1188,8 @@ static sl_status load(const char *path, const char *name, const char *text, scen
         st = path ? parser_parse_file(path, &target) : parser_parse_string(name, text, &target);
     if (st == SL_OK && !b.in_world)
         st = error_at((src_loc){out->path, 0, 0}, "the scene has no WorldBegin");
+    if (st == SL_OK)
+        st = check_blocks_closed(&b);
     if (st == SL_OK)
         st = finish(&b);
     table_free(&b.materials);

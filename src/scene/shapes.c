@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/fileio.h"
+
 #define NONE UINT32_MAX
 /* Loop subdivision stops before the mesh has more faces than this. */
 #define LOOP_MAX_FACES ((size_t)1 << 22)
@@ -853,9 +855,7 @@ static void perpendicular(const double t[3], double w[3])
         w[0] = 1, w[1] = 0, w[2] = 0;
 }
 
-static bool curve_warned;
-
-static sl_status shape_curve(param_list *params, src_loc loc, ply_mesh *out)
+static sl_status shape_curve(shapes_state *state, param_list *params, src_loc loc, ply_mesh *out)
 {
     double width, width0, width1;
     if (get_float(params, "width", 1.0f, loc, &width) != SL_OK ||
@@ -908,8 +908,8 @@ static sl_status shape_curve(param_list *params, src_loc loc, ply_mesh *out)
                         "a ribbon curve with %zu segments needs %zu normals \"N\"", nseg, nseg + 1);
     }
     params_get_int(params, "splitdepth", 3); /* pbrt's intersection refinement: not needed */
-    if (type != C_RIBBON && !curve_warned) {
-        curve_warned = true;
+    if (type != C_RIBBON && !state->curve_warned) {
+        state->curve_warned = true;
         error_warn_at(loc,
                       "\"%s\" curves are approximated by ribbons of fixed orientation "
                       "(pbrt turns them towards each ray)",
@@ -1015,13 +1015,132 @@ static sl_status shape_curve(param_list *params, src_loc loc, ply_mesh *out)
 
 /* ---- dispatch ---------------------------------------------------------------------------- */
 
-sl_status shapes_create_mesh(const char *type, param_list *params, src_loc loc, ply_mesh *out,
-                             bool *supported)
+/* Copies the mesh arrays of the parameters (object space), checking the indices. */
+static sl_status mesh_from_arrays(size_t nverts, const double *P, const double *N, const double *uv,
+                                  size_t nidx, const double *idx, src_loc loc, ply_mesh *m)
+{
+    if (nidx % 3 != 0)
+        return error_at(loc, "the number of indices (%zu) is not a multiple of 3", nidx);
+    m->nverts = nverts;
+    m->ntris = nidx / 3;
+    m->P = malloc(nverts * 3 * sizeof(float));
+    m->indices = malloc((nidx ? nidx : 1) * sizeof(uint32_t));
+    if (N)
+        m->N = malloc(nverts * 3 * sizeof(float));
+    if (uv)
+        m->uv = malloc(nverts * 2 * sizeof(float));
+    if (!m->P || !m->indices || (N && !m->N) || (uv && !m->uv))
+        return error_msg("out of memory");
+    for (size_t i = 0; i < nidx; i++) {
+        double v = idx[i];
+        if (!(v >= 0 && v < (double)nverts))
+            return error_at(loc, "index %zu is %.0f, outside the %zu vertices", i, v, nverts);
+        m->indices[i] = (uint32_t)v;
+    }
+    for (size_t i = 0; i < 3 * nverts; i++) {
+        m->P[i] = (float)P[i];
+        if (N)
+            m->N[i] = (float)N[i];
+    }
+    for (size_t i = 0; uv && i < 2 * nverts; i++)
+        m->uv[i] = (float)uv[i];
+    return SL_OK;
+}
+
+static sl_status shape_trianglemesh(param_list *params, src_loc loc, ply_mesh *out)
+{
+    param *P = params_find(params, "P");
+    param *idx = params_find(params, "indices");
+    param *N = params_find(params, "N");
+    param *uv = params_find(params, "uv");
+    if (!uv)
+        uv = params_find(params, "st");
+    params_find(params, "S");
+    if (!P || !P->nums || P->count == 0)
+        return error_at(loc, "trianglemesh needs \"point P\"");
+    size_t nverts = P->count / 3;
+    if (!idx) {
+        if (nverts != 3)
+            return error_at(loc, "trianglemesh without \"integer indices\" needs exactly 3 "
+                                 "vertices");
+    } else if (!idx->nums) {
+        return error_at(idx->loc, "indices must be integers");
+    }
+    const double *N_nums = NULL, *uv_nums = NULL;
+    if (N) {
+        if (N->count != P->count || !N->nums)
+            error_warn_at(N->loc, "\"N\" has %zu values for %zu vertices; ignored", N->count / 3,
+                          nverts);
+        else
+            N_nums = N->nums;
+    }
+    if (uv) {
+        if (uv->count != nverts * 2 || !uv->nums)
+            error_warn_at(uv->loc, "\"%s\" has %zu values for %zu vertices; ignored", uv->name,
+                          uv->count, nverts);
+        else
+            uv_nums = uv->nums;
+    }
+    double tri[3] = {0, 1, 2};
+    return mesh_from_arrays(nverts, P->nums, N_nums, uv_nums, idx ? idx->count : 3,
+                            idx ? idx->nums : tri, loc, out);
+}
+
+/* The PLY file named by "filename", relative to the scene file that names it. */
+static sl_status shape_plymesh(param_list *params, src_loc loc, ply_mesh *out)
+{
+    const char *file = params_get_string(params, "filename", NULL);
+    if (!file)
+        return error_at(loc, "plymesh needs \"string filename\"");
+    char *path = fileio_resolve(loc.file, file);
+    if (!path)
+        return SL_ERROR;
+    sl_status st = ply_read(path, out);
+    if (st != SL_OK)
+        error_at(loc, "could not read plymesh \"%s\"", path);
+    free(path);
+    return st;
+}
+
+sl_status shapes_sphere(param_list *params, src_loc loc, shape *sh)
+{
+    sh->radius = params_get_float(params, "radius", 1.0f);
+    float r = sh->radius;
+    float z0 = params_get_float(params, "zmin", -r), z1 = params_get_float(params, "zmax", r);
+    sh->zmin = sl_clampf(fminf(z0, z1), -r, r);
+    sh->zmax = sl_clampf(fmaxf(z0, z1), -r, r);
+    sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
+    if (!(r > 0))
+        return error_at(loc, "sphere radius must be positive");
+    if (!(sh->zmax > sh->zmin) || !(sh->phimax > 0))
+        return error_at(loc, "the sphere's zmin, zmax and phimax leave no surface");
+    return SL_OK;
+}
+
+sl_status shapes_disk(param_list *params, src_loc loc, shape *sh)
+{
+    sh->radius = params_get_float(params, "radius", 1.0f);
+    sh->inner_radius = params_get_float(params, "innerradius", 0.0f);
+    sh->height = params_get_float(params, "height", 0.0f);
+    sh->phimax = sl_radians(sl_clampf(params_get_float(params, "phimax", 360.0f), 0, 360));
+    if (!(sh->radius > 0) || sh->inner_radius < 0 || sh->inner_radius >= sh->radius)
+        return error_at(loc, "disk radii must satisfy 0 <= innerradius < radius");
+    if (!(sh->phimax > 0))
+        return error_at(loc, "the disk's phimax leaves no surface");
+    return SL_OK;
+}
+
+sl_status shapes_create_mesh(shapes_state *state, const char *type, param_list *params, src_loc loc,
+                             ply_mesh *out, bool *supported)
 {
     memset(out, 0, sizeof *out);
     *supported = true;
     sl_status st;
-    if (strcmp(type, "loopsubdiv") == 0)
+    if (strcmp(type, "trianglemesh") == 0)
+        st = shape_trianglemesh(params, loc, out);
+    else if (strcmp(type, "plymesh") == 0)
+        st = shape_plymesh(params, loc, out);
+    else if (strcmp(type, "loopsubdiv") == 0)
         st = shape_loopsubdiv(params, loc, out);
     else if (strcmp(type, "cylinder") == 0)
         st = shape_quadric(Q_CYLINDER, type, params, loc, out);
@@ -1034,7 +1153,7 @@ sl_status shapes_create_mesh(const char *type, param_list *params, src_loc loc, 
     else if (strcmp(type, "heightfield") == 0)
         st = shape_heightfield(params, loc, out);
     else if (strcmp(type, "curve") == 0)
-        st = shape_curve(params, loc, out);
+        st = shape_curve(state, params, loc, out);
     else {
         *supported = false;
         return SL_OK;

@@ -1,7 +1,10 @@
 /* shapes: pbrt-v3 shapes that are rendered as triangle meshes, built from
- * their parameters in object space. Spheres and disks are exact (accel);
- * trianglemesh and plymesh are read by the builder.
+ * their parameters in object space, and the parameters of the exact sphere
+ * and disk (which accel intersects as they are).
  *
+ * trianglemesh "point P", "integer indices" (optional for one triangle),
+ *             "normal N" and "float uv" (or "st") per vertex.
+ * plymesh     the PLY file "filename", relative to the scene file.
  * loopsubdiv  Loop subdivision with pbrt-v3's rules ("levels", else
  *             "nlevels", default 3), vertices pushed to pbrt's limit
  *             positions, limit normals as N. The control vertices that
@@ -28,14 +31,26 @@
 
 #include "pbrt/params.h"
 #include "scene/ply.h"
+#include "scene/scene.h"
+
+/* What the module remembers between the shapes of one scene; its owner
+ * zeroes it at the start of each scene. */
+typedef struct shapes_state {
+    bool curve_warned; /* the approximation of flat and cylinder curves was reported */
+} shapes_state;
+
+/* The exact shapes: sh's radius, zmin/zmax or inner radius and height, and
+ * phimax from params; an error when they leave no surface. */
+sl_status shapes_sphere(param_list *params, src_loc loc, shape *sh);
+sl_status shapes_disk(param_list *params, src_loc loc, shape *sh);
 
 /* Builds the mesh of shape `type` from params into *out (object space; the
  * caller frees it with ply_mesh_free). *supported is false, with nothing
  * built, for types this module does not know. Errors are reported at loc or
  * at the offending parameter; on error *out is zeroed. The mesh may have no
  * triangles (a degenerate curve); P and indices are never NULL. */
-sl_status shapes_create_mesh(const char *type, param_list *params, src_loc loc, ply_mesh *out,
-                             bool *supported);
+sl_status shapes_create_mesh(shapes_state *state, const char *type, param_list *params, src_loc loc,
+                             ply_mesh *out, bool *supported);
 
 /* Whether ReverseOrientation should negate the N of a mesh built for `type`:
  * pbrt flips the normals of its analytic shapes (cylinder, cone, paraboloid,
