@@ -141,6 +141,7 @@ static const cli_opt *find(const cli_command *cmd, const char *a)
 int args_parse(const cli_command *cmd, int argc, char **argv, void *ctx)
 {
     const char **input = (const char **)(void *)((char *)ctx + cmd->input_offset);
+    int ninputs = 0;
     for (int i = 0; i < argc; i++) {
         const char *a = argv[i];
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
@@ -160,15 +161,21 @@ int args_parse(const cli_command *cmd, int argc, char **argv, void *ctx)
                 return rc;
         } else if (a[0] == '-' && a[1]) {
             return args_usage_error(cmd->name, "unknown option \"%s\"", a);
+        } else if (cmd->input_fn) {
+            int rc = cmd->input_fn(ctx, NULL, a);
+            if (rc != 0)
+                return rc;
+            ninputs++;
         } else if (!*input) {
             *input = a;
+            ninputs++;
         } else {
             char msg[160];
             snprintf(msg, sizeof msg, "more than one %s given (\"%%s\")", cmd->input_noun);
             return args_usage_error(cmd->name, msg, a);
         }
     }
-    if (!*input) {
+    if (ninputs == 0) {
         char msg[160];
         snprintf(msg, sizeof msg, "%s needs %s", cmd->name, cmd->input_desc);
         return args_usage_error(cmd->name, "%s", msg);

@@ -57,6 +57,9 @@ typedef struct cli_command {
      * ("a scene file", for "render needs a scene file"). */
     size_t input_offset;
     const char *input_noun, *input_desc;
+    /* Instead, for commands that take any number of them (at least one):
+     * called with each, the flag NULL. */
+    cli_fn input_fn;
     const cli_opt *opts;
     int nopts;
     const char *epilogue; /* after the options, before "-h, --help" */

@@ -28,6 +28,18 @@ static int set_reference(void *ctx, const char *flag, const char *v)
     return 0;
 }
 
+static int set_part(void *ctx, const char *flag, const char *v)
+{
+    render_options *o = &((render_args *)ctx)->o;
+    return cli_farm_parse_part(v, &o->part, &o->nparts);
+}
+
+static int set_sample_range(void *ctx, const char *flag, const char *v)
+{
+    render_options *o = &((render_args *)ctx)->o;
+    return cli_farm_parse_range(v, &o->sample_begin, &o->sample_end);
+}
+
 #define CLI_CTX render_args
 static const cli_opt render_opts[] = {
     CLI_SECTION("Options (they override the scene file):"),
@@ -94,6 +106,13 @@ static const cli_opt render_opts[] = {
     CLI_STRING(NULL, "--stats", "FILE.json", stats,
                "time, samples, rays, rates, path lengths, light connections\n"
                "that reach no layer, dropped samples, per-layer means"),
+    CLI_SECTION("Render farms (then the EXR is partial: join the parts with shadowlayers merge):"),
+    CLI_CALL("--part", "I/N", set_part,
+             "only the I-th of N parts of the tiles (dealt so that parts\n"
+             "cost about the same)"),
+    CLI_CALL("--sample-range", "A:B", set_sample_range,
+             "only sample indices A..B-1 of every pixel (B at most the\n"
+             "sampler's spp; not with --target-noise)"),
 };
 #undef CLI_CTX
 

@@ -6,6 +6,8 @@
 
 #include "io/exr.h"
 #include "io/pngio.h"
+#include "render/partial.h"
+#include "render/tiles.h"
 
 void output_default_path(const scene *s, char *buf, size_t n)
 {
@@ -118,6 +120,37 @@ static sl_status write_previews(const char *path, const film *f, const resolved 
     return st;
 }
 
+/* A farm part's partial EXR (render/partial): the sums of the pixels it holds. */
+static sl_status write_partial(const render_options *o, const render_result *r,
+                               const float *main_rgb, const exr_attr *attrs, int nattrs,
+                               const char *path)
+{
+    const film *f = &r->film;
+    size_t npix = (size_t)f->width * (size_t)f->height;
+    uint8_t *held = malloc(npix);
+    int *tiles = NULL, n = 0;
+    if (!held)
+        return error_msg("out of memory");
+    memset(held, o->nparts > 0 ? 0 : 1, npix);
+    if (o->nparts > 0 &&
+        tiles_of_part(tiles_count(f->width, f->height), o->part, o->nparts, &tiles, &n) != SL_OK) {
+        free(held);
+        return SL_ERROR;
+    }
+    for (int i = 0; i < n; i++) {
+        int x0, y0, x1, y1;
+        tiles_rect(f->width, f->height, tiles[i], &x0, &y0, &x1, &y1);
+        for (int y = y0; y < y1; y++)
+            memset(held + (size_t)y * (size_t)f->width + (size_t)x0, 1, (size_t)(x1 - x0));
+    }
+    partial_info pi = {o->part,        o->nparts,      o->sample_begin, o->sample_end,
+                       r->pattern_spp, r->fingerprint, r->interrupted,  r->adaptive};
+    sl_status st = partial_write(path, f, r->counts, held, main_rgb, attrs, nattrs, &pi);
+    free(tiles);
+    free(held);
+    return st;
+}
+
 sl_status output_write(const scene *s, const render_options *o, const render_result *r,
                        const char *path)
 {
@@ -151,11 +184,13 @@ sl_status output_write(const scene *s, const render_options *o, const render_res
     };
     int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
     sl_status st;
-    if (!r->has_shadow || r->shadow.single_file)
+    if (o->nparts > 0 || o->sample_end > 0)
+        st = write_partial(o, r, rs.layers[0].pixels, attrs, nattrs, path);
+    else if (!r->has_shadow || r->shadow.single_file)
         st = exr_write(path, f->width, f->height, rs.layers, rs.nlayers, attrs, nattrs);
     else
         st = write_separate(path, f, &rs, attrs, nattrs);
-    if (st == SL_OK && o->previews)
+    if (st == SL_OK && o->previews && !(o->nparts > 0 || o->sample_end > 0))
         st = write_previews(path, f, &rs);
     free(rs.pixels);
     free(rs.layers);

@@ -9,9 +9,10 @@
 #include <unistd.h>
 #include <xmmintrin.h>
 
+#include "render/tiles.h"
 #include "shading/filter.h"
 
-#define TILE 16
+#define TILE TILES_SIZE
 
 static double now_seconds(void)
 {
@@ -53,7 +54,7 @@ static uint32_t render_pixel(passes_job *jb, int x, int y, film_sample *fs, inte
     uint32_t decide = pol->on ? adaptive_next_decision(pol, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
-        render_sample(jb, x, y, c, fs, st);
+        render_sample(jb, x, y, jb->sample_base + c, fs, st);
         c++;
         if (c == decide) {
             if (adaptive_converged(pol, jb->film, x, y, c)) {
@@ -97,6 +98,8 @@ static void *worker(void *arg)
         int t = atomic_fetch_add(&jb->next_tile, 1);
         if (t >= jb->ntiles)
             break;
+        if (jb->tile_list)
+            t = jb->tile_list[t];
         int tx = (t % jb->tiles_x) * TILE, ty = (t / jb->tiles_x) * TILE;
         int xe = tx + TILE < jb->film->width ? tx + TILE : jb->film->width;
         int ye = ty + TILE < jb->film->height ? ty + TILE : jb->film->height;
@@ -254,7 +257,8 @@ static void start(passes_job *jb, const render_options *o, const checkpoint_coun
         pixels_done += jb->done[i];
     atomic_store(&jb->pixels_done, pixels_done);
     jb->tiles_x = (jb->film->width + TILE - 1) / TILE;
-    jb->ntiles = jb->tiles_x * ((jb->film->height + TILE - 1) / TILE);
+    if (!jb->tile_list)
+        jb->ntiles = jb->tiles_x * ((jb->film->height + TILE - 1) / TILE);
     out->samples = prev->samples;
     out->passes = prev->passes;
     const adaptive *pol = &jb->policy;
@@ -293,8 +297,10 @@ sl_status passes_run(passes_job *jb, const render_options *o, const checkpoint_c
     if (nthreads > jb->ntiles)
         nthreads = jb->ntiles;
     out->threads = nthreads > 0 ? nthreads : 1;
+    /* Pixels done from the start (resumed, or another farm part's) are not part of the goal. */
     progress_info pi = {!o->quiet && isatty(2), now_seconds(), o->time_budget, 0,
-                        (unsigned long long)npix * jb->policy.cap};
+                        (unsigned long long)(npix - atomic_load(&jb->pixels_done)) *
+                            jb->policy.cap};
     double last_checkpoint = pi.t0, per_spp = 0;
     for (;;) {
         if (*jb->stop || atomic_load(&jb->pixels_done) >= npix)

@@ -26,15 +26,18 @@ typedef struct passes_job {
     filter_desc filter;
     adaptive policy;
     film *film;
-    int x0, y0;       /* crop offset */
-    uint32_t *counts; /* samples per pixel */
-    uint8_t *done;    /* the pixel renders no more */
-    uint32_t target;  /* the pass brings active pixels up to this many */
+    int x0, y0;           /* crop offset */
+    const int *tile_list; /* a farm part: the tiles to render (ntiles of them); NULL: all */
+    uint32_t sample_base; /* a sample range: the index of a pixel's first sample */
+    uint32_t *counts;     /* samples per pixel */
+    uint8_t *done;        /* the pixel renders no more */
+    uint32_t target;      /* the pass brings active pixels up to this many */
     volatile sig_atomic_t *stop;
     const char *settings; /* checkpoint settings text and scene hash, with o->checkpoint */
     uint64_t scene_hash;
+    int ntiles; /* with tile_list: its length; else set by the passes */
     /* Kept by the passes. */
-    int tiles_x, ntiles;
+    int tiles_x;
     atomic_int next_tile;
     atomic_ullong samples_done; /* in this pass */
     atomic_ullong pixels_done;

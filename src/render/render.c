@@ -12,6 +12,7 @@
 #include "render/checkpoint.h"
 #include "render/output.h"
 #include "render/passes.h"
+#include "render/tiles.h"
 #include "trace/accel.h"
 
 render_options render_options_default(void)
@@ -137,6 +138,59 @@ static sl_status setup_film(const scene *s, const render_options *o, int w, int 
     return SL_OK;
 }
 
+/* A farm part or sample range: the fingerprint of what parts to merge share,
+ * the part and range added to the checkpoint's settings, the part's tiles
+ * (*tiles, for the caller to free), the other pixels marked done. */
+static sl_status farm_setup(passes_job *jb, const render_options *o, render_result *out,
+                            char **settings, uint64_t shash, int **tiles)
+{
+    out->fingerprint = checkpoint_hash(*settings, strlen(*settings), shash);
+    out->pattern_spp = jb->sd.spp;
+    if (o->sample_end > 0) {
+        if (jb->policy.on)
+            return error_msg("--sample-range does not go with adaptive sampling");
+        if (o->sample_end > jb->sd.spp || o->sample_begin >= o->sample_end)
+            return error_msg("--sample-range %u:%u is not within the %u samples per pixel",
+                             o->sample_begin, o->sample_end, jb->sd.spp);
+        jb->sample_base = o->sample_begin;
+        jb->policy.cap = o->sample_end - o->sample_begin;
+    }
+    size_t len = strlen(*settings);
+    char *more = realloc(*settings, len + 128);
+    if (!more)
+        return error_msg("out of memory");
+    snprintf(more + len, 128, "part %d %d\nsamples %u %u\n", o->part, o->nparts, o->sample_begin,
+             o->sample_end);
+    *settings = more;
+    if (o->nparts <= 0)
+        return SL_OK;
+    const film *f = &out->film;
+    int n;
+    if (tiles_of_part(tiles_count(f->width, f->height), o->part, o->nparts, tiles, &n) != SL_OK)
+        return SL_ERROR;
+    if (n == 0)
+        return error_msg("part %d/%d has no tiles: the frame has only %d", o->part, o->nparts,
+                         tiles_count(f->width, f->height));
+    jb->tile_list = *tiles;
+    jb->ntiles = n;
+    /* Pixels of other parts are done from the start. */
+    uint8_t *mine = calloc((size_t)f->width * (size_t)f->height, 1);
+    if (!mine)
+        return error_msg("out of memory");
+    for (int i = 0; i < n; i++) {
+        int x0, y0, x1, y1;
+        tiles_rect(f->width, f->height, (*tiles)[i], &x0, &y0, &x1, &y1);
+        for (int y = y0; y < y1; y++)
+            for (int x = x0; x < x1; x++)
+                mine[(size_t)y * (size_t)f->width + (size_t)x] = 1;
+    }
+    for (size_t i = 0; i < (size_t)f->width * (size_t)f->height; i++)
+        if (!mine[i])
+            jb->done[i] = 1;
+    free(mine);
+    return SL_OK;
+}
+
 /* The integrator over accelerator a. */
 static void setup_integrator(const scene *s, const render_result *out, const accel *a, int H,
                              passes_job *jb)
@@ -175,13 +229,17 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     char *settings = NULL;
     checkpoint_counters prev;
     memset(&prev, 0, sizeof prev);
-    if (st == SL_OK && (o->checkpoint || o->resume)) {
+    bool farm = o->nparts > 0 || o->sample_end > 0;
+    if (st == SL_OK && (o->checkpoint || o->resume || farm)) {
         settings = settings_text(s, o, out, jb);
-        jb->settings = settings;
         jb->scene_hash = scene_hash(s);
         if (!settings)
             st = error_msg("out of memory");
     }
+    int *part_tiles = NULL;
+    if (st == SL_OK && farm)
+        st = farm_setup(jb, o, out, &settings, jb->scene_hash, &part_tiles);
+    jb->settings = settings;
     if (st == SL_OK && o->resume)
         st = checkpoint_read(o->resume, settings, jb->scene_hash, &out->film, out->counts, jb->done,
                              &prev);
@@ -195,6 +253,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     }
     accel_free(a);
     free(settings);
+    free(part_tiles);
     free(jb->done);
     free(jb);
     if (st != SL_OK)
