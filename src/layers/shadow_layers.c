@@ -363,7 +363,13 @@ void shadow_path_vertex(const shadow_config *c, shadow_path *p, int shape_idx)
 {
     if (!c)
         return;
-    int obj = c->s->shapes[shape_idx].object;
+    shadow_path_medium_vertex(c, p, c->s->shapes[shape_idx].object);
+}
+
+void shadow_path_medium_vertex(const shadow_config *c, shadow_path *p, int obj)
+{
+    if (!c)
+        return;
     int cs = obj >= 0 ? c->object_caster[obj] : -1;
     if (!p->altered) {
         if (is_catcher(c, obj)) {

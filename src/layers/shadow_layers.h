@@ -131,6 +131,9 @@ static inline bool shadow_path_absorbed(const shadow_path *p)
  * begins at the first catcher, and scattering on a caster after that is
  * remembered for the scattered layers. */
 void shadow_path_vertex(const shadow_config *c, shadow_path *p, int shape_idx);
+/* The same for a scattering vertex in a medium, which lies on the medium's
+ * object (METHOD.md, "Participating media"). */
+void shadow_path_medium_vertex(const shadow_config *c, shadow_path *p, int object);
 
 /* A continuation ray is about to be traced (once per ray, before
  * shadow_continuation_filter): its segment passed the assigned caster first

@@ -691,10 +691,6 @@ static sl_status cb_make_named_medium(void *u, src_loc loc, const char *name, pa
     medium m;
     if (medium_create(type_copy, params, &b->gs.ctm, loc, &m) != SL_OK)
         return SL_ERROR;
-    error_warn_at(loc,
-                  "participating media are read but not rendered yet; medium \"%s\" has no "
-                  "effect on the image",
-                  name);
     m.name = error_intern(name);
     m.object = object_id(b, name);
     medium *slot = PUSH(b->s->media, b->s->nmedia, cap_media);

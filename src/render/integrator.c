@@ -1,7 +1,9 @@
 #include "render/integrator.h"
 
+#include "render/volume.h"
 #include "shading/lights.h"
 #include "shading/materials.h"
+#include "shading/medium.h"
 #include "shading/surface.h"
 
 /* Everything a path carries from vertex to vertex. */
@@ -13,7 +15,14 @@ typedef struct path {
     vec3 prev_p;    /* the last scattering point */
     float cone;     /* ray-cone width at the last vertex (world units) */
     shadow_path sl;
+    int medium; /* the medium the current ray travels in, -1 vacuum */
+    rng *mrng;  /* the media's own random stream (unbounded tracking loops) */
 } path;
+
+static bool has_media(const integrator *it)
+{
+    return it->s->nmedia > 0;
+}
 
 /* Skip branches waiting to be traced (skipmode "both"): the path as it was at
  * the caster, with its ray and sampler. When full, decisions fall back to
@@ -127,6 +136,9 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
     if (!ls.delta && !it->direct_only)
         w = sampling_power_heuristic(1, ls.pdf * sel, 1, bsdf_pdf(b, wo, ls.wi));
     vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, f), ls.L), w / (ls.pdf * sel));
+    if (has_media(it))
+        L = v3_mul(L, volume_transmittance(s, it->a, volume_medium_after(s, sf, ls.wi, pa->medium),
+                                           ls.shadow, pa->mrng));
     shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
 }
 
@@ -149,6 +161,104 @@ static bool sample_continuation(const integrator *it, path *pa, const surface *s
     return v3_is_finite(pa->beta) && !v3_is_black(pa->beta);
 }
 
+/* ---- volumetric stages (scenes with media) ---- */
+
+/* What the continuation ray met. */
+typedef enum segment_event {
+    EVENT_ESCAPED, /* left the scene */
+    EVENT_SURFACE, /* the closest surface, after its skip decision */
+    EVENT_MEDIUM,  /* a scattering point in the medium before any surface */
+    EVENT_ABSORBED /* the medium took the path */
+} segment_event;
+
+/* Stage (media): the continuation ray through the current medium. Distance
+ * sampling runs up to the closest surface before that surface's skip
+ * decision, so a ray that scatters in the medium first never decides on a
+ * caster it does not reach; after a skip the medium is sampled on from the
+ * skipped hit. *t is the medium event's ray parameter. */
+static segment_event intersect_volume(const integrator *it, path *pa, ray *r, hit *h, float *t,
+                                      const sampler *smp, rng *skip_rng, branches *br,
+                                      integrator_stats *st)
+{
+    shadow_path_segment(&pa->sl);
+    for (;;) {
+        st->rays++;
+        accel_filter f;
+        shadow_filter_data d;
+        const accel_filter *pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
+        bool found = accel_intersect(it->a, r, h, pf);
+        if (pa->medium >= 0) {
+            ray seg = *r;
+            seg.tmax = found ? h->t : INFINITY;
+            if (medium_sample(&it->s->media[pa->medium], &seg, pa->mrng, &pa->beta, t))
+                return v3_is_black(pa->beta) ? EVENT_ABSORBED : EVENT_MEDIUM;
+            if (v3_is_black(pa->beta))
+                return EVENT_ABSORBED;
+        }
+        if (!found)
+            return EVENT_ESCAPED;
+        switch (shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, br->n < MAX_BRANCHES,
+                                &pa->beta)) {
+        case SHADOW_HIT_SCATTER:
+            return EVENT_SURFACE;
+        case SHADOW_HIT_BOTH: {
+            branch *b = &br->b[br->n++];
+            *b = (branch){*pa, *r, *smp};
+            b->r.tmin = h->t; /* the medium before the hit is already accounted for */
+            shadow_path_branch(it->shadow, &b->pa.sl, h->shape);
+            return EVENT_SURFACE;
+        }
+        case SHADOW_HIT_SKIP:
+            break;
+        }
+        /* Skipped: on along the same ray, passing the caster's surfaces. */
+        r->tmin = h->t;
+    }
+}
+
+/* Stage (media): next-event estimation from a point in a medium, the phase
+ * function in place of the BSDF, MIS with phase sampling. */
+static void shade_medium_direct(const integrator *it, const path *pa, vec3 p, vec3 d_in, float g,
+                                sampler *smp, film_sample *fs, integrator_stats *st)
+{
+    const scene *s = it->s;
+    float ul = sampler_1d(smp);
+    vec2 u = sampler_2d(smp);
+    float sel;
+    int l = lights_select(s, ul, &sel);
+    if (l < 0 || !(sel > 0))
+        return;
+    surface at = {.p = p, .shape = -1, .material = -1, .object = -1, .light = -1};
+    light_sample ls;
+    if (!lights_sample(s, l, &at, u, &ls))
+        return;
+    float ph = medium_hg(g, v3_dot(d_in, ls.wi));
+    if (!(ph > 0))
+        return;
+    st->shadow_rays++;
+    shadow_dest dest = shadow_connection_dest(it->shadow, &pa->sl, it->a, &ls.shadow);
+    if (dest.layer == SL_NONE) {
+        st->zero_connections++;
+        return;
+    }
+    float w = ls.delta || it->direct_only ? 1 : sampling_power_heuristic(1, ls.pdf * sel, 1, ph);
+    vec3 tr = volume_transmittance(s, it->a, pa->medium, ls.shadow, pa->mrng);
+    vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, tr), ls.L), ph * w / (ls.pdf * sel));
+    shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
+}
+
+/* Stage (media): the next direction at a medium vertex, by the phase function
+ * (its value equals its pdf, so the throughput does not change). */
+static void sample_phase(path *pa, vec3 p, vec3 d_in, float g, sampler *smp, ray *r)
+{
+    float pdf;
+    vec3 wi = medium_hg_sample(g, d_in, sampler_2d(smp), &pdf);
+    pa->specular = false;
+    pa->bsdf_pdf = pdf;
+    pa->prev_p = p;
+    *r = (ray){p, wi, 0.0f, INFINITY};
+}
+
 /* Stage: Russian roulette as pbrt-v3 (after depth 3, below rrthreshold). */
 static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
 {
@@ -166,10 +276,79 @@ static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
 /* Surfaces without material a path may cross, against loops. */
 #define MAX_PASSTHROUGH 64
 
+/* Follows one path through a scene with media (the camera's or a skip
+ * branch) to its end: trace_path's stages, with medium vertices between
+ * surfaces. Medium boundaries (surfaces without material) are passed without
+ * counting as bounces at any depth, as pbrt-v3 documents. */
+static void trace_volume_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
+                              branches *br, film_sample *fs, integrator_stats *st)
+{
+    const scene *s = it->s;
+    int passes = 0; /* medium boundaries crossed */
+    for (;;) {
+        hit h;
+        float t;
+        segment_event ev = intersect_volume(it, pa, &r, &h, &t, smp, skip_rng, br, st);
+        if (ev == EVENT_ABSORBED)
+            break;
+        if (ev == EVENT_ESCAPED) {
+            shade_background(it, pa, &r, fs);
+            break;
+        }
+        if (ev == EVENT_MEDIUM) {
+            if (pa->depth >= it->maxdepth)
+                break;
+            const medium *m = &s->media[pa->medium];
+            vec3 p = v3_madd(r.o, r.d, t), d_in = v3_norm(r.d);
+            pa->cone += it->pixel_spread * t * v3_len(r.d);
+            shadow_path_medium_vertex(it->shadow, &pa->sl, m->object);
+            shade_medium_direct(it, pa, p, d_in, m->g, smp, fs, st);
+            if (it->direct_only)
+                break;
+            sample_phase(pa, p, d_in, m->g, smp, &r);
+            pa->depth++;
+            if (!survive_roulette(it, pa, smp))
+                break;
+            continue;
+        }
+        if (shadow_path_absorbed(&pa->sl))
+            break; /* blackbody reference: the caster takes the path */
+        surface sf;
+        surface_from_hit(s, &r, &h, &sf);
+        shade_emission(it, pa, &sf, &r, fs);
+        pa->cone += it->pixel_spread * h.t;
+        bsdf b;
+        vec3 wo = v3_neg(r.d);
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
+        if (!materials_bsdf(s, sf.material, &sc, &b)) {
+            if (++passes > MAX_PASSTHROUGH)
+                break;
+            pa->medium = volume_medium_after(s, &sf, r.d, pa->medium);
+            r = surface_spawn(&sf, r.d);
+            continue;
+        }
+        if (pa->depth >= it->maxdepth)
+            break;
+        shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
+        if (bsdf_has_nonspecular(&b))
+            shade_direct(it, pa, &sf, &b, wo, smp, fs, st);
+        if (!sample_continuation(it, pa, &sf, &b, wo, smp, &r))
+            break;
+        pa->medium = volume_medium_after(s, &sf, r.d, pa->medium);
+        pa->depth++;
+        if (!survive_roulette(it, pa, smp))
+            break;
+    }
+}
+
 /* Follows one path (the camera's or a skip branch) to its end. */
 static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
                        branches *br, film_sample *fs, integrator_stats *st)
 {
+    if (has_media(it)) {
+        trace_volume_path(it, pa, r, smp, skip_rng, br, fs, st);
+        return;
+    }
     const scene *s = it->s;
     int passes = 0; /* surfaces without material crossed */
     for (;;) {
@@ -213,6 +392,13 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
 {
     path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
     shadow_path_init(&pa.sl);
+    /* The media's stream is seeded from the skip stream's state without
+     * advancing it, on a sequence of its own. */
+    rng mrng = {0, 1};
+    if (has_media(it))
+        rng_seed(&mrng, skip_rng->inc ^ 0x6d656469756d73ull, skip_rng->state);
+    pa.medium = it->s->camera_medium;
+    pa.mrng = &mrng;
     st->paths++;
     branches br;
     br.n = 0;

@@ -21,6 +21,11 @@ struct accel {
     int **proto_geom;
     /* Per shape: the user data of its geometry (callbacks and filters). */
     struct alpha_ctx *alpha;
+    /* Scenes with media: top-level surfaces without material (medium
+     * boundaries) live in a scene of their own, which continuation rays see
+     * and shadow rays do not (pbrt-v3's volpath passes them). NULL otherwise. */
+    RTCScene boundaries;
+    int *boundary_geom; /* geomID -> shape index */
 };
 
 typedef struct alpha_ctx {
@@ -311,6 +316,38 @@ static RTCScene new_scene(accel *a)
     return sc;
 }
 
+/* A medium boundary: a top-level surface without material in a scene with media. */
+static bool is_boundary(const scene *s, const shape *sh)
+{
+    return s->nmedia > 0 && sh->prototype < 0 && s->materials[sh->material].kind == MAT_NONE &&
+           !(sh->kind == SHAPE_MESH && sh->ntris == 0);
+}
+
+static sl_status build_boundaries(accel *a)
+{
+    const scene *s = a->s;
+    int n = 0;
+    for (int i = 0; i < s->nshapes; i++)
+        n += is_boundary(s, &s->shapes[i]);
+    if (n == 0)
+        return SL_OK;
+    a->boundary_geom = calloc((size_t)n, sizeof *a->boundary_geom);
+    if (!a->boundary_geom)
+        return SL_ERROR;
+    a->boundaries = new_scene(a);
+    for (int i = 0; i < s->nshapes; i++) {
+        if (!is_boundary(s, &s->shapes[i]))
+            continue;
+        RTCGeometry g = make_geometry(a, &s->shapes[i]);
+        unsigned id = rtcAttachGeometry(a->boundaries, g);
+        rtcReleaseGeometry(g);
+        if (id < (unsigned)n)
+            a->boundary_geom[id] = i;
+    }
+    rtcCommitScene(a->boundaries);
+    return SL_OK;
+}
+
 sl_status accel_build(const scene *s, accel **out)
 {
     accel *a = calloc(1, sizeof *a);
@@ -353,9 +390,13 @@ sl_status accel_build(const scene *s, accel **out)
         rtcCommitScene(a->protos[p]);
     }
     a->world = new_scene(a);
+    if (build_boundaries(a) != SL_OK) {
+        accel_free(a);
+        return error_msg("out of memory");
+    }
     for (int i = 0; i < s->nshapes; i++) {
         const shape *sh = &s->shapes[i];
-        if (sh->prototype >= 0 || (sh->kind == SHAPE_MESH && sh->ntris == 0))
+        if (sh->prototype >= 0 || (sh->kind == SHAPE_MESH && sh->ntris == 0) || is_boundary(s, sh))
             continue;
         RTCGeometry g = make_geometry(a, sh);
         unsigned id = rtcAttachGeometry(a->world, g);
@@ -393,6 +434,9 @@ void accel_free(accel *a)
         return;
     if (a->world)
         rtcReleaseScene(a->world);
+    if (a->boundaries)
+        rtcReleaseScene(a->boundaries);
+    free(a->boundary_geom);
     for (int p = 0; p < a->nprotos; p++) {
         if (a->protos && a->protos[p])
             rtcReleaseScene(a->protos[p]);
@@ -429,7 +473,50 @@ static void to_rtc_ray(const ray *r, struct RTCRay *out)
     out->flags = 0;
 }
 
+/* The closest medium boundary in (r->tmin, tmax). */
+static bool intersect_boundary(const accel *a, const ray *r, float tmax, hit *h)
+{
+    if (!a->boundaries)
+        return false;
+    query_ctx q;
+    init_ctx(&q, a, NULL);
+    struct RTCRayHit rh;
+    to_rtc_ray(r, &rh.ray);
+    rh.ray.tfar = tmax;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(a->boundaries, &q.rtc, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID)
+        return false;
+    *h = (hit){rh.ray.tfar, a->boundary_geom[rh.hit.geomID], -1, rh.hit.primID, rh.hit.u, rh.hit.v};
+    return true;
+}
+
+bool accel_has_boundaries(const accel *a)
+{
+    return a->boundaries != NULL;
+}
+
+bool accel_intersect_boundary(const accel *a, const ray *r, hit *h)
+{
+    return intersect_boundary(a, r, r->tmax, h);
+}
+
 bool accel_intersect(const accel *a, const ray *r, hit *h, const accel_filter *filter)
+{
+    if (a->boundaries) {
+        bool found = accel_intersect_surface(a, r, h, filter);
+        hit b;
+        if (intersect_boundary(a, r, found ? h->t : r->tmax, &b)) {
+            *h = b;
+            return true;
+        }
+        return found;
+    }
+    return accel_intersect_surface(a, r, h, filter);
+}
+
+bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter)
 {
     query_ctx q;
     init_ctx(&q, a, filter);

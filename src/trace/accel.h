@@ -30,7 +30,18 @@ void accel_free(accel *a);
 
 /* Closest accepted hit in (r->tmin, r->tmax); false if none. filter may be NULL. */
 bool accel_intersect(const accel *a, const ray *r, hit *h, const accel_filter *filter);
-/* True if any accepted surface lies in (r->tmin, r->tmax). */
+/* True if any accepted surface lies in (r->tmin, r->tmax). Medium boundaries
+ * (below) never occlude. */
 bool accel_occluded(const accel *a, const ray *r, const accel_filter *filter);
+
+/* Scenes with media: top-level surfaces without material are medium
+ * boundaries, kept apart. accel_intersect finds them too (continuation rays
+ * cross them); accel_intersect_surface and accel_occluded do not (shadow rays
+ * pass them, as in pbrt-v3's volpath); accel_intersect_boundary finds only
+ * them. Without media there are none, and surfaces without material block
+ * shadow rays as in pbrt-v3's path integrator. */
+bool accel_has_boundaries(const accel *a);
+bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter);
+bool accel_intersect_boundary(const accel *a, const ray *r, hit *h);
 
 #endif
