@@ -214,6 +214,13 @@ static void test_misspelt(void)
         render_result_free(&r);
     CHECK(error_warning_count() == w0 + 1);
     scene_free(&s);
+    /* Names must be strings: a number is a located load error. */
+    int e0 = error_error_count();
+    CHECK(builder_load_string("float casters",
+                              CAMERA "Integrator \"shadow\" \"float casters\" [1]\n"
+                                     "WorldBegin\n" AREA_LIGHT("5 5 5") FLOOR MATTE_BALL,
+                              &s) != SL_OK);
+    CHECK(error_error_count() == e0 + 1);
     /* Spelt right, no warning. */
     w0 = error_warning_count();
     if (load("casters", scene_matte, &s))

@@ -7,17 +7,21 @@
  * traversal; and the routing of each kind of contribution to its film layer,
  * direct or indirect.
  *
- * An integrator uses it in this order along a path:
- *   shadow_path_init                       once per path
- *   shadow_path_segment, shadow_continuation_filter   for each continuation ray
- *   shadow_path_hit (+ shadow_path_branch) on its closest hit
- *   shadow_path_absorbed                   the path ends there?
- *   shadow_emission_dest + shadow_route    emission the continuation ray found
- *   shadow_path_vertex                     the path scatters at the hit
- *   shadow_connection_dest + shadow_route  a light connection from the vertex
- * Every function taking a shadow_config accepts NULL: plain path tracing,
- * everything in the main layer. The fields of shadow_path belong to this
- * module; integrators only copy the record (skip branches). */
+ * An integrator uses it in this order along a path (render/integrator.c):
+ *   shadow_path_init: once per path;
+ *   shadow_path_segment, then shadow_continuation_filter: for each
+ *     continuation ray (camera ray included), before tracing it;
+ *   shadow_path_hit on its closest hit: SKIP traces the same ray again with
+ *     a new shadow_continuation_filter; BOTH copies the path and turns the
+ *     copy into the skip branch with shadow_path_branch;
+ *   shadow_path_absorbed: does the path end at that hit?
+ *   shadow_emission_dest, shadow_route: emission the continuation ray found;
+ *   shadow_path_vertex: the path scatters at the hit;
+ *   shadow_connection_dest, shadow_route: a light connection from there.
+ * The per-path functions (vertex, filter, hit, the two dests, route) accept
+ * a NULL configuration: plain path tracing, everything in the main layer.
+ * The fields of shadow_path belong to this module; integrators only copy the
+ * record (skip branches). */
 #ifndef SL_SHADOW_LAYERS_H
 #define SL_SHADOW_LAYERS_H
 
