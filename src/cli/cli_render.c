@@ -29,6 +29,10 @@ const char cli_render_usage[] =
     "                         the other follows the film's aspect ratio)\n"
     "  --quiet                no progress bar or summary\n"
     "  --no-preview           do not write PNG previews\n"
+    "  --integrator path|bdpt the path tracer, or bidirectional path tracing (caustics,\n"
+    "                         light through glass and mirrors); default: the scene's\n"
+    "  --bdpt-strategy S,T    debug: bdpt keeps only the strategy with S light and T\n"
+    "                         camera vertices, without MIS weight\n"
     "\n"
     "Shadow layers (Integrator \"shadow\" in the scene sets the same):\n"
     "  --casters LIST         casters: object names, comma-separated; a group is\n"
@@ -212,6 +216,25 @@ int cli_render(int argc, char **argv)
             o.shadow.scattered = 1;
         } else if (strcmp(a, "--plain") == 0) {
             o.plain = true;
+        } else if (strcmp(a, "--integrator") == 0) {
+            NEED_VALUE();
+            if (strcmp(v, "path") == 0)
+                o.integrator = RENDER_PATH;
+            else if (strcmp(v, "bdpt") == 0)
+                o.integrator = RENDER_BDPT;
+            else
+                return cli_usage_error("--integrator takes path or bdpt, not \"%s\"", v);
+        } else if (strcmp(a, "--bdpt-strategy") == 0) {
+            NEED_VALUE();
+            int bs, bt;
+            char extra;
+            if (sscanf(v, "%d,%d%c", &bs, &bt, &extra) != 2 || bs < 0 || bt < 1 || bs > 1024 ||
+                bt > 1024 || (bs == 1 && bt == 1))
+                return cli_usage_error("--bdpt-strategy takes S,T (S >= 0, T >= 1, not 1,1), not "
+                                       "\"%s\"",
+                                       v);
+            o.bdpt_s = bs;
+            o.bdpt_t = bt;
         } else if (strcmp(a, "--reference") == 0) {
             NEED_VALUE();
             if (strncmp(v, "invisible:", 10) != 0 && strncmp(v, "blackbody:", 10) != 0)

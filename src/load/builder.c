@@ -579,6 +579,7 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         return SL_ERROR;
     integrator_desc *d = &b->s->integrator;
     d->loc = loc;
+    d->bidirectional = false;
     if (strcmp(type, "path") == 0) {
         d->kind = INTEGRATOR_PATH;
     } else if (strcmp(type, "directlighting") == 0) {
@@ -586,6 +587,12 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         params_find(params, "strategy");
     } else if (strcmp(type, "shadow") == 0) {
         d->kind = INTEGRATOR_SHADOW;
+    } else if (strcmp(type, "bdpt") == 0) {
+        /* Takes the shadow integrator's parameters too. */
+        d->kind = INTEGRATOR_SHADOW;
+        d->bidirectional = true;
+        params_find(params, "visualizestrategies");
+        params_find(params, "visualizeweights");
     } else {
         error_warn_at(loc, "integrator \"%s\" is not supported; using \"path\"", type);
         d->kind = INTEGRATOR_PATH;
@@ -1227,7 +1234,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->film = (film_desc){1280, 720, {0, 1, 0, 1}, error_intern("pbrt.exr")};
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
-    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f};
+    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false};
 
     sl_status st = SL_OK;
     /* The default material: matte, Kd 0.5. */

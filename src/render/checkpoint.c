@@ -79,13 +79,19 @@ static void get_counters(const unsigned char **p, checkpoint_counters *c)
     get(p, &c->passes, 4);
 }
 
+/* Light-tracing splats (bdpt) follow the sums. */
+static size_t splat_bytes(const film *f)
+{
+    return f->splat ? 8 * 3 * (size_t)f->width * (size_t)f->height * (size_t)f->nlayers : 0;
+}
+
 sl_status checkpoint_write(const char *path, const char *settings, uint64_t scene_hash,
                            const film *f, const uint32_t *counts, const uint8_t *done,
                            const checkpoint_counters *c)
 {
     size_t npix = (size_t)f->width * (size_t)f->height;
     uint32_t slen = (uint32_t)strlen(settings);
-    size_t n = body_size(slen, npix, f->stride);
+    size_t n = body_size(slen, npix, f->stride) + splat_bytes(f);
     unsigned char *buf = malloc(n + 8);
     if (!buf)
         return error_msg("out of memory for the checkpoint %s", path);
@@ -104,6 +110,8 @@ sl_status checkpoint_write(const char *path, const char *settings, uint64_t scen
     put(&p, counts, 4 * npix);
     put(&p, done, npix);
     put(&p, f->data, 4 * npix * f->stride);
+    if (f->splat)
+        put(&p, f->splat, splat_bytes(f));
     uint64_t h = checkpoint_hash(buf, n, CHECKPOINT_HASH_INIT);
     put(&p, &h, 8);
 
@@ -225,7 +233,7 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     get(&p, &stride, 8);
     if (dims[0] != f->width || dims[1] != f->height || dims[2] != f->nlayers ||
         squares != (uint32_t)f->squares || stride != f->stride ||
-        len != body_size(slen, npix, f->stride) + 8) {
+        len != body_size(slen, npix, f->stride) + splat_bytes(f) + 8) {
         error_msg("the checkpoint %s does not match this render's film (%dx%d, %d layers)", path,
                   f->width, f->height, f->nlayers);
         goto done;
@@ -241,6 +249,8 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     get(&pc, counts, 4 * npix);
     get(&pd, done, npix);
     memcpy(f->data, pd, 4 * npix * f->stride);
+    if (f->splat)
+        memcpy(f->splat, pd + 4 * npix * f->stride, splat_bytes(f));
     f->dropped = cc.dropped;
     *c = cc;
     st = SL_OK;

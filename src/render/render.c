@@ -14,6 +14,7 @@
 #include "shading/camera.h"
 #include "render/checkpoint.h"
 #include "io/exr.h"
+#include "render/bdpt.h"
 #include "render/integrator.h"
 #include "io/pngio.h"
 
@@ -28,6 +29,7 @@ render_options render_options_default(void)
     o.shadow.skip_prob = -1;
     o.shadow.max_skips = -1;
     o.shadow.split_lights = o.shadow.split_direct = o.shadow.single_file = -1;
+    o.bdpt_s = o.bdpt_t = -1;
     return o;
 }
 
@@ -43,6 +45,8 @@ static double now_seconds(void)
 typedef struct job {
     const scene *s;
     integrator it;
+    bool bidirectional;
+    bdpt_ctx bd;
     camera cam;
     sampler_desc sd;
     filter_desc filter;
@@ -87,7 +91,8 @@ static float gaussian_1d(float x, float r, float alpha)
 }
 
 /* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
-static void render_sample(job *jb, int x, int y, uint32_t i, film_sample *fs, integrator_stats *st)
+static void render_sample(job *jb, int x, int y, uint32_t i, film_sample *fs, bdpt_scratch *bs,
+                          integrator_stats *st)
 {
     int px = x + jb->x0, py = y + jb->y0;
     sampler smp;
@@ -104,7 +109,9 @@ static void render_sample(job *jb, int x, int y, uint32_t i, film_sample *fs, in
              gaussian_1d(dy, jb->filter.ywidth, jb->filter.alpha);
     ray r;
     float cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &r);
-    if (fw > 0 && cw > 0)
+    if (fw > 0 && cw > 0 && jb->bidirectional)
+        bdpt_trace(&jb->bd, r, cw, &smp, fs, bs, st);
+    else if (fw > 0 && cw > 0)
         integrator_trace(&jb->it, r, cw, &smp, &skip, fs, st);
     film_commit(jb->film, x, y, fw, fs);
 }
@@ -140,7 +147,8 @@ static bool converged(const job *jb, int x, int y, uint32_t n)
 
 /* Brings pixel (x, y) up to the pass target, deciding at the fixed counts.
  * A stop request is honoured between samples. Returns the samples taken. */
-static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, integrator_stats *st)
+static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, bdpt_scratch *bs,
+                             integrator_stats *st)
 {
     size_t idx = (size_t)y * (size_t)jb->film->width + (size_t)x;
     if (jb->done[idx])
@@ -150,7 +158,7 @@ static uint32_t render_pixel(job *jb, int x, int y, film_sample *fs, integrator_
     uint32_t decide = jb->adaptive ? next_decision(jb->min_spp, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
-        render_sample(jb, x, y, c, fs, st);
+        render_sample(jb, x, y, c, fs, bs, st);
         c++;
         if (c == decide) {
             if (converged(jb, x, y, c)) {
@@ -174,7 +182,10 @@ static void *worker(void *arg)
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
     film_sample fs;
-    if (film_sample_init(&fs, jb->film) != SL_OK) {
+    bdpt_scratch bs = {0};
+    if (film_sample_init(&fs, jb->film) != SL_OK ||
+        (jb->bidirectional && bdpt_scratch_init(&bs, jb->it.maxdepth) != SL_OK)) {
+        film_sample_free(&fs);
         jb->status = SL_ERROR;
         return NULL;
     }
@@ -190,7 +201,7 @@ static void *worker(void *arg)
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
             for (int x = tx; x < xe; x++)
-                n += render_pixel(jb, x, y, &fs, &st);
+                n += render_pixel(jb, x, y, &fs, &bs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
     atomic_fetch_add(&jb->rays, st.rays + st.shadow_rays);
@@ -201,6 +212,7 @@ static void *worker(void *arg)
          i++)
         atomic_fetch_add(&jb->length_hist[i], st.length_hist[i]);
     film_sample_free(&fs);
+    bdpt_scratch_free(&bs);
     return NULL;
 }
 
@@ -273,6 +285,8 @@ static char *settings_text(const scene *s, const render_options *o, const render
             s->integrator.maxdepth, (double)s->integrator.rrthreshold);
     const char *mode = o->plain ? "plain" : o->shadow.reference ? o->shadow.reference : "layers";
     fprintf(m, "mode %s\n", mode);
+    if (jb->bidirectional)
+        fprintf(m, "bdpt strategy %d %d\n", jb->bd.only_s, jb->bd.only_t);
     if (r->has_shadow) {
         const shadow_config *c = &r->shadow;
         fprintf(m, "skip %a %s max-skips %d noselfshadow %llx\n", (double)c->skip_prob,
@@ -406,6 +420,10 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     if (!jb)
         return error_msg("out of memory");
     jb->s = s;
+    jb->bidirectional = o->integrator == RENDER_BDPT ||
+                        (o->integrator == RENDER_SCENE_INTEGRATOR && s->integrator.bidirectional);
+    jb->bd.only_s = o->bdpt_s;
+    jb->bd.only_t = o->bdpt_t;
     jb->sd = s->sampler;
     jb->adaptive = o->target_noise > 0;
     if (jb->adaptive) {
@@ -440,6 +458,11 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     }
     if (st == SL_OK)
         st = film_allocate(&out->film);
+    if (st == SL_OK && jb->bidirectional)
+        st = film_enable_splats(&out->film);
+    if (st == SL_OK && jb->bidirectional && out->has_shadow && out->shadow.ncasters > 0)
+        st = error_msg("the bdpt integrator renders no shadow layers yet: use --integrator "
+                       "path, or --plain");
     size_t npix = (size_t)out->film.width * (size_t)out->film.height;
     if (st == SL_OK) {
         out->counts = calloc(npix, sizeof *out->counts);
@@ -485,6 +508,19 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     jb->it.rrthreshold = s->integrator.rrthreshold;
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
+    if (jb->bidirectional) {
+        int only_s = jb->bd.only_s, only_t = jb->bd.only_t;
+        if (bdpt_ctx_init(&jb->bd, &jb->it, &jb->cam, &out->film, x0, y0, s->filter) != SL_OK) {
+            free(settings);
+            accel_free(a);
+            free(jb->done);
+            free(jb);
+            render_result_free(out);
+            return SL_ERROR;
+        }
+        jb->bd.only_s = only_s;
+        jb->bd.only_t = only_t;
+    }
     jb->tiles_x = (out->film.width + TILE - 1) / TILE;
     jb->ntiles = jb->tiles_x * ((out->film.height + TILE - 1) / TILE);
     jb->status = SL_OK;
@@ -499,6 +535,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
         pixels_done += jb->done[i];
     atomic_store(&jb->pixels_done, pixels_done);
     out->samples = prev.samples;
+    out->film.splat_paths = out->samples;
     out->passes = prev.passes;
     jb->target = o->resume && prev.pass_target ? prev.pass_target : jb->adaptive ? jb->min_spp : 1u;
     if (jb->target > jb->cap)
@@ -520,6 +557,7 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
         run_pass(jb, nthreads, tty, t0, o->time_budget, out->samples, goal);
         unsigned long long n = atomic_load(&jb->samples_done);
         out->samples += n;
+        out->film.splat_paths = out->samples;
         out->passes++;
         double t = now_seconds();
         /* Seconds for one more sample in every active pixel. */

@@ -19,6 +19,8 @@
 #include "scene/scene.h"
 #include "layers/shadow_layers.h"
 
+enum { RENDER_SCENE_INTEGRATOR, RENDER_PATH, RENDER_BDPT };
+
 typedef struct render_options {
     const char *output; /* NULL: the Film's filename with extension .exr */
     int spp;            /* 0: the scene's */
@@ -30,6 +32,10 @@ typedef struct render_options {
     bool squares;  /* keep sums of squares (error estimates) */
     bool previews; /* write PNG previews beside the EXR */
     shadow_options shadow;
+    int integrator; /* 0: the scene's; RENDER_PATH or RENDER_BDPT override it */
+    /* bdpt debug: >= 0 keeps the single strategy (bdpt_s light vertices, bdpt_t camera
+     * vertices), unweighted: each is unbiased on its own */
+    int bdpt_s, bdpt_t;
     double time_budget; /* > 0: render whole passes until this many seconds are spent */
     /* > 0: per-pixel adaptive sampling: a pixel stops when the standard error of its image
      * is under target_noise times its value, and that of each of its shadow layers under

@@ -214,6 +214,7 @@ typedef struct integrator_desc {
     src_loc loc;
     int maxdepth;
     float rrthreshold;
+    bool bidirectional; /* Integrator "bdpt": bidirectional path tracing */
 } integrator_desc;
 
 /* ---- the scene ---- */

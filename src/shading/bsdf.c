@@ -1041,6 +1041,11 @@ bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *ou
     out->pdf = pdf;
     out->specular = specular;
     out->transmission = v3_dot(wi, b->ng) * v3_dot(wo, b->ng) <= 0.0f;
+    out->eta_scale = 1.0f;
+    if (specular && lo.z * li.z < 0.0f && x->eta_a > 0.0f && x->eta_b > 0.0f) {
+        float ei = lo.z > 0.0f ? x->eta_a : x->eta_b, et = lo.z > 0.0f ? x->eta_b : x->eta_a;
+        out->eta_scale = (ei * ei) / (et * et);
+    }
     return true;
 }
 

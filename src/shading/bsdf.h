@@ -179,6 +179,9 @@ typedef struct bsdf_sample {
     float pdf;
     bool specular;
     bool transmission;
+    /* The radiance factor (eta_wo / eta_wi)^2 that f holds for a specular
+     * refraction (1 otherwise): light tracing divides it out. */
+    float eta_scale;
 } bsdf_sample;
 
 /* wo, wi: unit world directions pointing away from the surface. Whether the

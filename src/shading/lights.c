@@ -546,6 +546,8 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
         out->pdf = 1;
         out->delta = true;
         out->shadow = surface_spawn_to(sf, li->pos, v3s(0));
+        out->p = li->pos;
+        out->n = v3s(0);
         return true;
     }
     case LIGHT_DISTANT: {
@@ -554,6 +556,8 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
         out->pdf = 1;
         out->delta = true;
         out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
+        out->p = v3_add(sf->p, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
+        out->n = v3_neg(out->wi);
         return true;
     }
     case LIGHT_INFINITE: {
@@ -561,6 +565,8 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
             return false;
         out->delta = false;
         out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
+        out->p = v3_add(sf->p, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
+        out->n = v3_neg(out->wi);
         return true;
     }
     case LIGHT_AREA: {
@@ -579,8 +585,148 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
             return false;
         out->delta = false;
         out->shadow = surface_spawn_to(sf, p, n);
+        out->p = p;
+        out->n = n;
         return true;
     }
     }
     return false;
+}
+
+float lights_scene_radius(const scene *s, vec3 *center)
+{
+    *center = v3_scale(v3_add(s->bounds_min, s->bounds_max), 0.5f);
+    float r = 0.5f * v3_len(v3_sub(s->bounds_max, s->bounds_min));
+    return r > 0 && isfinite(r) ? r : 1.0f;
+}
+
+/* A unit vector perpendicular to the unit vector w, and a third one. */
+static void basis(vec3 w, vec3 *a, vec3 *b)
+{
+    frame f = frame_from_normal(w);
+    *a = frame_to_world(&f, v3(1, 0, 0));
+    *b = frame_to_world(&f, v3(0, 1, 0));
+}
+
+/* An origin on the disk of the scene's radius perpendicular to the travel
+ * direction d, outside the scene. */
+static vec3 disk_origin(const scene *s, vec3 d, vec2 u, float *pdf_pos)
+{
+    vec3 c, a, b;
+    float r = lights_scene_radius(s, &c);
+    basis(d, &a, &b);
+    vec2 k = sampling_concentric_disk(u);
+    *pdf_pos = 1 / (SL_PI * r * r);
+    return v3_add(v3_add(c, v3_scale(d, -r)), v3_add(v3_scale(a, k.x * r), v3_scale(b, k.y * r)));
+}
+
+bool lights_sample_emission(const scene *s, int l, vec2 u_pos, vec2 u_dir, light_emission *out)
+{
+    const light *li = &s->lights[l];
+    memset(out, 0, sizeof *out);
+    switch (li->kind) {
+    case LIGHT_POINT:
+    case LIGHT_SPOT: {
+        vec3 w;
+        if (li->kind == LIGHT_SPOT) {
+            w = v3_norm(transform_vector(&li->xf, sampling_uniform_cone(u_dir, li->cos_total)));
+            out->pdf_dir = sampling_uniform_cone_pdf(li->cos_total);
+        } else {
+            w = sampling_uniform_sphere(u_dir);
+            out->pdf_dir = sampling_uniform_sphere_pdf();
+        }
+        out->r = (ray){li->pos, w, 0, INFINITY};
+        out->n = w;
+        out->Le = lights_intensity(li, w);
+        out->pdf_pos = 1;
+        break;
+    }
+    case LIGHT_DISTANT: {
+        vec3 d = v3_norm(li->dir);
+        out->r = (ray){disk_origin(s, d, u_pos, &out->pdf_pos), d, 0, INFINITY};
+        out->n = d;
+        out->Le = li->L;
+        out->pdf_dir = 1;
+        break;
+    }
+    case LIGHT_INFINITE: {
+        vec3 wi, L;
+        float pdf;
+        if (!lights_sample_infinite(li, u_dir, &wi, &L, &pdf))
+            return false;
+        vec3 d = v3_neg(wi);
+        out->r = (ray){disk_origin(s, d, u_pos, &out->pdf_pos), d, 0, INFINITY};
+        out->n = d;
+        out->Le = L;
+        out->pdf_dir = pdf;
+        break;
+    }
+    case LIGHT_AREA: {
+        vec3 p, n;
+        sample_area_point(s, li, u_pos, &p, &n);
+        const shape *sh = &s->shapes[li->shape];
+        if (!(sh->area > 0))
+            return false;
+        float side = 1;
+        vec2 u = u_dir;
+        if (li->twosided) {
+            /* Either side with probability 1/2, u.x reused. */
+            side = u.x < 0.5f ? 1.0f : -1.0f;
+            u.x = sl_minf(u.x < 0.5f ? 2 * u.x : 2 * u.x - 1, 0x1.fffffep-1f);
+        }
+        vec3 nn = v3_scale(n, side);
+        frame f = frame_from_normal(nn);
+        vec3 w = frame_to_world(&f, sampling_cosine_hemisphere(u));
+        float c = v3_dot(w, nn);
+        out->pdf_dir = sampling_cosine_hemisphere_pdf(c) * (li->twosided ? 0.5f : 1.0f);
+        out->pdf_pos = 1 / sh->area;
+        /* The origin sits on the surface: the first query skips it by offset. */
+        vec3 off = v3_scale(nn, 1e-4f * (1 + fabsf(p.x) + fabsf(p.y) + fabsf(p.z)));
+        out->r = (ray){v3_add(p, off), w, 0, INFINITY};
+        out->n = n;
+        out->Le = lights_area_le(s, l, n, w);
+        break;
+    }
+    }
+    return out->pdf_pos > 0 && out->pdf_dir > 0 && !v3_is_black(out->Le) &&
+           v3_is_finite(out->r.d) && v3_is_finite(out->r.o);
+}
+
+void lights_emission_pdf(const scene *s, int l, vec3 n, vec3 w, float *pdf_pos, float *pdf_dir)
+{
+    const light *li = &s->lights[l];
+    *pdf_pos = *pdf_dir = 0;
+    vec3 c;
+    float r = 0;
+    switch (li->kind) {
+    case LIGHT_POINT:
+        *pdf_pos = 1;
+        *pdf_dir = sampling_uniform_sphere_pdf();
+        return;
+    case LIGHT_SPOT: {
+        *pdf_pos = 1;
+        vec3 wl = v3_norm(transform_vector_inv(&li->xf, w));
+        *pdf_dir = wl.z >= li->cos_total ? sampling_uniform_cone_pdf(li->cos_total) : 0;
+        return;
+    }
+    case LIGHT_DISTANT:
+        r = lights_scene_radius(s, &c);
+        *pdf_pos = 1 / (SL_PI * r * r);
+        *pdf_dir = 0;
+        return;
+    case LIGHT_INFINITE:
+        r = lights_scene_radius(s, &c);
+        *pdf_pos = 1 / (SL_PI * r * r);
+        *pdf_dir = lights_infinite_dir_pdf(li, v3_neg(w));
+        return;
+    case LIGHT_AREA: {
+        const shape *sh = &s->shapes[li->shape];
+        float cw = v3_dot(n, w);
+        if (!(sh->area > 0) || (!li->twosided && !(cw > 0)))
+            return;
+        *pdf_pos = 1 / sh->area;
+        *pdf_dir = fabsf(cw) * SL_INV_PI * (li->twosided ? 0.5f : 1.0f);
+        return;
+    }
+    }
 }

@@ -25,6 +25,8 @@ typedef struct light_sample {
     float pdf;  /* solid angle; 1 for delta lights */
     bool delta; /* point, spot, distant: no MIS with BSDF sampling */
     ray shadow; /* the visibility ray to test */
+    vec3 p, n;  /* the point sampled and its outside normal (0 for point lights); distant
+                   and infinite lights: a point beyond the scene along wi, and n = -wi */
 } light_sample;
 
 /* Frees what lights_create allocated (maps, distributions) and the area
@@ -62,6 +64,28 @@ vec3 lights_intensity(const light *l, vec3 w);
 vec3 lights_infinite_le(const light *l, vec3 d);
 float lights_infinite_dir_pdf(const light *l, vec3 d);
 bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pdf);
+
+/* Light leaving light l, for light tracing (PBR book 3rd ed., 16.1.2): a
+ * ray with its origin on the light and the densities of its origin (per unit
+ * area: of the light's surface, or of a disk perpendicular to the direction
+ * for distant and infinite lights; 1 for point lights) and of its direction
+ * (solid angle; 1 for distant lights). */
+typedef struct light_emission {
+    ray r;
+    vec3 n;  /* outside normal at the origin (area lights), else r.d */
+    vec3 Le; /* radiance (intensity for point lights) along r */
+    float pdf_pos, pdf_dir;
+} light_emission;
+
+bool lights_sample_emission(const scene *s, int l, vec2 u_pos, vec2 u_dir, light_emission *out);
+/* The densities lights_sample_emission has for a ray leaving the point p
+ * (normal n) of light l in unit direction w: area lights and point lights
+ * (pdf_pos as above). For distant and infinite lights pdf_pos is the disk's
+ * and pdf_dir the density of -w as seen from the scene (lights_infinite_dir_pdf,
+ * 0 for a distant light, which is a delta). */
+void lights_emission_pdf(const scene *s, int l, vec3 n, vec3 w, float *pdf_pos, float *pdf_dir);
+/* The bounding sphere of the scene's geometry. */
+float lights_scene_radius(const scene *s, vec3 *center);
 
 /* Probability of choosing light l (by power). */
 float lights_select_pdf(const scene *s, int l);

@@ -1,5 +1,6 @@
 #include "trace/film.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -56,6 +57,7 @@ void film_free(film *f)
             free(f->names[i]);
     free(f->names);
     free(f->data);
+    free(f->splat);
     memset(f, 0, sizeof *f);
 }
 
@@ -104,14 +106,56 @@ bool film_commit(film *f, int x, int y, float w, film_sample *s)
     return finite;
 }
 
+sl_status film_enable_splats(film *f)
+{
+    size_t n = (size_t)f->width * (size_t)f->height * (size_t)f->nlayers * 3;
+    free(f->splat);
+    f->splat = calloc(n ? n : 1, sizeof *f->splat);
+    if (!f->splat)
+        return error_msg("out of memory for the splats of a %dx%d film", f->width, f->height);
+    return SL_OK;
+}
+
+void film_splat(film *f, int layer, int x, int y, vec3 v)
+{
+    if (!f->splat || x < 0 || y < 0 || x >= f->width || y >= f->height)
+        return;
+    int64_t *dst = &f->splat[(((size_t)y * (size_t)f->width + (size_t)x) * (size_t)f->nlayers +
+                              (size_t)layer) *
+                             3];
+    double q[3] = {(double)v.x * FILM_SPLAT_ONE, (double)v.y * FILM_SPLAT_ONE,
+                   (double)v.z * FILM_SPLAT_ONE};
+    for (int c = 0; c < 3; c++)
+        if (!(fabs(q[c]) < 0x1p53)) {
+            __atomic_fetch_add(&f->splats_dropped, 1ull, __ATOMIC_RELAXED);
+            return;
+        }
+    for (int c = 0; c < 3; c++) {
+        int64_t k = (int64_t)llround(q[c]);
+        if (k)
+            __atomic_fetch_add(&dst[c], k, __ATOMIC_RELAXED);
+    }
+}
+
 vec3 film_value(const film *f, int layer, int x, int y)
 {
     const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
-    if (!(px[0] > 0))
-        return v3s(0);
-    const float *sum = &px[1 + 3 * (size_t)layer];
-    float inv = 1.0f / px[0];
-    return v3(sum[0] * inv, sum[1] * inv, sum[2] * inv);
+    vec3 v = v3s(0);
+    if (px[0] > 0) {
+        const float *sum = &px[1 + 3 * (size_t)layer];
+        float inv = 1.0f / px[0];
+        v = v3(sum[0] * inv, sum[1] * inv, sum[2] * inv);
+    }
+    if (f->splat && f->splat_paths) {
+        const int64_t *sp =
+            &f->splat[(((size_t)y * (size_t)f->width + (size_t)x) * (size_t)f->nlayers +
+                       (size_t)layer) *
+                      3];
+        double k = 1.0 / (FILM_SPLAT_ONE * (double)f->splat_paths);
+        v = v3_add(v, v3((float)((double)sp[0] * k), (float)((double)sp[1] * k),
+                         (float)((double)sp[2] * k)));
+    }
+    return v;
 }
 
 vec3 film_variance(const film *f, int layer, int x, int y)
@@ -174,4 +218,11 @@ void film_merge(film *f, const film *other)
     for (size_t i = 0; i < n; i++)
         f->data[i] += other->data[i];
     f->dropped += other->dropped;
+    if (f->splat && other->splat) {
+        size_t m = (size_t)f->width * (size_t)f->height * (size_t)f->nlayers * 3;
+        for (size_t i = 0; i < m; i++)
+            f->splat[i] += other->splat[i];
+        f->splat_paths += other->splat_paths;
+        f->splats_dropped += other->splats_dropped;
+    }
 }

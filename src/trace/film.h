@@ -8,6 +8,7 @@
 #define SL_FILM_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "base/error.h"
 #include "base/vecmath.h"
@@ -22,7 +23,17 @@ typedef struct film {
     size_t stride; /* floats per pixel */
     float *data;
     unsigned long long dropped; /* samples with a NaN or infinite value */
+    /* Light tracing (bdpt): splats land on any pixel from any thread, so they
+     * are summed in fixed point (FILM_SPLAT_ONE per unit) with atomic integer
+     * additions, which give the same bits in any order. A pixel's value adds
+     * its splat sum over splat_paths, the light paths traced for the whole
+     * film. NULL: no splats. */
+    int64_t *splat; /* 3 per layer and pixel */
+    unsigned long long splat_paths;
+    unsigned long long splats_dropped; /* non-finite or out of the fixed-point range */
 } film;
+
+#define FILM_SPLAT_ONE 65536.0
 
 /* A sample's contributions before they reach the film: dense per layer, with
  * the list of the layers it touched. Lives per thread. */
@@ -59,6 +70,11 @@ static inline void film_sample_add(film_sample *s, int layer, vec3 L)
     }
     *dst = v3_add(*dst, L);
 }
+/* Allocates the splat sums (after film_allocate). */
+sl_status film_enable_splats(film *f);
+/* Adds v to layer's splat sum at pixel (x, y); any thread. */
+void film_splat(film *f, int layer, int x, int y, vec3 v);
+
 /* Adds the sample with filter weight w to pixel (x, y) and clears it. A
  * sample with any non-finite value is dropped whole and counted (atomically:
  * threads share the count). Returns false if dropped. */
