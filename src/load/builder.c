@@ -6,6 +6,7 @@
 
 #include "shading/lights.h"
 #include "shading/materials.h"
+#include "shading/medium.h"
 #include "pbrt/params.h"
 #include "pbrt/parser.h"
 #include "scene/ply.h"
@@ -25,6 +26,7 @@ typedef struct gstate {
     bool area_twosided;
     src_loc area_loc;
     bool end_time_only; /* ActiveTransform EndTime: the scene is static at its start time */
+    int medium_inside, medium_outside; /* MediumInterface: scene.media indices, -1 vacuum */
 } gstate;
 
 typedef struct named {
@@ -47,7 +49,7 @@ typedef struct builder {
     int depth;
     bool in_world;
     int current_proto; /* inside ObjectBegin: the prototype being defined, else -1 */
-    named_table materials, textures, coordsys, protos;
+    named_table materials, textures, coordsys, protos, media;
     transform *coordsys_xf;
     int ncoordsys_xf;
     int default_material;
@@ -470,6 +472,7 @@ static sl_status cb_camera(void *u, src_loc loc, const char *type, param_list *p
         /* pbrt-v3 only reads halffov when fov is absent; keep fov authoritative. */
     }
     params_report_unused(params, "Camera");
+    b->s->camera_medium = b->gs.medium_outside; /* pbrt-v3's CameraMedium */
     if (cb_coordinate_system(u, loc, "camera") != SL_OK)
         return SL_ERROR;
     b->coordsys_xf[table_find(&b->coordsys, "camera", false)->index] = c->camera_to_world;
@@ -572,6 +575,54 @@ static sl_status cb_pixel_filter(void *u, src_loc loc, const char *type, param_l
     return SL_OK;
 }
 
+/* A string parameter's values joined with commas into *out (NULL when
+ * absent): "string casters" ["A" "B,C"] reads as the list "A,B,C". */
+static sl_status joined_list(param_list *l, const char *name, char **out)
+{
+    *out = NULL;
+    param *p = params_find(l, name);
+    if (!p)
+        return SL_OK;
+    if (p->type != PARAM_STRING || !p->strs)
+        return error_at(p->loc, "\"%s\" takes strings (object names)", name);
+    size_t len = 1;
+    for (size_t i = 0; i < p->count; i++)
+        len += strlen(p->strs[i]) + 1;
+    char *s = calloc(len, 1);
+    if (!s)
+        return error_msg("out of memory");
+    for (size_t i = 0; i < p->count; i++) {
+        if (i)
+            strcat(s, ",");
+        strcat(s, p->strs[i]);
+    }
+    *out = s;
+    return SL_OK;
+}
+
+/* The shadow integrator's own parameters into the scene's shadow_desc. */
+static sl_status read_shadow_params(shadow_desc *d, src_loc loc, param_list *params)
+{
+    d->given = true;
+    d->loc = loc;
+    if (joined_list(params, "casters", &d->casters) != SL_OK ||
+        joined_list(params, "catchers", &d->catchers) != SL_OK ||
+        joined_list(params, "noselfshadow", &d->noselfshadow) != SL_OK)
+        return SL_ERROR;
+    d->skip_prob = params_get_float(params, "skipprob", SHADOW_DEFAULT_SKIP_PROB);
+    const char *mode = params_get_string(params, "skipmode", "random");
+    d->max_skips = params_get_int(params, "maxskips", d->max_skips);
+    d->split_lights = params_get_bool(params, "splitlights", false);
+    d->split_direct = params_get_bool(params, "splitdirect", false);
+    d->single_file = params_get_bool(params, "singlefile", SHADOW_DEFAULT_SINGLE_FILE);
+    if (!(d->skip_prob >= 0 && d->skip_prob <= 1))
+        return error_at(loc, "skipprob must lie in [0, 1], not %g", (double)d->skip_prob);
+    if (strcmp(mode, "random") != 0 && strcmp(mode, "both") != 0)
+        return error_at(loc, "skipmode must be \"random\" or \"both\", not \"%s\"", mode);
+    d->skip_both = strcmp(mode, "both") == 0;
+    return SL_OK;
+}
+
 static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_list *params)
 {
     builder *b = u;
@@ -593,6 +644,8 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         d->bidirectional = true;
         params_find(params, "visualizestrategies");
         params_find(params, "visualizeweights");
+    } else if (strcmp(type, "volpath") == 0) {
+        d->kind = INTEGRATOR_VOLPATH;
     } else {
         error_warn_at(loc, "integrator \"%s\" is not supported; using \"path\"", type);
         d->kind = INTEGRATOR_PATH;
@@ -606,19 +659,14 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
     params_find(params, "pixelbounds");
     if (d->maxdepth < 0)
         return error_at(loc, "maxdepth must not be negative");
-    /* The shadow-layer module reads and reports the rest later. */
-    param_list *keep = malloc(sizeof *keep);
-    if (!keep || params_copy(params, keep) != SL_OK) {
-        free(keep);
-        return error_msg("out of memory");
-    }
-    if (b->s->integrator_params) {
-        params_free(b->s->integrator_params);
-        free(b->s->integrator_params);
-    }
-    b->s->integrator_params = keep;
-    if (d->kind != INTEGRATOR_SHADOW)
-        params_report_unused(params, "Integrator");
+    /* A later Integrator replaces an earlier one, shadow parameters too. */
+    scene_shadow_desc_free(&b->s->shadow);
+    b->s->shadow = shadow_desc_default(d->maxdepth);
+    if (d->kind == INTEGRATOR_SHADOW && read_shadow_params(&b->s->shadow, loc, params) != SL_OK)
+        return SL_ERROR;
+    params_report_unused(params, d->bidirectional               ? "Integrator \"bdpt\""
+                                 : d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\""
+                                                                : "Integrator");
     return SL_OK;
 }
 
@@ -630,18 +678,63 @@ static sl_status cb_accelerator(void *u, src_loc loc, const char *type, param_li
     return SL_OK;
 }
 
+/* ---- participating media ---- */
+
+static int cap_media;
+
+/* MakeNamedMedium: the medium is defined under the current transform (grids
+ * are placed by it) and its name is an object, for casters and catchers. A
+ * later definition of the same name replaces the earlier one for the
+ * directives that follow, as pbrt-v3's named media do. */
 static sl_status cb_make_named_medium(void *u, src_loc loc, const char *name, param_list *params)
 {
-    error_warn_at(loc, "participating media are not supported; medium \"%s\" is ignored", name);
-    for (size_t i = 0; i < params->count; i++)
-        params->items[i].used = true;
+    builder *b = u;
+    const char *type = params_get_string(params, "type", NULL);
+    if (!type)
+        return error_at(loc, "MakeNamedMedium \"%s\" needs \"string type\"", name);
+    if (!*name)
+        return error_at(loc, "MakeNamedMedium needs a name");
+    char type_copy[64];
+    snprintf(type_copy, sizeof type_copy, "%s", type);
+    medium m;
+    if (medium_create(type_copy, params, &b->gs.ctm, loc, &m) != SL_OK)
+        return SL_ERROR;
+    error_warn_at(loc,
+                  "participating media are read but not rendered yet; medium \"%s\" has no "
+                  "effect on the image",
+                  name);
+    m.name = error_intern(name);
+    m.object = object_id(b, name);
+    medium *slot = PUSH(b->s->media, b->s->nmedia, cap_media);
+    if (!slot || m.object < 0) {
+        free(m.density);
+        return SL_ERROR;
+    }
+    *slot = m;
+    return table_put(&b->media, name, false, b->s->nmedia - 1, m.object);
+}
+
+/* A medium by name: "" is vacuum (-1); an unknown name is an error. */
+static sl_status medium_by_name(builder *b, src_loc loc, const char *name, int *out)
+{
+    *out = -1;
+    if (!name || !*name)
+        return SL_OK;
+    named *n = table_find(&b->media, name, false);
+    if (!n)
+        return error_at(loc, "MediumInterface: no medium named \"%s\"", name);
+    *out = n->index;
     return SL_OK;
 }
 
 static sl_status cb_medium_interface(void *u, src_loc loc, const char *in, const char *out)
 {
-    if ((in && *in) || (out && *out))
-        error_warn_at(loc, "participating media are not supported; MediumInterface ignored");
+    builder *b = u;
+    int mi, mo;
+    if (medium_by_name(b, loc, in, &mi) != SL_OK || medium_by_name(b, loc, out, &mo) != SL_OK)
+        return SL_ERROR;
+    b->gs.medium_inside = mi;
+    b->gs.medium_outside = mo;
     return SL_OK;
 }
 
@@ -807,6 +900,8 @@ static shape *new_shape(builder *b, shape_kind kind, src_loc loc)
     sh->prototype = b->current_proto;
     sh->xf = b->gs.ctm;
     sh->flip = b->gs.reverse != transform_swaps_handedness(&b->gs.ctm);
+    sh->medium_inside = b->gs.medium_inside;
+    sh->medium_outside = b->gs.medium_outside;
     return sh;
 }
 
@@ -1224,9 +1319,12 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     b.s = out;
     b.gs.ctm = transform_identity();
     b.gs.material_object = -1;
+    b.gs.medium_inside = b.gs.medium_outside = -1;
     b.current_proto = -1;
+    cap_media = 0;
     out->path = error_intern(path ? path : name);
     out->infinite_light = -1;
+    out->camera_medium = -1;
     /* pbrt-v3's defaults. */
     out->camera.camera_to_world = transform_identity();
     out->camera.fov = 90;
@@ -1235,6 +1333,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
     out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false};
+    out->shadow = shadow_desc_default(out->integrator.maxdepth);
 
     sl_status st = SL_OK;
     /* The default material: matte, Kd 0.5. */
@@ -1261,6 +1360,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     table_free(&b.textures);
     table_free(&b.coordsys);
     table_free(&b.protos);
+    table_free(&b.media);
     free(b.coordsys_xf);
     if (st != SL_OK) {
         scene_free(out);
