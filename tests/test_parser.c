@@ -599,7 +599,7 @@ static void test_include(void)
     t = recording_target(&r);
     CHECK(parse_captured(path, NULL, &t) == SL_ERROR);
     char want[4200];
-    snprintf(want, sizeof want, "%s:3:4: error: cannot open \"%s/nothere.pbrt\"", path, dir);
+    snprintf(want, sizeof want, "%s:3:4: error: cannot read '%s/nothere.pbrt'", path, dir);
     CHECK(strncmp(captured, want, strlen(want)) == 0);
     if (strncmp(captured, want, strlen(want)) != 0)
         fprintf(stderr, "want: %s\ngot:  %s", want, captured);
@@ -608,7 +608,7 @@ static void test_include(void)
     /* A missing top-level file. */
     t = recording_target(&r);
     snprintf(path, sizeof path, "%s/none.pbrt", dir);
-    CHECK(parse_captured(path, NULL, &t) == SL_ERROR && strstr(captured, "cannot open"));
+    CHECK(parse_captured(path, NULL, &t) == SL_ERROR && strstr(captured, "cannot read"));
     free(r.buf);
 
     /* Cycles: a file including itself, and two including each other. */

@@ -577,7 +577,7 @@ static void test_malformed_headers(void)
     int errs = error_error_count();
     CHECK(read_quiet(path, &m, msg, sizeof msg) == SL_ERROR);
     CHECK(error_error_count() == errs + 1);
-    CHECK(strstr(msg, "cannot open") != NULL);
+    CHECK(strstr(msg, "cannot read") != NULL);
 
     BAD("", "not a PLY");
     BAD("plx\nformat ascii 1.0\nend_header\n", "not a PLY");

@@ -10,32 +10,38 @@
 
 sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, size_t *size)
 {
+    return fileio_read_at((src_loc){0}, path, max_size, data, size);
+}
+
+sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
+                         size_t *size)
+{
     *data = NULL;
     *size = 0;
     int fd = open(path, O_RDONLY);
     if (fd < 0)
-        return error_msg("cannot read '%s': %s", path, strerror(errno));
+        return error_at(where, "cannot read '%s': %s", path, strerror(errno));
     struct stat st;
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return error_msg("cannot read '%s': %s", path, strerror(e));
+        return error_at(where, "cannot read '%s': %s", path, strerror(e));
     }
     if (!S_ISREG(st.st_mode)) {
         close(fd);
-        return error_msg("cannot read '%s': %s", path,
-                         S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
+        return error_at(where, "cannot read '%s': %s", path,
+                        S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
     }
     if ((unsigned long long)st.st_size > max_size) {
         close(fd);
-        return error_msg("cannot read '%s': %lld bytes, more than the limit of %zu", path,
-                         (long long)st.st_size, max_size);
+        return error_at(where, "cannot read '%s': %lld bytes, more than the limit of %zu", path,
+                        (long long)st.st_size, max_size);
     }
     size_t n = (size_t)st.st_size;
     unsigned char *b = malloc(n + 1);
     if (!b) {
         close(fd);
-        return error_msg("cannot read '%s': out of memory", path);
+        return error_at(where, "cannot read '%s': out of memory", path);
     }
     size_t got = 0;
     while (got < n) {
@@ -49,7 +55,7 @@ sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, s
     close(fd);
     if (got != n) {
         free(b);
-        return error_msg("cannot read '%s': read error (file changed while read?)", path);
+        return error_at(where, "cannot read '%s': read error (file changed while read?)", path);
     }
     b[n] = 0;
     *data = b;

@@ -16,6 +16,10 @@
  * max_size bytes. *data gets size + 1 bytes, the last one 0 (text readers can
  * treat it as a C string); free it with free(). On error *data is NULL. */
 sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, size_t *size);
+/* fileio_read with its error reported at `where` (the directive that names
+ * the file, say); a zero src_loc reports without a location. */
+sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
+                         size_t *size);
 
 /* "<path>.tmp.<pid>" in a new allocation (free it), or NULL after an
  * out-of-memory report. */

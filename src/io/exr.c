@@ -13,6 +13,8 @@
 
 #include "io/exr.h"
 
+#include "base/fileio.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <stdint.h>
@@ -25,6 +27,9 @@
  * for an absurd allocation: 2^28 pixels, 2^30 floats over all channels. */
 #define EXR_MAX_PIXELS ((int64_t)1 << 28)
 #define EXR_MAX_VALUES ((int64_t)1 << 30)
+/* Decoded float bytes per byte of the file at most (deflate's limit is about
+ * 1032 to 1; half channels decode to twice their size). */
+#define EXR_MAX_RATIO 4096
 
 /* The library reports details through a callback; keep the first message of
  * the current operation (per thread, as renders may write from any thread). */
@@ -455,7 +460,7 @@ static exr_result_t read_pixels(exr_context_t ctxt, exr_storage_t storage, exr_a
     return rv;
 }
 
-static sl_status read_into(exr_context_t ctxt, const char *path, exr_image *img)
+static sl_status read_into(exr_context_t ctxt, const char *path, size_t file_size, exr_image *img)
 {
     exr_result_t rv;
     const char *what = "reading the header";
@@ -474,6 +479,13 @@ static sl_status read_into(exr_context_t ctxt, const char *path, exr_image *img)
     if (w <= 0 || h <= 0 || w * h > EXR_MAX_PIXELS || !chl || chl->num_channels <= 0 ||
         w * h * chl->num_channels > EXR_MAX_VALUES)
         return error_msg("cannot read '%s': unsupported data window or channel count", path);
+    /* No compression packs more than EXR_MAX_RATIO bytes of floats into one
+     * byte of the file, so larger images are refused before allocation. */
+    if ((uint64_t)(w * h * chl->num_channels) * 4 >
+        (uint64_t)file_size * EXR_MAX_RATIO + (1u << 20))
+        return error_msg("cannot read '%s': %lldx%lld pixels of %d channels cannot fit in its %zu "
+                         "bytes",
+                         path, (long long)w, (long long)h, chl->num_channels, file_size);
     for (int c = 0; c < chl->num_channels; c++)
         if (chl->entries[c].x_sampling != 1 || chl->entries[c].y_sampling != 1)
             return error_msg("cannot read '%s': subsampled channel '%s' is not supported", path,
@@ -537,21 +549,62 @@ oom:
     return error_msg("cannot read '%s': out of memory", path);
 }
 
+/* The file's bytes, served to the library as its stream. */
+typedef struct mem_stream {
+    const unsigned char *data;
+    size_t size;
+} mem_stream;
+
+static int64_t mem_read(exr_const_context_t ctxt, void *user, void *buffer, uint64_t sz,
+                        uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt;
+    (void)error_cb;
+    const mem_stream *m = user;
+    if (offset >= m->size)
+        return 0;
+    uint64_t n = m->size - offset < sz ? m->size - offset : sz;
+    memcpy(buffer, m->data + offset, (size_t)n);
+    return (int64_t)n;
+}
+
+static int64_t mem_size(exr_const_context_t ctxt, void *user)
+{
+    (void)ctxt;
+    return (int64_t)((const mem_stream *)user)->size;
+}
+
 sl_status exr_read(const char *path, exr_image *out)
 {
     memset(out, 0, sizeof *out);
     if (!path)
         return error_msg("exr_read: no path");
+    unsigned char *data;
+    size_t size;
+    if (fileio_read(path, EXR_MAX_FILE, &data, &size) != SL_OK)
+        return SL_ERROR;
+    sl_status st = exr_decode(path, data, size, out);
+    free(data);
+    return st;
+}
+
+sl_status exr_decode(const char *name, const unsigned char *data, size_t size, exr_image *out)
+{
+    memset(out, 0, sizeof *out);
     exr_errbuf[0] = '\0';
+    mem_stream m = {data, size};
     exr_context_initializer_t init = exr_init_ctx();
+    init.user_data = &m;
+    init.read_fn = mem_read;
+    init.size_fn = mem_size;
     exr_context_t ctxt = NULL;
-    exr_result_t rv = exr_start_read(&ctxt, path, &init);
+    exr_result_t rv = exr_start_read(&ctxt, name, &init);
     if (rv != EXR_ERR_SUCCESS) {
         if (ctxt)
             exr_finish(&ctxt);
-        return error_msg("cannot read '%s': %s", path, exr_errstr(rv));
+        return error_msg("cannot read '%s': %s", name, exr_errstr(rv));
     }
-    sl_status st = read_into(ctxt, path, out);
+    sl_status st = read_into(ctxt, name, size, out);
     exr_finish(&ctxt);
     if (st != SL_OK)
         exr_image_free(out);

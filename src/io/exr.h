@@ -57,6 +57,10 @@ typedef struct exr_image {
  * images are rejected. On success *out owns its memory (free with
  * exr_image_free); on error *out is left empty (safe to free). */
 sl_status exr_read(const char *path, exr_image *out);
+/* The largest EXR file read (a regular file), in bytes. */
+#define EXR_MAX_FILE ((size_t)1 << 32)
+/* exr_read of a file's bytes already in memory; `name` is for messages. */
+sl_status exr_decode(const char *name, const unsigned char *data, size_t size, exr_image *out);
 
 /* Channel by exact name; NULL if absent. */
 const float *exr_image_channel(const exr_image *img, const char *name);

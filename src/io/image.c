@@ -9,48 +9,14 @@
 #include <string.h>
 #include <strings.h>
 
+#include "base/fileio.h"
 #include "io/exr.h"
 #include "io/pngio.h"
 
 /* ---- whole-file reads for the formats parsed here ---- */
 
 /* Files larger than this cannot hold an image under IMAGE_MAX_PIXELS. */
-#define IMAGE_MAX_FILE ((long)IMAGE_MAX_PIXELS * 16 + 4096)
-
-static sl_status read_all(const char *path, unsigned char **buf, size_t *len)
-{
-    *buf = NULL;
-    *len = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return error_msg("cannot read '%s': %s", path, strerror(errno));
-    long n = -1;
-    if (fseek(f, 0, SEEK_END) == 0)
-        n = ftell(f);
-    if (n < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return error_msg("cannot read '%s': cannot determine its size", path);
-    }
-    if (n > IMAGE_MAX_FILE) {
-        fclose(f);
-        return error_msg("cannot read '%s': file too large for an image", path);
-    }
-    unsigned char *b = malloc((size_t)n + 1);
-    if (!b) {
-        fclose(f);
-        return error_msg("cannot read '%s': out of memory", path);
-    }
-    size_t got = fread(b, 1, (size_t)n, f);
-    bool bad = ferror(f) != 0;
-    fclose(f);
-    if (bad || got != (size_t)n) {
-        free(b);
-        return error_msg("cannot read '%s': read error", path);
-    }
-    *buf = b;
-    *len = (size_t)n;
-    return SL_OK;
-}
+#define IMAGE_MAX_FILE ((size_t)IMAGE_MAX_PIXELS * 16 + 4096)
 
 static sl_status alloc_pixels(const char *path, int w, int h, int c, image *out)
 {
@@ -237,10 +203,10 @@ static sl_status read_tga(const char *path, const unsigned char *b, size_t len, 
 
 /* ---- EXR and PNG through their modules ---- */
 
-static sl_status read_exr(const char *path, image *out)
+static sl_status read_exr(const char *path, const unsigned char *data, size_t len, image *out)
 {
     exr_image ei;
-    if (exr_read(path, &ei) != SL_OK)
+    if (exr_decode(path, data, len, &ei) != SL_OK)
         return SL_ERROR;
     const float *ch[4] = {exr_image_channel(&ei, "R"), exr_image_channel(&ei, "G"),
                           exr_image_channel(&ei, "B"), exr_image_channel(&ei, "A")};
@@ -279,38 +245,30 @@ sl_status image_read(const char *path, image *out)
     memset(out, 0, sizeof *out);
     if (!path || !*path)
         return error_msg("cannot read an image: no file name");
-    unsigned char sig[8] = {0};
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return error_msg("cannot read '%s': %s", path, strerror(errno));
-    size_t nsig = fread(sig, 1, sizeof sig, f);
-    fclose(f);
-
-    static const unsigned char png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    if (nsig == 8 && memcmp(sig, png_sig, 8) == 0) {
-        int w, h, c;
-        float *px;
-        if (pngio_read(path, &w, &h, &c, &px) != SL_OK)
-            return SL_ERROR;
-        *out = (image){w, h, c, px};
-        return SL_OK;
-    }
-    if (nsig >= 4 && sig[0] == 0x76 && sig[1] == 0x2f && sig[2] == 0x31 && sig[3] == 0x01)
-        return read_exr(path, out);
-
-    bool pfm = nsig >= 3 && sig[0] == 'P' && (sig[1] == 'F' || sig[1] == 'f') && pfm_space(sig[2]);
-    if (!pfm && !has_ext(path, ".tga")) {
-        if (has_ext(path, ".png") || has_ext(path, ".exr") || has_ext(path, ".pfm"))
-            return error_msg("cannot read '%s': not a valid %s file", path, strrchr(path, '.') + 1);
-        return error_msg("cannot read '%s': unknown image format (PNG, EXR, PFM and TGA are "
-                         "read)",
-                         path);
-    }
     unsigned char *buf;
     size_t len;
-    if (read_all(path, &buf, &len) != SL_OK)
+    if (fileio_read(path, IMAGE_MAX_FILE, &buf, &len) != SL_OK)
         return SL_ERROR;
-    sl_status st = image_decode(path, buf, len, out);
+    sl_status st;
+    static const unsigned char png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    if (len >= 8 && memcmp(buf, png_sig, 8) == 0) {
+        int w, h, c;
+        float *px;
+        st = pngio_decode(path, buf, len, &w, &h, &c, &px);
+        if (st == SL_OK)
+            *out = (image){w, h, c, px};
+    } else if (len >= 4 && buf[0] == 0x76 && buf[1] == 0x2f && buf[2] == 0x31 && buf[3] == 0x01) {
+        st = read_exr(path, buf, len, out);
+    } else if ((len >= 3 && buf[0] == 'P' && (buf[1] == 'F' || buf[1] == 'f') &&
+                pfm_space(buf[2])) ||
+               has_ext(path, ".tga")) {
+        st = image_decode(path, buf, len, out);
+    } else if (has_ext(path, ".png") || has_ext(path, ".exr") || has_ext(path, ".pfm")) {
+        st = error_msg("cannot read '%s': not a valid %s file", path, strrchr(path, '.') + 1);
+    } else {
+        st = error_msg("cannot read '%s': unknown image format (PNG, EXR, PFM and TGA are read)",
+                       path);
+    }
     free(buf);
     return st;
 }

@@ -8,6 +8,8 @@
 
 #include <png.h>
 
+#include "base/fileio.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -19,6 +21,7 @@
 #include <unistd.h>
 
 #define PNGIO_MAX_PIXELS ((size_t)1 << 27)
+#define PNGIO_MAX_RATIO 1100
 
 typedef struct png_err {
     char msg[256];
@@ -160,7 +163,8 @@ sl_status pngio_write_preview(const char *path, int width, int height, const flo
 /* ---------------------------------------------------------------- reading */
 
 typedef struct png_rstate {
-    FILE *f;
+    const unsigned char *data; /* the whole file */
+    size_t size, pos;
     png_structp png;
     png_infop info;
     png_bytep raw; /* decoded rows, rowbytes each */
@@ -171,11 +175,20 @@ typedef struct png_rstate {
     png_err err;
 } png_rstate;
 
+static void read_mem(png_structp png, png_bytep out, size_t n)
+{
+    png_rstate *s = png_get_io_ptr(png);
+    if (n > s->size - s->pos)
+        png_error(png, "truncated file");
+    memcpy(out, s->data + s->pos, n);
+    s->pos += n;
+}
+
 static int read_png_rows(png_rstate *s)
 {
     if (setjmp(png_jmpbuf(s->png)))
         return -1;
-    png_init_io(s->png, s->f);
+    png_set_read_fn(s->png, s, read_mem);
     png_read_info(s->png, s->info);
     png_uint_32 w, h;
     int depth, ctype, interlace;
@@ -183,6 +196,15 @@ static int read_png_rows(png_rstate *s)
     if ((size_t)w * (size_t)h > PNGIO_MAX_PIXELS || w > INT32_MAX || h > INT32_MAX) {
         snprintf(s->err.msg, sizeof s->err.msg, "image too large (%ux%u)", (unsigned)w,
                  (unsigned)h);
+        return -1;
+    }
+    /* Deflate packs at most about 1032 bytes into one: rows (with their
+     * filter bytes) the file cannot hold are refused before allocation. */
+    size_t raw = ((size_t)png_get_rowbytes(s->png, s->info) + 1) * (size_t)h;
+    if (raw / PNGIO_MAX_RATIO > s->size) {
+        snprintf(s->err.msg, sizeof s->err.msg,
+                 "%ux%u pixels cannot fit in the file's %zu bytes (truncated?)", (unsigned)w,
+                 (unsigned)h, s->size);
         return -1;
     }
     if (ctype == PNG_COLOR_TYPE_PALETTE) {
@@ -224,17 +246,24 @@ sl_status pngio_read(const char *path, int *width, int *height, int *nchannels, 
     *out = NULL;
     if (!path)
         return error_msg("pngio_read: no path");
-    png_rstate s = {0};
-    s.f = fopen(path, "rb");
-    if (!s.f)
-        return error_msg("cannot read '%s': %s", path, strerror(errno));
+    unsigned char *data;
+    size_t size;
+    if (fileio_read(path, PNGIO_MAX_FILE, &data, &size) != SL_OK)
+        return SL_ERROR;
+    sl_status st = pngio_decode(path, data, size, width, height, nchannels, out);
+    free(data);
+    return st;
+}
+
+sl_status pngio_decode(const char *path, const unsigned char *data, size_t size, int *width,
+                       int *height, int *nchannels, float **out)
+{
+    *width = *height = *nchannels = 0;
+    *out = NULL;
+    png_rstate s = {.data = data, .size = size};
     sl_status st = SL_OK;
-    unsigned char sig[8];
-    if (fread(sig, 1, 8, s.f) != 8 || png_sig_cmp(sig, 0, 8) != 0) {
-        fclose(s.f);
+    if (size < 8 || png_sig_cmp(data, 0, 8) != 0)
         return error_msg("cannot read '%s': not a PNG file", path);
-    }
-    rewind(s.f);
     s.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &s.err, pngio_error_fn, pngio_warning_fn);
     if (s.png)
         s.info = png_create_info_struct(s.png);
@@ -243,7 +272,6 @@ sl_status pngio_read(const char *path, int *width, int *height, int *nchannels, 
     else if (read_png_rows(&s) != 0)
         st = error_msg("cannot read '%s': %s", path, s.err.msg[0] ? s.err.msg : "libpng error");
     png_destroy_read_struct(&s.png, &s.info, NULL);
-    fclose(s.f);
 
     if (st == SL_OK) {
         size_t n = (size_t)s.width * s.height * (size_t)s.channels;

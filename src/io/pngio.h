@@ -2,6 +2,8 @@
 #ifndef SL_PNGIO_H
 #define SL_PNGIO_H
 
+#include <stddef.h>
+
 #include "base/error.h"
 
 /* Writes an 8-bit sRGB PNG preview of linear RGB (interleaved, width*height*3
@@ -25,5 +27,10 @@ sl_status pngio_write_rgb8(const char *path, int width, int height, const unsign
  * frees it with free(). Images over 2^27 pixels are refused. On error the
  * outputs are 0/NULL. */
 sl_status pngio_read(const char *path, int *width, int *height, int *nchannels, float **out);
+/* The largest PNG file read (a regular file), in bytes. */
+#define PNGIO_MAX_FILE ((size_t)1 << 31)
+/* pngio_read of a file's bytes already in memory; `path` is for messages. */
+sl_status pngio_decode(const char *path, const unsigned char *data, size_t size, int *width,
+                       int *height, int *nchannels, float **out);
 
 #endif

@@ -13,6 +13,9 @@
 #include "shading/textures.h"
 
 #define MAX_STACK 256
+/* Mix materials visited per shading point at most (a mix of mixes is a tree
+ * walk, so reusing a material at every level would cost 2^depth). */
+#define BUILDER_MAX_MIX_COST 1024
 
 /* The part of the graphics state that AttributeBegin saves. */
 typedef struct gstate {
@@ -196,6 +199,21 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
     material_resolver mres = {b, resolve_named_material};
     if (materials_create_ex(type, params, loc, &res, &mres, &m) != SL_OK)
         return -1;
+    if (m.kind == MAT_MIX) {
+        /* Mixes are evaluated as trees, like textures: bound the work. */
+        unsigned c = 1;
+        const int sub[2] = {m.mix1, m.mix2};
+        for (int i = 0; i < 2; i++)
+            if (sub[i] >= 0 && sub[i] < b->s->nmaterials)
+                c += b->s->materials[sub[i]].kind == MAT_MIX ? b->s->materials[sub[i]].mix_cost : 1;
+        m.mix_cost = c;
+        if (c > BUILDER_MAX_MIX_COST) {
+            error_at(loc,
+                     "Material \"mix\" would visit %u materials per shading point (more than %d)",
+                     c, BUILDER_MAX_MIX_COST);
+            return -1;
+        }
+    }
     material *slot = PUSH(b->s->materials, b->s->nmaterials, cap_materials);
     if (!slot)
         return -1;
@@ -708,6 +726,14 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
     texture_resolver res = {b, resolve_input};
     if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) != SL_OK)
         return SL_ERROR;
+    t.cost = textures_cost(b->s, &t);
+    if (t.cost > TEXTURES_MAX_COST) {
+        textures_release(&t);
+        return error_at(loc,
+                        "texture \"%s\" would take %u evaluations per lookup (more than %u): its "
+                        "graph uses textures more than once at too many levels",
+                        name, t.cost, TEXTURES_MAX_COST);
+    }
     texture *slot = PUSH(b->s->textures, b->s->ntextures, cap_textures);
     if (!slot)
         return SL_ERROR;

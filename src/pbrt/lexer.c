@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/fileio.h"
+
 /* A UTF-8 byte order mark, which some editors write, is skipped. */
 static void skip_bom(lexer *lx)
 {
@@ -15,38 +17,11 @@ static void skip_bom(lexer *lx)
 sl_status lexer_init_file(lexer *lx, const char *path, src_loc where)
 {
     memset(lx, 0, sizeof *lx);
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return error_at(where, "cannot open \"%s\": %s", path, strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    if (!buf) {
-        fclose(f);
-        return error_at(where, "out of memory reading \"%s\"", path);
-    }
-    for (;;) {
-        if (cap - n < 2) {
-            char *grown = realloc(buf, cap * 2);
-            if (!grown) {
-                free(buf);
-                fclose(f);
-                return error_at(where, "out of memory reading \"%s\"", path);
-            }
-            buf = grown;
-            cap *= 2;
-        }
-        size_t got = fread(buf + n, 1, cap - n - 1, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
-    int failed = ferror(f);
-    fclose(f);
-    if (failed) {
-        free(buf);
-        return error_at(where, "cannot read \"%s\"", path);
-    }
-    buf[n] = '\0';
+    unsigned char *data;
+    size_t n;
+    if (fileio_read_at(where, path, LEXER_MAX_BYTES, &data, &n) != SL_OK)
+        return SL_ERROR;
+    char *buf = (char *)data;
     lx->buf = buf;
     lx->len = n;
     lx->line = lx->col = 1;

@@ -42,8 +42,12 @@ typedef struct lexer {
     const char *file; /* interned */
 } lexer;
 
-/* Reads the file at `path` fully. On failure reports "cannot open" at `where`
- * (use a zero src_loc for none) and leaves lx empty (lexer_free is still safe).
+/* The largest scene (or Include) file read, in bytes. */
+#define LEXER_MAX_BYTES ((size_t)1 << 30)
+
+/* Reads the file at `path` fully: a regular file of at most LEXER_MAX_BYTES.
+ * On failure reports "cannot read" at `where` (use a zero src_loc for none)
+ * and leaves lx empty (lexer_free is still safe).
  * The file name in token locations is `path` as given, interned. */
 sl_status lexer_init_file(lexer *lx, const char *path, src_loc where);
 

@@ -7,11 +7,23 @@
 #include "pbrt/lexer.h"
 
 #define MAX_INCLUDE_DEPTH 64
+/* A file may be included many times (that is no cycle), so a few files that
+ * each include the next twice would make the work grow as 2^depth: all the
+ * files read for one scene together are bounded like one file is. */
+#define MAX_INCLUDES 100000
+#define MAX_TOTAL_BYTES LEXER_MAX_BYTES
+
+/* What all the files of one scene may still use. */
+typedef struct parse_budget {
+    long includes;
+    size_t bytes;
+} parse_budget;
 
 /* The files being parsed, innermost first, to detect Include cycles. */
 typedef struct open_file {
     const char *real; /* realpath, or NULL for text in memory */
     const struct open_file *up;
+    parse_budget *budget;
 } open_file;
 
 /* The state of parsing one file. */
@@ -402,7 +414,7 @@ static sl_status ignored_v4(pfile *f, const token *dir, const char *dname, bool 
 }
 
 static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where, int depth,
-                               const open_file *chain);
+                               const open_file *chain, parse_budget *budget);
 
 static sl_status include(pfile *f, const token *dir, const char *dname)
 {
@@ -419,7 +431,7 @@ static sl_status include(pfile *f, const token *dir, const char *dname)
         return error_at(dir->loc, "out of memory");
     memcpy(path, f->dir, dl);
     memcpy(path + dl, inc, il + 1);
-    sl_status st = parse_file_at(f->t, path, dir->loc, f->depth + 1, f->chain);
+    sl_status st = parse_file_at(f->t, path, dir->loc, f->depth + 1, f->chain, f->chain->budget);
     free(path);
     return st;
 }
@@ -693,13 +705,22 @@ static char *dir_of(const char *path)
 }
 
 static sl_status parse_file_at(const parser_target *t, const char *path, src_loc where, int depth,
-                               const open_file *chain)
+                               const open_file *chain, parse_budget *budget)
 {
     pfile f = {0};
     f.t = t;
     f.depth = depth;
+    if (depth > 0 && --budget->includes < 0)
+        return error_at(where, "more than %d Include and Import directives in one scene",
+                        MAX_INCLUDES);
     if (lexer_init_file(&f.lx, path, where) != SL_OK)
         return SL_ERROR;
+    if (f.lx.len > budget->bytes) {
+        lexer_free(&f.lx);
+        return error_at(where, "\"%s\": the scene's files together exceed %zu bytes", path,
+                        (size_t)MAX_TOTAL_BYTES);
+    }
+    budget->bytes -= f.lx.len;
     char *real = realpath(path, NULL);
     for (const open_file *o = chain; real && o; o = o->up)
         if (o->real && strcmp(o->real, real) == 0) {
@@ -707,7 +728,7 @@ static sl_status parse_file_at(const parser_target *t, const char *path, src_loc
             lexer_free(&f.lx);
             return error_at(where, "include cycle: \"%s\" is already being parsed", path);
         }
-    open_file me = {real, chain};
+    open_file me = {real, chain, budget};
     f.chain = &me;
     char *dir = dir_of(path);
     sl_status st = SL_ERROR;
@@ -725,7 +746,8 @@ static sl_status parse_file_at(const parser_target *t, const char *path, src_loc
 
 sl_status parser_parse_file(const char *path, const parser_target *target)
 {
-    return parse_file_at(target, path, (src_loc){error_intern(path), 0, 0}, 0, NULL);
+    parse_budget budget = {MAX_INCLUDES, MAX_TOTAL_BYTES};
+    return parse_file_at(target, path, (src_loc){error_intern(path), 0, 0}, 0, NULL, &budget);
 }
 
 sl_status parser_parse_string(const char *name, const char *text, const parser_target *target)
@@ -733,6 +755,9 @@ sl_status parser_parse_string(const char *name, const char *text, const parser_t
     pfile f = {0};
     f.t = target;
     f.dir = "";
+    parse_budget budget = {MAX_INCLUDES, MAX_TOTAL_BYTES};
+    open_file me = {NULL, NULL, &budget};
+    f.chain = &me;
     if (lexer_init_string(&f.lx, name, text) != SL_OK)
         return SL_ERROR;
     sl_status st = parse_tokens(&f);

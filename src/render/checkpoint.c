@@ -5,6 +5,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "base/fileio.h"
+
 static const char magic[8] = {'S', 'L', 'C', 'K', 'P', 'T', '1', '\n'};
 
 uint64_t checkpoint_hash(const void *data, size_t n, uint64_t h)
@@ -140,35 +142,19 @@ static void first_difference(const char *a, const char *b, char *buf, size_t n)
 sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene_hash, film *f,
                           uint32_t *counts, uint8_t *done, checkpoint_counters *c)
 {
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return error_msg("cannot open the checkpoint %s", path);
+    /* The file is the expected body plus a settings text of another length
+     * at most: a larger one cannot be this render's, and is refused before
+     * anything is allocated for it. */
+    size_t npix = (size_t)f->width * (size_t)f->height;
+    size_t expect = body_size(strlen(settings), npix, f->stride) + 8;
     unsigned char *buf = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len == cap) {
-            cap = cap ? 2 * cap : 1 << 16;
-            unsigned char *nb = realloc(buf, cap);
-            if (!nb) {
-                free(buf);
-                fclose(fp);
-                return error_msg("out of memory reading the checkpoint %s", path);
-            }
-            buf = nb;
-        }
-        size_t got = fread(buf + len, 1, cap - len, fp);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    bool rerr = ferror(fp);
-    fclose(fp);
+    size_t len = 0;
+    if (fileio_read(path, expect + CHECKPOINT_MAX_SETTINGS, &buf, &len) != SL_OK)
+        return SL_ERROR;
     sl_status st = SL_ERROR;
-    if (rerr) {
-        error_msg("cannot read the checkpoint %s", path);
-        goto done;
-    }
-    if (len < sizeof magic + 4 + 8 || memcmp(buf, magic, sizeof magic) != 0) {
+    /* Every length below is checked against what is left before it is used,
+     * as a difference of sizes that cannot wrap. */
+    if (len < sizeof magic + 4 + 8 + 8 || memcmp(buf, magic, sizeof magic) != 0) {
         error_msg("%s is not a shadowlayers checkpoint", path);
         goto done;
     }
@@ -183,6 +169,7 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     const unsigned char *p = buf + sizeof magic;
     uint32_t slen;
     get(&p, &slen, 4);
+    /* len >= header + scene hash + checksum, checked above. */
     if ((size_t)slen > len - (size_t)(p - buf) - 8 - 8) {
         error_msg("the checkpoint %s is corrupt (bad settings length)", path);
         goto done;
@@ -212,11 +199,10 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
         goto done;
     }
     free(their);
-    size_t npix = (size_t)f->width * (size_t)f->height;
     int32_t dims[3];
     uint32_t squares;
     uint64_t stride;
-    if ((size_t)(len - (size_t)(p - buf)) < sizeof dims + 12) {
+    if (len - (size_t)(p - buf) < sizeof dims + 12 + 8) {
         error_msg("the checkpoint %s is truncated", path);
         goto done;
     }

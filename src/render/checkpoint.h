@@ -18,6 +18,10 @@
 #include "trace/film.h"
 
 #define CHECKPOINT_LENGTH_BINS 32
+/* A checkpoint may hold a settings text up to this much longer than the
+ * render's own (so that it is refused with the line that differs); any
+ * larger file is refused unread. */
+#define CHECKPOINT_MAX_SETTINGS ((size_t)1 << 20)
 
 typedef struct checkpoint_counters {
     double seconds; /* rendering time spent so far, over every session */

@@ -1,5 +1,7 @@
 #include "scene/ply.h"
 
+#include "base/fileio.h"
+
 #include <errno.h>
 #include <float.h>
 #include <inttypes.h>
@@ -719,44 +721,10 @@ static sl_status read_faces(ply_ctx *c, const ply_elem *e, int fi, size_t nverts
 
 static sl_status read_file(ply_ctx *c)
 {
-    FILE *f = fopen(c->path, "rb");
-    if (!f)
-        return ply_fail(c, 0, "cannot open: %s", strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    if (fseek(f, 0, SEEK_END) == 0) {
-        long sz = ftell(f);
-        if (sz >= 0 && (unsigned long)sz < SIZE_MAX - 2)
-            cap = (size_t)sz + 1;
-        rewind(f);
-    }
-    uint8_t *buf = malloc(cap + 1);
-    for (;;) {
-        if (!buf) {
-            fclose(f);
-            return ply_fail(c, 0, "out of memory reading file");
-        }
-        n += fread(buf + n, 1, cap - n, f);
-        if (n < cap)
-            break;
-        /* The size hint was exact or absent: grow and try for more. */
-        if (cap > SIZE_MAX / 2 - 1) {
-            free(buf);
-            buf = NULL;
-            continue;
-        }
-        cap *= 2;
-        uint8_t *grown = realloc(buf, cap + 1);
-        if (!grown)
-            free(buf);
-        buf = grown;
-    }
-    bool err = ferror(f);
-    fclose(f);
-    if (err) {
-        free(buf);
-        return ply_fail(c, 0, "read error");
-    }
-    buf[n] = 0;
+    unsigned char *buf;
+    size_t n;
+    if (fileio_read(c->path, PLY_MAX_BYTES, &buf, &n) != SL_OK)
+        return SL_ERROR;
     c->data = buf;
     c->size = n;
     return SL_OK;

@@ -20,7 +20,12 @@ typedef struct ply_mesh {
     uint32_t *indices; /* 3*ntris; quads (and convex polygons) split into triangles as a fan */
 } ply_mesh;
 
-/* Reads the PLY file at path (non-NULL) into *out (non-NULL).
+/* The largest PLY file read, in bytes. */
+#define PLY_MAX_BYTES ((size_t)1 << 32)
+
+/* Reads the PLY file at path (non-NULL), a regular file of at most
+ * PLY_MAX_BYTES, into *out (non-NULL). Element counts are checked against
+ * the bytes left in the file before anything is allocated for them.
  *
  * Vertex element "vertex": x y z required; nx ny nz give N only when all three
  * are present; uv from the first complete pair of u/v, s/t, texture_u/texture_v,

@@ -55,6 +55,7 @@ typedef struct texture {
     const struct image_mip *mip; /* imagemap: shared through the image cache */
     bool invert;                 /* imagemap: max(0, 1 - value) */
     enum texture_filter { TEXFILTER_TRILINEAR, TEXFILTER_BILINEAR, TEXFILTER_POINT } filter;
+    unsigned cost; /* work of one lookup (textures_cost); 0 where never computed */
 } texture;
 
 /* Where a texture is looked up. */
@@ -98,6 +99,7 @@ typedef struct material {
     bool thin;
     /* mix: material indices (lower than this one's), "amount" texture */
     int mix1, mix2, amount;
+    unsigned mix_cost; /* MAT_MIX: materials visited per shading point (builder); 0 unknown */
     /* subsurface: sigma_a, sigma_s textures; g; index (a float, as pbrt-v3) */
     int sigma_a, sigma_s;
     float g, sss_eta, sss_norm; /* sss_norm: bsdf_fresnel_diffuse_norm(sss_eta) */

@@ -1,6 +1,7 @@
 #include "shading/textures.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -485,6 +486,43 @@ bool textures_is_constant(const scene *s, int tex, vec3 *value)
     if (value)
         *value = v;
     return true;
+}
+
+/* ---- cost ---- */
+
+static unsigned sub_cost(const scene *s, int tex)
+{
+    if (!tex_valid(s, tex))
+        return 0;
+    unsigned c = s->textures[tex].cost;
+    return c ? c : 1;
+}
+
+static unsigned add_sat(unsigned a, unsigned b)
+{
+    return a > UINT_MAX - b ? UINT_MAX : a + b;
+}
+
+unsigned textures_cost(const scene *s, const texture *t)
+{
+    unsigned a = sub_cost(s, t->tex1), b = sub_cost(s, t->tex2);
+    switch (t->kind) {
+    case TEX_SCALE:
+        return add_sat(1, add_sat(a, b));
+    case TEX_MIX:
+        return add_sat(1, add_sat(sub_cost(s, t->amount), add_sat(a, b)));
+    case TEX_CHECKERBOARD:
+    case TEX_DOTS:
+        return add_sat(1, a > b ? a : b);
+    case TEX_FBM:
+    case TEX_WRINKLED:
+    case TEX_MARBLE:
+        return 1 + (unsigned)(t->octaves > 0 ? t->octaves : 0);
+    case TEX_WINDY:
+        return 10;
+    default:
+        return 1;
+    }
 }
 
 /* ---- creation ---- */

@@ -19,6 +19,18 @@ vec3 textures_eval(const scene *s, int tex, const texture_ctx *ctx);
 /* The first component of textures_eval (float textures). */
 float textures_eval_float(const scene *s, int tex, const texture_ctx *ctx);
 
+/* The most work one lookup of a texture may take, in node evaluations (a
+ * noise texture counts one per octave). Sub-textures are evaluated where
+ * they are used, so a graph that uses a texture twice at every level would
+ * cost 2^depth: the builder refuses graphs past this cost. */
+#define TEXTURES_MAX_COST 10000u
+
+/* The cost of one lookup of t (not yet in s) whose sub-textures are records
+ * of s with their cost set: 1 plus the sum of the sub-textures' costs (the
+ * larger of the two for checkerboard and dots, which evaluate one), plus the
+ * octaves of noise textures. Saturates at UINT_MAX. */
+unsigned textures_cost(const scene *s, const texture *t);
+
 /* True if texture `tex` has the same value everywhere (a constant, or scale,
  * mix, checkerboard, dots or bilerp of such with a constant result); the value is stored in
  * *value if value is not NULL. False for an invalid index. */
