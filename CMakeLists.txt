@@ -10,6 +10,7 @@ endif()
 
 option(SL_WERROR "Treat warnings as errors" ON)
 option(SL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SL_FUZZ "Build the libFuzzer targets of fuzz/ only (clang; make fuzz)" OFF)
 
 find_package(embree 3 REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
@@ -26,6 +27,11 @@ if(SL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(SL_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 set(CMAKE_C_FLAGS_RELEASE "-O3 -DNDEBUG -march=x86-64-v2")
 
 file(GLOB SL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.c)
@@ -36,6 +42,36 @@ target_link_libraries(slcore PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG Threads
 
 add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 target_link_libraries(shadowlayers PRIVATE slcore)
+
+# fuzz/: one libFuzzer target per reader (SL_FUZZ), or, in the other builds,
+# the same code replaying the seeds and every regression input (ctest).
+file(GLOB SL_FUZZERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/fuzz/fuzz_*.c)
+foreach(fuzz_src ${SL_FUZZERS})
+  get_filename_component(fuzz_name ${fuzz_src} NAME_WE)
+  string(REPLACE "fuzz_" "" fuzz_target ${fuzz_name})
+  if(SL_FUZZ)
+    add_executable(${fuzz_name} ${fuzz_src})
+    target_link_options(${fuzz_name} PRIVATE -fsanitize=fuzzer)
+    set(fuzz_exe ${fuzz_name})
+  else()
+    # The render target starts from the scene target's seeds.
+    set(fuzz_seeds ${CMAKE_SOURCE_DIR}/fuzz/seeds/${fuzz_target})
+    if(fuzz_target STREQUAL "render")
+      list(APPEND fuzz_seeds ${CMAKE_SOURCE_DIR}/fuzz/seeds/scene)
+    endif()
+    add_executable(replay_${fuzz_target} ${fuzz_src} ${CMAKE_SOURCE_DIR}/fuzz/standalone.c)
+    add_test(NAME fuzz_replay_${fuzz_target}
+             COMMAND replay_${fuzz_target} ${fuzz_seeds}
+                     ${CMAKE_SOURCE_DIR}/tests/fuzz-regressions/${fuzz_target})
+    set_tests_properties(fuzz_replay_${fuzz_target} PROPERTIES TIMEOUT 300)
+    set(fuzz_exe replay_${fuzz_target})
+  endif()
+  target_include_directories(${fuzz_exe} PRIVATE ${CMAKE_SOURCE_DIR}/fuzz)
+  target_link_libraries(${fuzz_exe} PRIVATE slcore)
+endforeach()
+if(SL_FUZZ)
+  return()
+endif()
 
 enable_testing()
 set(SL_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared scenes and documents")

@@ -1,8 +1,10 @@
 # Entry points: make (release binary build/shadowlayers), make demo, make test, make deps.
 PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
+# The fuzz targets (make fuzz) need clang and its libFuzzer runtime.
+FUZZ_PACKAGES := clang libfuzzer-14-dev libclang-rt-14-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build deps deps-browser demo test test-release test-sanitize bench clean format
+.PHONY: all build deps deps-browser deps-fuzz fuzz demo test test-release test-sanitize bench clean format
 
 all: build
 
@@ -15,6 +17,14 @@ deps:
 
 deps-browser:
 	@sh tools/deps-browser.sh
+
+deps-fuzz:
+	@sh tools/deps.sh $(FUZZ_PACKAGES)
+
+# Every libFuzzer target of fuzz/ for FUZZ_SECONDS each (default 60), seed
+# FUZZ_SEED (default 1), one after the other; fails on a crash, leak or hang.
+fuzz: deps deps-fuzz
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_SEED=$(FUZZ_SEED) JOBS=$(JOBS) bash tools/fuzz.sh
 
 demo: deps build
 	@mkdir -p out
@@ -36,7 +46,7 @@ bench: deps build
 	@bash bench/run.sh
 
 format:
-	clang-format -i src/*/*.c src/*/*.h tests/*.c tests/*.h bench/*.c
+	clang-format -i src/*/*.c src/*/*.h tests/*.c tests/*.h bench/*.c fuzz/*.c fuzz/*.h
 
 clean:
-	rm -rf build build-sanitize out
+	rm -rf build build-sanitize build-fuzz out
