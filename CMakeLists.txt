@@ -86,5 +86,12 @@ foreach(test_src ${SL_TESTS})
     SKIP_RETURN_CODE 77 TIMEOUT 900)
 endforeach()
 
+# The commands on every fuzz regression input and seed: no signal, no hang,
+# failures name the file.
+add_test(NAME fuzz_regressions_cli
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/fuzz_regressions_cli.sh $<TARGET_FILE:shadowlayers>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(fuzz_regressions_cli PROPERTIES TIMEOUT 900)
+
 # The folder layering of src/ (docs/ARCHITECTURE.md): a forbidden include fails the suite.
 add_test(NAME include_rules COMMAND sh ${CMAKE_SOURCE_DIR}/tools/check-includes.sh ${CMAKE_SOURCE_DIR}/src)

@@ -47,13 +47,17 @@ for t in $targets; do
     extra=()
     case $t in scene | render) dict=(-dict=fuzz/pbrt.dict) ;; esac
     [ "$t" = render ] && extra=(fuzz/seeds/scene)
+    # libFuzzer stops at a corpus directory that does not exist.
+    dirs=()
+    for d in fuzz/seeds/$t tests/fuzz-regressions/$t build-fuzz/seeds/$t "${extra[@]}"; do
+        [ -d "$d" ] && dirs+=("$d")
+    done
     log=build-fuzz/logs/$t.log
     echo "fuzz $t: ${secs}s, seed $seed"
     set +e
     nice -n 10 build-fuzz/fuzz_$t -seed="$seed" -max_total_time="$secs" -timeout=20 \
         -rss_limit_mb=2048 -max_len=65536 -close_fd_mask=3 -print_final_stats=1 \
-        -artifact_prefix="$art/" "${dict[@]}" "$corpus" fuzz/seeds/$t \
-        tests/fuzz-regressions/$t build-fuzz/seeds/$t "${extra[@]}" >"$log" 2>&1
+        -artifact_prefix="$art/" "${dict[@]}" "$corpus" "${dirs[@]}" >"$log" 2>&1
     rc=$?
     set -e
     last=$(grep -E '^#[0-9]+' "$log" | tail -1 | sed 's/ *exec\/s.*//')
