@@ -1,5 +1,5 @@
 # Entry points: make (release binary build/shadowlayers), make demo, make test, make deps.
-PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
+PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev openmpi-bin libopenmpi-dev
 # The fuzz targets (make fuzz) need clang and its libFuzzer runtime.
 FUZZ_PACKAGES := clang libfuzzer-14-dev libclang-rt-14-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
