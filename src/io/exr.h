@@ -6,6 +6,8 @@
 #ifndef SL_EXR_H
 #define SL_EXR_H
 
+#include <stddef.h>
+
 #include "base/error.h"
 
 /* One layer of an output image. `name` "" is the main image (channels R, G,
