@@ -131,6 +131,13 @@ static void test_identical(void)
     render_both("--spp 8 " LAYERS, "layers", all, 3);
     render_both("--target-noise 0.1 --min-spp 4 --max-spp 32", "adaptive", three, 1);
     render_both("--spp 8 --part 2/3 " LAYERS, "part", three, 1);
+    /* Not supported yet: refused with a message, not a wrong image. */
+    char err[8192], line[4096];
+    snprintf(line, sizeof line,
+             MPIRUN "-n 2 %s render %s --spp 2 --integrator bdpt --plain %s -o bdpt.exr", binary,
+             scene, COMMON);
+    CHECK(sh(line, err, sizeof err) != 0);
+    CHECK(strstr(err, "bdpt") != NULL && !exists("bdpt.exr"));
 }
 
 /* The pid of rank r among mpirun's children, or -1. */

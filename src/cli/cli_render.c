@@ -29,6 +29,32 @@ static int set_reference(void *ctx, const char *flag, const char *v)
     return 0;
 }
 
+static int set_integrator(void *ctx, const char *flag, const char *v)
+{
+    render_options *o = &((render_args *)ctx)->o;
+    if (strcmp(v, "path") == 0)
+        o->integrator = RENDER_PATH;
+    else if (strcmp(v, "bdpt") == 0)
+        o->integrator = RENDER_BDPT;
+    else
+        return args_usage_error("render", "--integrator takes path or bdpt, not \"%s\"", v);
+    return 0;
+}
+
+static int set_bdpt_strategy(void *ctx, const char *flag, const char *v)
+{
+    render_options *o = &((render_args *)ctx)->o;
+    int bs, bt;
+    char extra;
+    if (sscanf(v, "%d,%d%c", &bs, &bt, &extra) != 2 || bs < 0 || bt < 1 || bs > 1024 || bt > 1024 ||
+        (bs == 1 && bt == 1))
+        return args_usage_error(
+            "render", "--bdpt-strategy takes S,T (S >= 0, T >= 1, not 1,1), not \"%s\"", v);
+    o->bdpt_s = bs;
+    o->bdpt_t = bt;
+    return 0;
+}
+
 static int set_part(void *ctx, const char *flag, const char *v)
 {
     render_options *o = &((render_args *)ctx)->o;
@@ -59,6 +85,12 @@ static const cli_opt render_opts[] = {
     CLI_INT("--height", "H", o.height, 1, 65536, "see --width"),
     CLI_TRUE("--quiet", o.quiet, "no progress bar or summary"),
     CLI_FALSE("--no-preview", o.previews, "do not write PNG previews"),
+    CLI_CALL("--integrator", "path|bdpt", set_integrator,
+             "the path tracer, or bidirectional path tracing (caustics,\n"
+             "light through glass and mirrors); default: the scene's"),
+    CLI_CALL("--bdpt-strategy", "S,T", set_bdpt_strategy,
+             "debug: bdpt keeps only the strategy with S light and T\n"
+             "camera vertices, without MIS weight"),
     CLI_SECTION("Shadow layers (Integrator \"shadow\" in the scene sets the same):"),
     CLI_STRING(NULL, "--casters", "LIST", o.shadow.casters,
                "casters: object names, comma-separated; a group is\n"
