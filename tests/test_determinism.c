@@ -9,6 +9,7 @@
 
 #include "load/builder.h"
 #include "check.h"
+#include "check_layers.h"
 #include "render/render.h"
 
 static const char *scene_text =
@@ -98,8 +99,8 @@ int main(void)
         printf("\n");
         int shadow = film_find_layer(f, "Shadow.Ball");
         CHECK(shadow > 0);
-        CHECK(film_find_layer(f, "Shadow.Ball.Light0") > 0);
-        CHECK(film_find_layer(f, "Shadow.Ball.Light1.Direct") > 0);
+        CHECK(film_find_layer(f, check_layer(LAYER_SHADOW, "Ball", 0, LAYER_PART_ALL)) > 0);
+        CHECK(film_find_layer(f, check_layer(LAYER_SHADOW, "Ball", 1, LAYER_PART_DIRECT)) > 0);
         CHECK(film_find_layer(f, "Scattered.Ball") > 0);
         CHECK(f->nlayers >= 9);
         /* Layers that are all zero would make the comparison vacuous for them. */

@@ -17,6 +17,7 @@
 
 #include "load/builder.h"
 #include "check.h"
+#include "check_layers.h"
 #include "io/exr.h"
 #include "render/render.h"
 
@@ -212,7 +213,8 @@ static void test_interrupt_and_resume(void)
         CHECK(part.nchannels == full.nchannels + 1);
         for (int c = 0; c < full.nchannels; c++)
             CHECK(exr_image_channel(&part, full.names[c]) != NULL);
-        const float *samples = exr_image_channel(&part, "Samples");
+        const float *samples =
+            exr_image_channel(&part, layer_names_samples_channel(LAYER_NAMES_COMPOSITOR));
         CHECK(samples != NULL);
         size_t np = (size_t)part.width * (size_t)part.height;
         bool finite = true;
@@ -279,7 +281,8 @@ static void test_interrupt_and_resume(void)
                         NULL};
     CHECK(render_and_interrupt(a2, "ck_term.bin", SIGTERM) == 143);
     exr_image term = {0};
-    CHECK(read_exr("term.exr", &term) && exr_image_channel(&term, "Samples") != NULL);
+    CHECK(read_exr("term.exr", &term) &&
+          exr_image_channel(&term, layer_names_samples_channel(LAYER_NAMES_COMPOSITOR)) != NULL);
     exr_image_free(&term);
 
     /* Refused checkpoints: a clear message, exit 1, the output and the checkpoint untouched. */
@@ -378,7 +381,8 @@ static void test_time_budget(void)
     printf("%s", err);
     exr_image img = {0};
     CHECK(read_exr("timed.exr", &img));
-    CHECK(exr_image_channel(&img, "Samples") == NULL); /* whole passes: every pixel alike */
+    CHECK(exr_image_channel(&img, layer_names_samples_channel(LAYER_NAMES_COMPOSITOR)) ==
+          NULL); /* whole passes: every pixel alike */
     exr_image_free(&img);
     size_t n = 0;
     char *json = (char *)slurp("timed.json", &n);

@@ -22,6 +22,7 @@
 #include "load/builder.h"
 #include "shading/camera.h"
 #include "check.h"
+#include "check_layers.h"
 #include "render/render.h"
 
 #define RES 32
@@ -631,22 +632,25 @@ static void test_identities(int spp)
     sp.split_direct = 1;
     if (render_ok(&s, sp, &R, "split lights")) {
         int total = layer_of(&R, "Shadow.Ball");
-        int l[2] = {layer_of(&R, "Shadow.Ball.Light0"), layer_of(&R, "Shadow.Ball.Light1")};
+        int l[2] = {layer_of(&R, check_layer(LAYER_SHADOW, "Ball", 0, LAYER_PART_ALL)),
+                    layer_of(&R, check_layer(LAYER_SHADOW, "Ball", 1, LAYER_PART_ALL))};
         check_sum_exact("two lights: Light0 + Light1 == Shadow", &R.film, total, l, 2);
         for (int i = 0; i < 2; i++) {
-            char n1[64], n2[64], label[96];
-            snprintf(n1, sizeof n1, "Shadow.Ball.Light%d.Direct", i);
-            snprintf(n2, sizeof n2, "Shadow.Ball.Light%d.Indirect", i);
-            int parts[2] = {layer_of(&R, n1), layer_of(&R, n2)};
+            char label[96];
+            int parts[2] = {
+                layer_of(&R, check_layer(LAYER_SHADOW, "Ball", i, LAYER_PART_DIRECT)),
+                layer_of(&R, check_layer(LAYER_SHADOW, "Ball", i, LAYER_PART_INDIRECT))};
             snprintf(label, sizeof label, "two lights: Light%d Direct + Indirect", i);
             check_sum_exact(label, &R.film, l[i], parts, 2);
         }
         /* Both lights shadow the floor: neither part is empty. */
         check_signal("two lights: Shadow.Ball.Light0", &R.film, l[0], NULL, 10);
         check_signal("two lights: Shadow.Ball.Light1", &R.film, l[1], NULL, 10);
-        check_signal("two lights: Shadow.Ball.Light0.Indirect", &R.film,
-                     film_find_layer(&R.film, "Shadow.Ball.Light0.Indirect"), NULL, 5);
-        CHECK(film_find_layer(&R.film, "Shadow.Ball.Light2") < 0);
+        check_signal(
+            "two lights: Shadow.Ball.Light0.Indirect", &R.film,
+            film_find_layer(&R.film, check_layer(LAYER_SHADOW, "Ball", 0, LAYER_PART_INDIRECT)),
+            NULL, 5);
+        CHECK(film_find_layer(&R.film, check_layer(LAYER_SHADOW, "Ball", 2, LAYER_PART_ALL)) < 0);
     }
     /* Per light, statistically: light i's part is the shadow layer of the
      * scene with light i alone. */
@@ -665,7 +669,7 @@ static void test_identities(int spp)
             continue;
         if (render_ok(&one, spec_make(spp, 110 + (unsigned long long)i), &O, "one light")) {
             char label[128], name[32];
-            snprintf(name, sizeof name, "Shadow.Ball.Light%d", i);
+            snprintf(name, sizeof name, "%s", check_layer(LAYER_SHADOW, "Ball", i, LAYER_PART_ALL));
             snprintf(label, sizeof label, "two lights: %s - Shadow of light %d alone", name, i);
             int lr = layer_of(&R, name), lo = layer_of(&O, "Shadow.Ball");
             expr e = {{{&R.film, lr, 1}, {&O.film, lo, -1}}, 2, NULL, NULL};
@@ -681,10 +685,11 @@ static void test_identities(int spp)
     sp.split_direct = 1;
     if (render_ok(&s, sp, &D, "split direct")) {
         int total = layer_of(&D, "Shadow.Ball");
-        int parts[2] = {layer_of(&D, "Shadow.Ball.Direct"), layer_of(&D, "Shadow.Ball.Indirect")};
+        int parts[2] = {layer_of(&D, check_layer(LAYER_SHADOW, "Ball", -1, LAYER_PART_DIRECT)),
+                        layer_of(&D, check_layer(LAYER_SHADOW, "Ball", -1, LAYER_PART_INDIRECT))};
         check_sum_exact("two lights: Direct + Indirect == Shadow", &D.film, total, parts, 2);
         check_signal("two lights: Shadow.Ball.Indirect", &D.film, parts[1], NULL, 5);
-        CHECK(film_find_layer(&D.film, "Shadow.Ball.Light0") < 0);
+        CHECK(film_find_layer(&D.film, check_layer(LAYER_SHADOW, "Ball", 0, LAYER_PART_ALL)) < 0);
     }
     render_result_free(&D);
 
@@ -1047,7 +1052,8 @@ static void test_exact(int spp)
         CHECK(lit_s == 0);
         CHECK(umbra_i == 0);
         /* One bounce: every shadow is direct. */
-        int ld = layer_of(&R, "Shadow.Sphere.Direct"), li = layer_of(&R, "Shadow.Sphere.Indirect");
+        int ld = layer_of(&R, check_layer(LAYER_SHADOW, "Sphere", -1, LAYER_PART_DIRECT)),
+            li = layer_of(&R, check_layer(LAYER_SHADOW, "Sphere", -1, LAYER_PART_INDIRECT));
         int off = 0;
         for (int i = 0; i < N && ld >= 0 && li >= 0; i++) {
             vec3 t = film_value(&R.film, ls, i % EX_RES, i / EX_RES);

@@ -8,6 +8,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "layers/layer_names.h"
 #include "load/builder.h"
 #include "render/render.h"
 #include "render/stats.h"
@@ -39,9 +40,14 @@ const char cli_render_usage[] =
     "  --skip-mode MODE       random: pass or scatter at random with --skip-prob (default);\n"
     "                         both: follow both, no random choice (less noise, more rays)\n"
     "  --max-skips N          compatibility limit on skip decisions per path\n"
-    "  --split-lights         also one layer per caster and light: Shadow.C.Light<i>\n"
-    "  --split-direct         also direct and indirect parts: Shadow.C[.Light<i>].Direct\n"
+    "  --split-lights         also one layer per caster and light: Shadow.C_Light<i>\n"
+    "  --split-direct         also direct and indirect parts: Shadow.C[_Light<i>]_Direct\n"
+    "                         and _Indirect\n"
     "  --scattered            also each caster's scattered layer Scattered.C = I - B_C\n"
+    "  --channel-names NAMES  compositor (default): channels Shadow.C_Light0_Direct.R,\n"
+    "                         Samples.Y, dots in caster names become _, as Blender, Nuke\n"
+    "                         and OpenImageIO show layers; paper: the paper's nested\n"
+    "                         Shadow.C.Light0.Direct.R and a bare Samples channel\n"
     "  --plain                an ordinary render: no layer bookkeeping at all\n"
     "  --reference invisible:NAME | blackbody:NAME\n"
     "                         the altered render T or B of caster NAME (main layer only)\n"
@@ -210,6 +216,11 @@ int cli_render(int argc, char **argv)
             o.shadow.split_direct = 1;
         } else if (strcmp(a, "--scattered") == 0) {
             o.shadow.scattered = 1;
+        } else if (strcmp(a, "--channel-names") == 0) {
+            NEED_VALUE();
+            if (strcmp(v, "compositor") != 0 && strcmp(v, "paper") != 0)
+                return cli_usage_error("--channel-names takes compositor or paper, not \"%s\"", v);
+            layer_names_scheme_parse(v, &o.shadow.channel_names);
         } else if (strcmp(a, "--plain") == 0) {
             o.plain = true;
         } else if (strcmp(a, "--reference") == 0) {

@@ -165,6 +165,7 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
     c->split_lights = o->split_lights >= 0 ? o->split_lights : split_lights;
     c->split_direct = o->split_direct >= 0 ? o->split_direct : split_direct;
     c->single_file = o->single_file >= 0 ? o->single_file : single;
+    c->channel_names = o->channel_names;
     c->scattered = o->scattered > 0;
     src_loc cl_loc = o->casters ? (src_loc){0} : loc;
 
@@ -264,13 +265,20 @@ void shadow_config_free(shadow_config *c)
     memset(c, 0, sizeof *c);
 }
 
-static int add_named(film *f, const char *fmt, const char *caster, int light_idx, const char *part)
+/* Adds one layer named by layer_names; its film index, or -1. */
+static int add_named(const shadow_config *c, film *f, layer_kind kind, const char *caster,
+                     int light_idx, layer_part part)
 {
-    char name[512];
-    if (light_idx >= 0)
-        snprintf(name, sizeof name, fmt, caster, light_idx, part);
-    else
-        snprintf(name, sizeof name, fmt, caster, part);
+    char name[LAYER_NAMES_MAX];
+    if (layer_names_format(c->channel_names, kind, caster, light_idx, part, name, sizeof name) !=
+        SL_OK)
+        return -1;
+    if (film_find_layer(f, name) >= 0) { /* "Glass.001" and "Glass_001" */
+        error_msg("two casters give the layer name \"%s\"; rename one, or use "
+                  "--channel-names paper",
+                  name);
+        return -1;
+    }
     return film_add_layer(f, name);
 }
 
@@ -284,29 +292,30 @@ sl_status shadow_config_add_layers(shadow_config *c, film *f)
         return error_msg("out of memory");
     if (c->reference != REFERENCE_NONE)
         return SL_OK; /* references write the main layer only */
+    const layer_part direct = LAYER_PART_DIRECT, indirect = LAYER_PART_INDIRECT;
     for (int k = 0; k < nc; k++) {
         const char *cn = c->caster_names[k];
-        if ((c->layer_shadow[k] = add_named(f, "Shadow.%s%s", cn, -1, "")) < 0)
+        if ((c->layer_shadow[k] = add_named(c, f, LAYER_SHADOW, cn, -1, LAYER_PART_ALL)) < 0)
             return SL_ERROR;
         for (int i = 0; i < nl; i++) {
             int *sp = &c->layer_split[((size_t)k * (size_t)nl + (size_t)i) * 3];
             sp[0] = sp[1] = sp[2] = -1;
             if (c->split_lights) {
-                if ((sp[0] = add_named(f, "Shadow.%s.Light%d%s", cn, i, "")) < 0)
+                if ((sp[0] = add_named(c, f, LAYER_SHADOW, cn, i, LAYER_PART_ALL)) < 0)
                     return SL_ERROR;
                 if (c->split_direct &&
-                    ((sp[1] = add_named(f, "Shadow.%s.Light%d%s", cn, i, ".Direct")) < 0 ||
-                     (sp[2] = add_named(f, "Shadow.%s.Light%d%s", cn, i, ".Indirect")) < 0))
+                    ((sp[1] = add_named(c, f, LAYER_SHADOW, cn, i, direct)) < 0 ||
+                     (sp[2] = add_named(c, f, LAYER_SHADOW, cn, i, indirect)) < 0))
                     return SL_ERROR;
             } else if (c->split_direct) {
-                if ((sp[1] = add_named(f, "Shadow.%s%s", cn, -1, ".Direct")) < 0 ||
-                    (sp[2] = add_named(f, "Shadow.%s%s", cn, -1, ".Indirect")) < 0)
+                if ((sp[1] = add_named(c, f, LAYER_SHADOW, cn, -1, direct)) < 0 ||
+                    (sp[2] = add_named(c, f, LAYER_SHADOW, cn, -1, indirect)) < 0)
                     return SL_ERROR;
             }
         }
         c->layer_scattered[k] = -1;
         if (c->scattered &&
-            (c->layer_scattered[k] = add_named(f, "Scattered.%s%s", cn, -1, "")) < 0)
+            (c->layer_scattered[k] = add_named(c, f, LAYER_SCATTERED, cn, -1, LAYER_PART_ALL)) < 0)
             return SL_ERROR;
     }
     return SL_OK;

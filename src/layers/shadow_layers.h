@@ -11,6 +11,7 @@
 
 #include "trace/accel.h"
 #include "trace/film.h"
+#include "layers/layer_names.h"
 #include "pbrt/params.h"
 #include "base/rng.h"
 #include "scene/scene.h"
@@ -27,6 +28,7 @@ typedef struct shadow_options {
     int split_lights, split_direct, scattered, single_file; /* -1: the scene's */
     /* --reference invisible:NAME or blackbody:NAME */
     const char *reference;
+    layer_names_scheme channel_names; /* --channel-names; 0: compositor */
 } shadow_options;
 
 typedef enum reference_kind {
@@ -46,6 +48,7 @@ typedef struct shadow_config {
     bool skip_both; /* follow both outcomes of a skip decision instead of choosing */
     int max_skips;
     bool split_lights, split_direct, scattered, single_file;
+    layer_names_scheme channel_names;
     reference_kind reference;
     int reference_caster;
     int nlights;

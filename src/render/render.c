@@ -15,6 +15,7 @@
 #include "render/checkpoint.h"
 #include "io/exr.h"
 #include "render/integrator.h"
+#include "layers/layer_names.h"
 #include "io/pngio.h"
 
 #define TILE 16
@@ -651,6 +652,7 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
     size_t npix = (size_t)f->width * (size_t)f->height;
     /* Pixels with different sample counts: say how many each has. */
     bool with_samples = r->counts && (r->adaptive || r->interrupted || r->spp_min != r->spp);
+    const char *samples_channel = layer_names_samples_channel(o->shadow.channel_names);
     float *pixels = malloc(npix * (3 * (size_t)f->nlayers + 1) * sizeof(float));
     exr_layer *layers = calloc((size_t)f->nlayers + 1, sizeof *layers);
     if (!pixels || !layers) {
@@ -668,7 +670,7 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
         float *px = pixels + (size_t)f->nlayers * npix * 3;
         for (size_t i = 0; i < npix; i++)
             px[i] = (float)r->counts[i];
-        layers[nlayers++] = (exr_layer){"Samples", 1, px};
+        layers[nlayers++] = (exr_layer){samples_channel, 1, px};
     }
     char casters[4096] = "", catchers[4096] = "";
     if (r->has_shadow) {
@@ -707,6 +709,7 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
         {"shadowlayers.sppMin", EXR_ATTR_INT, NULL, (int)r->spp_min, 0},
         {"shadowlayers.interrupted", EXR_ATTR_INT, NULL, (int)r->interrupted, 0},
         {"shadowlayers.targetNoise", EXR_ATTR_FLOAT, NULL, 0, r->adaptive ? o->target_noise : 0},
+        {LAYER_NAMES_ATTR, EXR_ATTR_STRING, layer_names_scheme_name(o->shadow.channel_names), 0, 0},
     };
     int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
     sl_status st = SL_OK;
@@ -718,7 +721,7 @@ sl_status render_write(const scene *s, const render_options *o, const render_res
             char p[8192], suffix[600];
             snprintf(suffix, sizeof suffix, "%s%s.exr", l ? "." : "", f->names[l]);
             sibling(path, suffix, p, sizeof p);
-            exr_layer one[2] = {{"", 3, layers[l].pixels}, {"Samples", 1, NULL}};
+            exr_layer one[2] = {{"", 3, layers[l].pixels}, {samples_channel, 1, NULL}};
             if (with_samples)
                 one[1].pixels = layers[f->nlayers].pixels;
             st = exr_write(p, f->width, f->height, one, with_samples ? 2 : 1, attrs, nattrs);

@@ -5,6 +5,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "layers/layer_names.h"
+
 static void json_string(FILE *f, const char *s)
 {
     fputc('"', f);
@@ -39,6 +41,8 @@ static void layer_stats(FILE *f, const render_result *r, int l, double *errs)
     const film *fm = &r->film;
     double sum[3] = {0, 0, 0};
     size_t n = 0;
+    layer_id id;
+    bool shadow = layer_names_parse(fm->names[l], LAYER_NAMES_ANY, &id) == LAYER_SHADOW;
     for (int y = 0; y < fm->height; y++)
         for (int x = 0; x < fm->width; x++) {
             vec3 v = film_value(fm, l, x, y);
@@ -47,7 +51,7 @@ static void layer_stats(FILE *f, const render_result *r, int l, double *errs)
                 unsigned c = r->counts[(size_t)y * (size_t)fm->width + (size_t)x];
                 double mean, main_mean = 0;
                 double se = film_standard_error(fm, l, x, y, c, &mean);
-                if (l > 0 && strncmp(fm->names[l], "Shadow.", 7) == 0)
+                if (l > 0 && shadow)
                     film_standard_error(fm, 0, x, y, c, &main_mean);
                 if (mean > 0)
                     errs[n++] = se / (mean + main_mean);

@@ -1,7 +1,6 @@
 /* composite: shadow edits; the maths is in composite.h. */
 #include "tools/composite.h"
 
-#include <ctype.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,40 +16,6 @@ composite_edit composite_edit_default(const char *layer)
 
 /* ------------------------------------------------------------ the layers */
 
-static bool ends_with(const char *s, size_t len, const char *suffix, size_t *cut)
-{
-    size_t n = strlen(suffix);
-    if (len <= n || strncmp(s + len - n, suffix, n) != 0)
-        return false;
-    *cut = len - n;
-    return true;
-}
-
-/* Splits "C[.Light<i>][.Direct|.Indirect]" into the caster's length, the
- * light (-1: all) and the part (0: all, 1 direct, 2 indirect). A caster name
- * may itself contain dots ("Cube.001"): only these suffixes are sub-layers. */
-static size_t split_name(const char *name, long *light, int *part)
-{
-    size_t len = strlen(name), cut;
-    *light = -1;
-    *part = 0;
-    if (ends_with(name, len, ".Direct", &cut)) {
-        *part = 1;
-        len = cut;
-    } else if (ends_with(name, len, ".Indirect", &cut)) {
-        *part = 2;
-        len = cut;
-    }
-    size_t d = len;
-    while (d > 0 && isdigit((unsigned char)name[d - 1]))
-        d--;
-    if (d < len && d > 6 && strncmp(name + d - 6, ".Light", 6) == 0) {
-        *light = strtol(name + d, NULL, 10);
-        len = d - 6;
-    }
-    return len;
-}
-
 static int cmp_str(const void *a, const void *b)
 {
     return strcmp(*(char *const *)a, *(char *const *)b);
@@ -61,9 +26,30 @@ void composite_source_free(composite_source *src)
     for (int i = 0; i < src->nlayers; i++) {
         free(src->layers[i].name);
         free(src->layers[i].caster);
+        free(src->layers[i].original);
     }
     free(src->layers);
     *src = (composite_source){0};
+}
+
+/* The scene's name of a caster written as cn: from the comma-separated list
+ * casters (shadowlayers.casters) when one converts to cn, else cn. */
+static char *original_name(layer_names_scheme s, const char *casters, const char *cn)
+{
+    const char *p = casters;
+    while (p && *p) {
+        const char *end = strchr(p, ',');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        char one[LAYER_NAMES_MAX];
+        if (len < sizeof one) {
+            memcpy(one, p, len);
+            one[len] = '\0';
+            if (layer_names_caster_matches(s, cn, one))
+                return strdup(one);
+        }
+        p = end ? end + 1 : NULL;
+    }
+    return strdup(cn);
 }
 
 sl_status composite_source_init(composite_source *src, const exr_image *img, const char *path)
@@ -71,28 +57,29 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
     *src = (composite_source){0};
     src->width = img->width;
     src->height = img->height;
+    src->scheme = layer_names_file_scheme(exr_image_attr(img, LAYER_NAMES_ATTR));
+    const char *casters = exr_image_attr(img, "shadowlayers.casters");
     static const char *const rgb[3] = {"R", "G", "B"};
     for (int c = 0; c < 3; c++) {
         src->image[c] = exr_image_channel(img, rgb[c]);
         if (!src->image[c])
             return error_msg("%s: no image channels R, G, B", path);
     }
-    /* Layer names from their .R channels, sorted so the order never depends on
-     * how the file lists its channels. */
+    /* Shadow layer names from their .R channels, sorted so the order never
+     * depends on how the file lists its channels. */
     char **names = calloc((size_t)img->nchannels + 1, sizeof *names);
     if (!names)
         return error_msg("out of memory");
     int n = 0;
     for (int i = 0; i < img->nchannels; i++) {
-        const char *ch = img->names[i];
-        size_t len = strlen(ch);
-        if (strncmp(ch, "Shadow.", 7) != 0 || len < 10 || strcmp(ch + len - 2, ".R") != 0)
+        char layer[LAYER_NAMES_MAX], comp[LAYER_NAMES_MAX];
+        layer_id id;
+        if (layer_names_parse_channel(img->names[i], src->scheme, &id, layer, comp) !=
+                LAYER_SHADOW ||
+            strcmp(comp, "R") != 0)
             continue;
-        names[n] = malloc(len - 8);
-        if (!names[n])
+        if (!(names[n] = strdup(layer)))
             break;
-        memcpy(names[n], ch + 7, len - 9);
-        names[n][len - 9] = '\0';
         n++;
     }
     qsort(names, (size_t)n, sizeof *names, cmp_str);
@@ -100,28 +87,25 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
     sl_status st = src->layers ? SL_OK : error_msg("out of memory");
     for (int i = 0; i < n && st == SL_OK; i++) {
         composite_layer *l = &src->layers[src->nlayers];
-        char buf[4096];
+        char buf[LAYER_NAMES_MAX + 8];
         bool ok = true;
         for (int c = 0; c < 3; c++) {
-            snprintf(buf, sizeof buf, "Shadow.%s.%s", names[i], rgb[c]);
+            snprintf(buf, sizeof buf, "%s.%s", names[i], rgb[c]);
             l->rgb[c] = exr_image_channel(img, buf);
             ok = ok && l->rgb[c];
         }
         if (!ok) /* a lone .R channel is not an RGB layer */
             continue;
-        long light;
-        int part;
-        size_t clen = split_name(names[i], &light, &part);
-        l->name = names[i];
-        names[i] = NULL;
-        l->caster = malloc(clen + 1);
-        if (!l->caster) {
-            st = error_msg("out of memory");
-            break;
-        }
-        memcpy(l->caster, l->name, clen);
-        l->caster[clen] = '\0';
+        layer_id id;
+        layer_names_parse(names[i], src->scheme, &id);
+        l->light = id.light;
+        l->part = id.part;
+        l->name = strdup(names[i] + strlen("Shadow."));
+        l->caster = strdup(id.caster);
+        l->original = original_name(src->scheme, casters, id.caster);
         src->nlayers++;
+        if (!l->name || !l->caster || !l->original)
+            st = error_msg("out of memory");
     }
     for (int i = 0; i < n; i++)
         free(names[i]);
@@ -129,6 +113,20 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
     if (st != SL_OK)
         composite_source_free(src);
     return st;
+}
+
+/* Whether a user's name (without "Shadow.") parsed as scheme s is layer l. */
+static bool names_layer(const composite_layer *l, const char *name, layer_names_scheme s)
+{
+    char full[LAYER_NAMES_MAX + 8];
+    snprintf(full, sizeof full, "Shadow.%s", name);
+    layer_id id;
+    if (layer_names_parse(full, s, &id) != LAYER_SHADOW || id.light != l->light ||
+        id.part != l->part)
+        return false;
+    return strcmp(id.caster, l->original) == 0 ||
+           layer_names_caster_matches(LAYER_NAMES_COMPOSITOR, l->caster, id.caster) ||
+           strcmp(id.caster, l->caster) == 0;
 }
 
 int composite_find_layer(const composite_source *src, const char *name)
@@ -140,6 +138,12 @@ int composite_find_layer(const composite_source *src, const char *name)
     for (int i = 0; i < src->nlayers; i++)
         if (strcmp(src->layers[i].name, bare) == 0)
             return i;
+    /* The other scheme's spelling, or the caster's original name. */
+    static const layer_names_scheme schemes[] = {LAYER_NAMES_PAPER, LAYER_NAMES_COMPOSITOR};
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < src->nlayers; i++)
+            if (names_layer(&src->layers[i], bare, schemes[k]))
+                return i;
     return -1;
 }
 
@@ -163,11 +167,10 @@ static bool overlap(const composite_layer *a, const composite_layer *b)
 {
     if (strcmp(a->caster, b->caster) != 0)
         return false;
-    long la, lb;
-    int pa, pb;
-    split_name(a->name, &la, &pa);
-    split_name(b->name, &lb, &pb);
-    return (la < 0 || lb < 0 || la == lb) && (pa == 0 || pb == 0 || pa == pb);
+    int la = a->light, lb = b->light;
+    layer_part pa = a->part, pb = b->part;
+    return (la < 0 || lb < 0 || la == lb) &&
+           (pa == LAYER_PART_ALL || pb == LAYER_PART_ALL || pa == pb);
 }
 
 /* ------------------------------------------------------------ reshaping */

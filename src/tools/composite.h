@@ -26,24 +26,30 @@
 
 #include "base/error.h"
 #include "io/exr.h"
+#include "layers/layer_names.h"
 
-/* One shadow layer of a file: "Shadow.<name>.R/G/B". */
+/* One shadow layer of a file: "Shadow.<name>.R/G/B" (layers/layer_names.h). */
 typedef struct composite_layer {
-    char *name;   /* without "Shadow.": "Glass", "Glass.Light0.Direct" */
-    char *caster; /* the caster it belongs to: "Glass" */
+    char *name;     /* without "Shadow.": "Glass", "Glass_Light0_Direct" ("Glass.Light0.Direct"
+                       in the paper scheme) */
+    char *caster;   /* the caster as in the channel names: "Glass", "Glass_001" */
+    char *original; /* its name in the scene (shadowlayers.casters): "Glass.001" */
+    int light;      /* -1: all lights */
+    layer_part part;
     const float *rgb[3];
 } composite_layer;
 
 /* The image and the shadow layers of a decoded EXR (pointers into it). */
 typedef struct composite_source {
     int width, height;
-    const float *image[3]; /* R, G, B */
+    layer_names_scheme scheme; /* of the file's channel names */
+    const float *image[3];     /* R, G, B */
     int nlayers;
     composite_layer *layers; /* the file's (sorted) order */
 } composite_source;
 
 typedef struct composite_edit {
-    const char *layer;  /* "Glass", "Glass.Light0.Direct" or "Shadow.Glass" */
+    const char *layer;  /* "Glass", "Glass_Light0_Direct", "Glass.Light0.Direct", "Shadow.Glass" */
     float strength;     /* k: 1 keeps the shadow, 0 removes it, > 1 deepens it */
     float tint[3];      /* multiplies k per channel */
     float blur;         /* Gaussian standard deviation in pixels; 0: none */
@@ -62,7 +68,9 @@ composite_edit composite_edit_default(const char *layer);
 sl_status composite_source_init(composite_source *src, const exr_image *img, const char *path);
 void composite_source_free(composite_source *src);
 
-/* Index of the layer an edit name refers to, or -1. */
+/* Index of the layer an edit name refers to, or -1: the layer's name with or
+ * without "Shadow.", in either scheme, the caster by its channel name or by
+ * its original name ("Glass.001" and "Glass_001"). */
 int composite_find_layer(const composite_source *src, const char *name);
 /* Reports "unknown layer NAME; the layers are: ..." and returns SL_ERROR. */
 sl_status composite_unknown_layer(const composite_source *src, const char *name);

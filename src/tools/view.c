@@ -296,7 +296,7 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
         return error_msg("out of memory");
     int nc = 0;
     for (int i = 0; i < src->nlayers; i++)
-        if (strcmp(src->layers[i].name, src->layers[i].caster) == 0)
+        if (src->layers[i].light < 0 && src->layers[i].part == LAYER_PART_ALL)
             casters[nc++] = i;
     size_t tlen = strlen(out_path) + 32;
     char *tmp = malloc(tlen);
