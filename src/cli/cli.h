@@ -12,5 +12,6 @@ int cli_render(int argc, char **argv);
 int cli_info(int argc, char **argv);
 int cli_composite(int argc, char **argv);
 int cli_view(int argc, char **argv);
+int cli_split(int argc, char **argv);
 
 #endif

@@ -12,6 +12,7 @@
 #include "io/exr.h"
 #include "tools/info.h"
 #include "io/pngio.h"
+#include "tools/split.h"
 #include "tools/view.h"
 
 static const char cli_info_usage[] =
@@ -439,6 +440,61 @@ int cli_view(int argc, char **argv)
         view_write_page(&src, in, out) != SL_OK)
         rc = 1;
     composite_source_free(&src);
+    exr_image_free(&img);
+    return rc;
+}
+
+/* ------------------------------------------------------------ split */
+
+static const char cli_split_usage[] =
+    "usage: shadowlayers split FILE.exr DIR/ [--no-preview] [--exposure EV] [--quiet]\n"
+    "\n"
+    "Writes each layer of FILE.exr as its own EXR in DIR (created if missing), for\n"
+    "tools that read one layer per file (GIMP, Krita, image viewers): the image as\n"
+    "DIR/image.exr, Shadow.Glass as DIR/Shadow.Glass.exr with channels R, G, B (the\n"
+    "values bit for bit), Samples as one channel Y; each with a PNG preview.\n"
+    "\n"
+    "  --no-preview           no PNG previews\n"
+    "  --exposure EV          previews scaled by 2^EV (default 0)\n"
+    "  --quiet                do not list the files written\n"
+    "  -h, --help             this text\n";
+
+int cli_split(int argc, char **argv)
+{
+    const char *in = NULL, *dir = NULL;
+    bool previews = true, quiet = false;
+    float exposure = 0.0f;
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            fputs(cli_split_usage, stdout);
+            return 0;
+        } else if (strcmp(a, "--no-preview") == 0) {
+            previews = false;
+        } else if (strcmp(a, "--quiet") == 0) {
+            quiet = true;
+        } else if (strcmp(a, "--exposure") == 0) {
+            if (i + 1 >= argc || !parse_float(argv[i + 1], &exposure))
+                return usage_error("split", "--exposure takes a number, not \"%s\"",
+                                   i + 1 < argc ? argv[i + 1] : "");
+            i++;
+        } else if (a[0] == '-' && a[1]) {
+            return usage_error("split", "unknown option \"%s\"", a);
+        } else if (!in) {
+            in = a;
+        } else if (!dir) {
+            dir = a;
+        } else {
+            return usage_error("split", "more than two arguments given (\"%s\")", a);
+        }
+    }
+    if (!in || !dir)
+        return usage_error("split", "%s", "split needs FILE.exr and DIR");
+    exr_image img = {0};
+    int rc = 0;
+    if (exr_read(in, &img) != SL_OK ||
+        split_write(&img, in, dir, exposure, previews, quiet) != SL_OK)
+        rc = 1;
     exr_image_free(&img);
     return rc;
 }

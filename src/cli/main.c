@@ -15,6 +15,7 @@ static const command commands[] = {
     {"info", cli_info, "layers, statistics and settings of an EXR; a contact sheet of its layers"},
     {"composite", cli_composite, "edit shadows (strength, tint, blur, offset, matte) to EXR/PNG"},
     {"view", cli_view, "a self-contained HTML page that recomposites the shadows live"},
+    {"split", cli_split, "each layer of an EXR as its own RGB EXR and PNG (GIMP, Krita)"},
 };
 
 static void help(FILE *f)
