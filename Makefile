@@ -2,7 +2,7 @@
 PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpng-dev zlib1g-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build deps deps-browser demo test test-release test-sanitize bench clean format
+.PHONY: all build deps deps-browser deps-compositors demo test test-release test-sanitize bench clean format
 
 all: build
 
@@ -16,12 +16,16 @@ deps:
 deps-browser:
 	@sh tools/deps-browser.sh
 
+# Blender, oiiotool and Xvfb for the compositor tests (they skip without them).
+deps-compositors:
+	@sh tools/deps-compositors.sh
+
 demo: deps build
 	@mkdir -p out
 	./build/shadowlayers render scenes/demo.pbrt -o out/demo.exr
 
 # The whole suite in release, then the unit tests again under ASan and UBSan.
-test: deps deps-browser test-release test-sanitize
+test: deps deps-browser deps-compositors test-release test-sanitize
 
 test-release: build
 	cd build && ctest --output-on-failure -j $(JOBS)

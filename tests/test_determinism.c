@@ -9,7 +9,7 @@
 
 #include "load/builder.h"
 #include "check.h"
-#include "check_layers.h"
+#include "check_names.h"
 #include "render/render.h"
 
 static const char *scene_text =

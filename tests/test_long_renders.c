@@ -17,7 +17,7 @@
 
 #include "load/builder.h"
 #include "check.h"
-#include "check_layers.h"
+#include "check_names.h"
 #include "io/exr.h"
 #include "render/render.h"
 

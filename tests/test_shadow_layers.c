@@ -22,7 +22,7 @@
 #include "load/builder.h"
 #include "shading/camera.h"
 #include "check.h"
-#include "check_layers.h"
+#include "check_names.h"
 #include "render/render.h"
 
 #define RES 32

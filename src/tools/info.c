@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "io/pngio.h"
+#include "layers/layer_names.h"
 
 /* A layer: the channels that share the name before their last dot. */
 typedef struct group {
@@ -139,6 +140,46 @@ static void json_value(FILE *f, const char *v)
         info_json_string(f, v);
 }
 
+/* What a layer is, from its name (layers/layer_names): its kind, and for
+ * shadow and scattered layers the caster by its scene name (from
+ * shadowlayers.casters), the light (null: all) and the part. */
+static void json_layer_id(FILE *f, const exr_image *img, const char *name)
+{
+    static const char *const kinds[] = {"image", "shadow", "scattered", "samples", "other"};
+    static const char *const parts[] = {"all", "direct", "indirect"};
+    layer_names_scheme s = layer_names_file_scheme(exr_image_attr(img, LAYER_NAMES_ATTR));
+    layer_id id;
+    layer_kind k = layer_names_parse(name, s, &id);
+    fprintf(f, ", \"kind\": \"%s\"", kinds[k]);
+    if (k != LAYER_SHADOW && k != LAYER_SCATTERED)
+        return;
+    /* The scene's name when one converts to the channels' */
+    const char *list = exr_image_attr(img, "shadowlayers.casters");
+    char original[LAYER_NAMES_MAX];
+    snprintf(original, sizeof original, "%s", id.caster);
+    for (const char *p = list; p && *p;) {
+        const char *end = strchr(p, ',');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        char one[LAYER_NAMES_MAX];
+        if (len < sizeof one) {
+            memcpy(one, p, len);
+            one[len] = '\0';
+            if (layer_names_caster_matches(s, id.caster, one)) {
+                memcpy(original, one, len + 1);
+                break;
+            }
+        }
+        p = end ? end + 1 : NULL;
+    }
+    fputs(", \"caster\": ", f);
+    info_json_string(f, original);
+    if (id.light >= 0)
+        fprintf(f, ", \"light\": %d", id.light);
+    else
+        fputs(", \"light\": null", f);
+    fprintf(f, ", \"part\": \"%s\"", parts[id.part]);
+}
+
 void info_print(FILE *f, const exr_image *img, const char *path, bool json)
 {
     int ng = 0;
@@ -161,6 +202,7 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
         if (json) {
             fputs(k ? ", {\"name\": " : "{\"name\": ", f);
             info_json_string(f, g[k].name);
+            json_layer_id(f, img, g[k].name);
             fputs(", \"channels\": [", f);
         }
         for (int c = 0; c < g[k].nch; c++) {

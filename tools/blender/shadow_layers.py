@@ -15,13 +15,13 @@
 #     (1 where I + P = 0), which is what `composite --ratio` writes;
 #   - O = I + the sum of the contributions, in the file's layer order, into
 #     the Composite and Viewer nodes.
-# With every strength and tint 1, O = I + S-free edits = the render itself.
+# With every strength and tint 1, every contribution is 0 and O = I.
 # As with `composite`, edit a caster or its sub-layers, not both (their
 # light overlaps).
 #
 # Options (after "--"):
 #   --strength LAYER=K      set a group's Strength (LAYER as composite takes it:
-#                           Glass, Glass_Light0_Direct, Shadow.Glass)
+#                           Glass, Glass_Light0_Direct, Shadow.Glass, Glass.001)
 #   --tint LAYER=R,G,B      set a group's Tint (also LAYER=V for grey)
 #   --ratio LAYER           the Composite node shows LAYER's ratio instead of O
 #   --save FILE.blend       save the .blend (default: render.exr with .blend)
@@ -29,6 +29,7 @@
 #   --list                  print the layers and passes Blender reports, as
 #                           "layer<TAB>pass<TAB>channels", and continue
 import os
+import re
 import sys
 
 import bpy
@@ -185,7 +186,10 @@ def edit_group():
 
 
 def bare(name):
-    return name[len("Shadow."):] if name.startswith("Shadow.") else name
+    """A layer as composite takes it -> its pass: without "Shadow.", dots
+    (original caster names, the paper's sub-layers) as "_"."""
+    name = name[len("Shadow."):] if name.startswith("Shadow.") else name
+    return name.replace(".", "_")
 
 
 def main():
@@ -237,14 +241,25 @@ def main():
     group = edit_group()
     shadow = by_layer.get("Shadow")
     edits = []
+    columns = {}  # one column (a frame) of group nodes per caster
     if shadow:
-        for i, o in enumerate(passes(shadow)):
+        for o in passes(shadow):
+            caster = re.sub(r"(_Light[0-9]+)?(_Direct|_Indirect)?$", "", o.name) or o.name
+            if caster not in columns:
+                f = tree.nodes.new("NodeFrame")
+                f.label = "caster " + caster
+                f.label_size = 24
+                columns[caster] = [f, 0]
+            frame, row = columns[caster]
+            col = list(columns).index(caster)
+            columns[caster][1] += 1
             e = tree.nodes.new("CompositorNodeGroup")
             e.node_tree = group
             e.label = o.name
             e.name = "Shadow." + o.name
-            e.location = (-450, 300 - 170 * i)
-            e.hide = False
+            e.width = 200
+            e.parent = frame
+            e.location = (-450 + 260 * col, 300 - 250 * row)
             tree.links.new(image_node.outputs["Combined"], e.inputs["Image"])
             tree.links.new(o, e.inputs["Shadow"])
             edits.append((o.name, e))
@@ -258,7 +273,7 @@ def main():
 
     # O = I + contributions, in the file's (sorted) layer order like composite.
     acc = image_node.outputs["Combined"]
-    x = -100
+    x, y = -450 + 260 * len(columns) + 80, 400
     for name, e in sorted(edits, key=lambda t: t[0]):
         m = tree.nodes.new("CompositorNodeMixRGB")
         m.blend_type = "ADD"
@@ -266,8 +281,9 @@ def main():
         m.use_clamp = False
         m.inputs[0].default_value = 1.0
         m.label = "+ " + name
-        m.location = (x, 400)
-        x += 40
+        m.location = (x, y)
+        m.hide = True
+        y -= 40
         tree.links.new(acc, m.inputs[1])
         tree.links.new(e.outputs["Contribution"], m.inputs[2])
         acc = m.outputs[0]
@@ -283,6 +299,8 @@ def main():
     viewer = tree.nodes.new("CompositorNodeViewer")
     viewer.location = (x + 250, 200)
     tree.links.new(acc, viewer.inputs["Image"])
+    for n in tree.nodes:
+        n.select = False
 
     save = opts["save"] or os.path.splitext(path)[0] + ".blend"
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(save))

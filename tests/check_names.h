@@ -1,7 +1,7 @@
-/* check_layers: layer and channel names for tests, through layers/layer_names
+/* check_names: layer and channel names for tests, through layers/layer_names
  * (never spelt out), so the tests follow the default scheme. */
-#ifndef SL_CHECK_LAYERS_H
-#define SL_CHECK_LAYERS_H
+#ifndef SL_CHECK_NAMES_H
+#define SL_CHECK_NAMES_H
 
 #include <stdio.h>
 
