@@ -309,6 +309,8 @@ static void test_split(const exr_image *src)
     CHECK(cc_sh(cmd) == 1);
     snprintf(cmd, sizeof cmd, "%s split cn.exr 2>/dev/null", cc_binary);
     CHECK(cc_sh(cmd) == 2);
+    snprintf(cmd, sizeof cmd, "%s render x.pbrt --channel-names nested 2>/dev/null", cc_binary);
+    CHECK(cc_sh(cmd) == 2);
 }
 
 int main(void)

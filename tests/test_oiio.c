@@ -23,31 +23,43 @@ int main(void)
     }
     size_t n = (size_t)src.width * (size_t)src.height;
     static const char *const rgb[3] = {"R", "G", "B"};
+    /* Every shadow and scattered layer by name, renamed to R, G, B, in one
+     * oiiotool run (--dup copies the input, -o writes, --pop drops). */
+    static char names[64][LAYER_NAMES_MAX];
     int layers = 0, same = 0;
-    char cmd[8192];
-    for (int i = 0; i < src.nchannels; i++) {
+    static char cmd[65536];
+    size_t off = (size_t)snprintf(cmd, sizeof cmd, "oiiotool -i cn.exr");
+    for (int i = 0; i < src.nchannels && layers < 64; i++) {
         char layer[LAYER_NAMES_MAX], comp[LAYER_NAMES_MAX];
         layer_id id;
         layer_kind k =
             layer_names_parse_channel(src.names[i], LAYER_NAMES_COMPOSITOR, &id, layer, comp);
         if ((k != LAYER_SHADOW && k != LAYER_SCATTERED) || strcmp(comp, "R") != 0)
             continue;
+        memcpy(names[layers], layer, sizeof layer);
+        off += (size_t)snprintf(cmd + off, sizeof cmd - off,
+                                " --dup --ch '%s.R,%s.G,%s.B' --chnames R,G,B -d float -o "
+                                "layer%d.exr --pop",
+                                layer, layer, layer, layers);
         layers++;
-        /* The layer by name, renamed to R, G, B. */
-        snprintf(cmd, sizeof cmd,
-                 "oiiotool cn.exr --ch '%s.R,%s.G,%s.B' --chnames R,G,B -d float -o layer.exr "
-                 ">/dev/null 2>&1",
-                 layer, layer, layer);
+    }
+    snprintf(cmd + off, sizeof cmd - off, " >/dev/null 2>&1");
+    CHECK(off < sizeof cmd - 32 && cc_sh(cmd) == 0);
+    for (int l = 0; l < layers; l++) {
+        char file[64];
+        snprintf(file, sizeof file, "layer%d.exr", l);
         exr_image one = {0};
-        bool ok = cc_sh(cmd) == 0 && cc_read("layer.exr", &one) && one.nchannels == 3;
+        bool ok = cc_read(file, &one) && one.nchannels == 3;
         for (int c = 0; c < 3 && ok; c++) {
             char full[2 * LAYER_NAMES_MAX];
-            snprintf(full, sizeof full, "%s.%s", layer, rgb[c]);
-            const float *a = exr_image_channel(&src, full), *b = exr_image_channel(&one, rgb[c]);
-            ok = a && b && memcmp(a, b, n * sizeof *a) == 0;
+            size_t len = strlen(names[l]);
+            memcpy(full, names[l], len);
+            full[len] = '.', full[len + 1] = rgb[c][0], full[len + 2] = '\0';
+            const float *x = exr_image_channel(&src, full), *y = exr_image_channel(&one, rgb[c]);
+            ok = x && y && memcmp(x, y, n * sizeof *x) == 0;
         }
         if (!ok)
-            printf("oiiotool: layer %s differs\n", layer);
+            printf("oiiotool: layer %s differs\n", names[l]);
         same += ok;
         exr_image_free(&one);
     }
