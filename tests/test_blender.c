@@ -128,10 +128,12 @@ int main(void)
      * land in several layers and Samples is dropped (what the issue saw). */
     static pass q[MAX_PASSES];
     int m = 0;
-    CHECK(run_script("pa.exr", "--save pa.blend", q, &m));
-    int found = 0;
-    CHECK(layers_of_caster(&pa, LAYER_NAMES_PAPER, q, m, "Ball", &found) > 1);
-    CHECK(find_pass(q, m, "", "Samples") < 0);
+    if (!getenv("SL_TEST_QUICK")) { /* one Blender run less under the sanitizers */
+        CHECK(run_script("pa.exr", "--save pa.blend", q, &m));
+        int found = 0;
+        CHECK(layers_of_caster(&pa, LAYER_NAMES_PAPER, q, m, "Ball", &found) > 1);
+        CHECK(find_pass(q, m, "", "Samples") < 0);
+    }
 
     /* The node tree rendered headless equals composite. */
     const char *edits = "--strength Glass.001=0 --tint Ball_Light1_Direct=0.5,0.8,1 "

@@ -90,6 +90,18 @@ sl_status layer_names_format(layer_names_scheme s, layer_kind kind, const char *
     return SL_OK;
 }
 
+const char *layer_names_kind_name(layer_kind k)
+{
+    static const char *const names[] = {"image", "shadow", "scattered", "samples", "other"};
+    return k >= LAYER_IMAGE && k <= LAYER_OTHER ? names[k] : "other";
+}
+
+const char *layer_names_part_name(layer_part p)
+{
+    static const char *const names[] = {"all", "direct", "indirect"};
+    return p >= LAYER_PART_ALL && p <= LAYER_PART_INDIRECT ? names[p] : "all";
+}
+
 const char *layer_names_samples_channel(layer_names_scheme s)
 {
     return s == LAYER_NAMES_PAPER ? "Samples" : "Samples.Y";
@@ -138,23 +150,25 @@ layer_kind layer_names_parse(const char *layer, layer_names_scheme s, layer_id *
         return out->kind = LAYER_IMAGE;
     if (strcmp(layer, "Samples") == 0)
         return out->kind = LAYER_SAMPLES;
-    static const layer_kind kinds[] = {LAYER_SHADOW, LAYER_SCATTERED};
-    for (int i = 0; i < 2; i++) {
-        const char *prefix = kind_prefix(kinds[i]);
+    /* Every kind with a caster: "<prefix>.<caster>[sub-layer]". */
+    for (int i = 0; i < LAYER_OTHER; i++) {
+        layer_kind k = (layer_kind)i;
+        const char *prefix = kind_prefix(k);
+        if (!prefix || k == LAYER_SAMPLES)
+            continue;
         size_t pl = strlen(prefix);
         if (strncmp(layer, prefix, pl) != 0 || layer[pl] != '.' || layer[pl + 1] == '\0')
             continue;
         const char *rest = layer + pl + 1;
         if (s == LAYER_NAMES_ANY)
             s = strchr(rest, '.') ? LAYER_NAMES_PAPER : LAYER_NAMES_COMPOSITOR;
-        if (kinds[i] == LAYER_SHADOW) {
+        if (k == LAYER_SHADOW) /* only shadows have sub-layers */
             parse_caster(rest, separator(s), out);
-        } else {
+        else
             snprintf(out->caster, sizeof out->caster, "%s", rest);
-        }
         if (out->caster[0] == '\0')
             return LAYER_OTHER;
-        return out->kind = kinds[i];
+        return out->kind = k;
     }
     return LAYER_OTHER;
 }

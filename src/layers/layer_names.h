@@ -20,8 +20,10 @@
  * bare Samples channel. A file says its scheme in the header attribute
  * LAYER_NAMES_ATTR; the original caster names are in shadowlayers.casters.
  *
- * Adding a kind of layer: a layer_kind, its prefix in kind_prefix (.c), its
- * tests in tests/test_layer_names.c. */
+ * Adding a kind of layer: a layer_kind (before LAYER_OTHER), its prefix in
+ * kind_prefix and its name in layer_names_kind_name (.c), its tests in
+ * tests/test_layer_names.c; then the code that produces its contribution
+ * registers it with layer_names_format. */
 #ifndef SL_LAYER_NAMES_H
 #define SL_LAYER_NAMES_H
 
@@ -76,6 +78,11 @@ bool layer_names_caster(layer_names_scheme s, const char *caster, char *buf, siz
  * layers. An error when it does not fit in n bytes. */
 sl_status layer_names_format(layer_names_scheme s, layer_kind kind, const char *caster, int light,
                              layer_part part, char *buf, size_t n);
+
+/* "image", "shadow", "scattered", "samples", "other" (info --json). */
+const char *layer_names_kind_name(layer_kind k);
+/* "all", "direct", "indirect". */
+const char *layer_names_part_name(layer_part p);
 
 /* The full channel name of the samples-per-pixel channel: "Samples.Y", or
  * "Samples" in the paper scheme. */

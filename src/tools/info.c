@@ -145,12 +145,10 @@ static void json_value(FILE *f, const char *v)
  * shadowlayers.casters), the light (null: all) and the part. */
 static void json_layer_id(FILE *f, const exr_image *img, const char *name)
 {
-    static const char *const kinds[] = {"image", "shadow", "scattered", "samples", "other"};
-    static const char *const parts[] = {"all", "direct", "indirect"};
     layer_names_scheme s = layer_names_file_scheme(exr_image_attr(img, LAYER_NAMES_ATTR));
     layer_id id;
     layer_kind k = layer_names_parse(name, s, &id);
-    fprintf(f, ", \"kind\": \"%s\"", kinds[k]);
+    fprintf(f, ", \"kind\": \"%s\"", layer_names_kind_name(k));
     if (k != LAYER_SHADOW && k != LAYER_SCATTERED)
         return;
     /* The scene's name when one converts to the channels' */
@@ -177,7 +175,7 @@ static void json_layer_id(FILE *f, const exr_image *img, const char *name)
         fprintf(f, ", \"light\": %d", id.light);
     else
         fputs(", \"light\": null", f);
-    fprintf(f, ", \"part\": \"%s\"", parts[id.part]);
+    fprintf(f, ", \"part\": \"%s\"", layer_names_part_name(id.part));
 }
 
 void info_print(FILE *f, const exr_image *img, const char *path, bool json)
