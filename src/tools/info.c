@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/json.h"
 #include "io/pngio.h"
 #include "layers/layer_names.h"
 
@@ -111,35 +112,6 @@ static stats channel_stats(const float *v, size_t n)
     return s;
 }
 
-void info_json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fprintf(f, "\\%c", *p);
-        else if (*p == '\n')
-            fputs("\\n", f);
-        else if (*p < 0x20)
-            fprintf(f, "\\u%04x", *p);
-        else if (*p == '<') /* safe inside an HTML <script> too */
-            fputs("\\u003c", f);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
-}
-
-/* A JSON number when the text is one, else a string. */
-static void json_value(FILE *f, const char *v)
-{
-    char *end;
-    double d = strtod(v, &end);
-    if (*v && !*end && isfinite(d) && v[strspn(v, "0123456789+-.eE")] == '\0')
-        fputs(v, f);
-    else
-        info_json_string(f, v);
-}
-
 /* What a layer is, from its name (layers/layer_names): its kind, and for
  * shadow and scattered layers the caster by its scene name (from
  * shadowlayers.casters), the light (null: all) and the part. */
@@ -170,7 +142,7 @@ static void json_layer_id(FILE *f, const exr_image *img, const char *name)
         p = end ? end + 1 : NULL;
     }
     fputs(", \"caster\": ", f);
-    info_json_string(f, original);
+    json_string(f, original);
     if (id.light >= 0)
         fprintf(f, ", \"light\": %d", id.light);
     else
@@ -189,7 +161,7 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
     size_t npix = (size_t)img->width * (size_t)img->height;
     if (json) {
         fputs("{\"file\": ", f);
-        info_json_string(f, path);
+        json_string(f, path);
         fprintf(f, ", \"width\": %d, \"height\": %d, \"layers\": [", img->width, img->height);
     } else {
         fprintf(f, "%s: %d x %d, %d channels in %d layers\n\n", path, img->width, img->height,
@@ -199,7 +171,7 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
     for (int k = 0; k < ng; k++) {
         if (json) {
             fputs(k ? ", {\"name\": " : "{\"name\": ", f);
-            info_json_string(f, g[k].name);
+            json_string(f, g[k].name);
             json_layer_id(f, img, g[k].name);
             fputs(", \"channels\": [", f);
         }
@@ -208,13 +180,13 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
             stats s = channel_stats(img->data[g[k].ch[c]], npix);
             if (json) {
                 fputs(c ? ", {\"name\": " : "{\"name\": ", f);
-                info_json_string(f, suffix_of(full));
+                json_string(f, suffix_of(full));
                 fputs(", \"channel\": ", f);
-                info_json_string(f, full);
-                if (s.finite)
-                    fprintf(f, ", \"mean\": %.9g, \"max\": %.9g", s.mean, (double)s.max);
-                else
-                    fputs(", \"mean\": null, \"max\": null", f);
+                json_string(f, full);
+                fputs(", \"mean\": ", f);
+                json_number(f, s.finite ? s.mean : (double)NAN);
+                fputs(", \"max\": ", f);
+                json_number(f, s.finite ? (double)s.max : (double)NAN);
                 fprintf(f, ", \"nonfinite\": %zu}", s.nonfinite);
             } else {
                 const char *label = c ? "" : g[k].name[0] ? g[k].name : "(image)";
@@ -238,9 +210,9 @@ void info_print(FILE *f, const exr_image *img, const char *path, bool json)
             continue;
         if (json) {
             fputs(na ? ", " : "", f);
-            info_json_string(f, img->attr_names[i]);
+            json_string(f, img->attr_names[i]);
             fputs(": ", f);
-            json_value(f, img->attr_values[i]);
+            json_number_or_string(f, img->attr_values[i]);
         } else {
             fprintf(f, "  %-32s %s\n", img->attr_names[i] + 13, img->attr_values[i]);
         }
