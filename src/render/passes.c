@@ -23,7 +23,7 @@ static double now_seconds(void)
 
 /* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
 static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample *fs,
-                          integrator_stats *st)
+                          bdpt_scratch *bs, integrator_stats *st)
 {
     int px = x + jb->x0, py = y + jb->y0;
     sampler smp;
@@ -36,14 +36,17 @@ static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample 
     float fw = filter_sample(&jb->filter, uf, &dx, &dy);
     ray r;
     float cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &r);
-    if (fw > 0 && cw > 0)
+    if (fw > 0 && cw > 0 && jb->bidirectional)
+        bdpt_trace(&jb->bd, r, cw, &smp, fs, bs, st);
+    else if (fw > 0 && cw > 0)
         integrator_trace(&jb->it, r, cw, &smp, &skip, fs, st);
     film_commit(jb->film, x, y, fw, fs);
 }
 
 /* Brings pixel (x, y) up to the pass target, deciding at the fixed counts.
  * A stop request is honoured between samples. Returns the samples taken. */
-static uint32_t render_pixel(passes_job *jb, int x, int y, film_sample *fs, integrator_stats *st)
+static uint32_t render_pixel(passes_job *jb, int x, int y, film_sample *fs, bdpt_scratch *bs,
+                             integrator_stats *st)
 {
     const adaptive *pol = &jb->policy;
     size_t idx = (size_t)y * (size_t)jb->film->width + (size_t)x;
@@ -54,7 +57,7 @@ static uint32_t render_pixel(passes_job *jb, int x, int y, film_sample *fs, inte
     uint32_t decide = pol->on ? adaptive_next_decision(pol, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
-        render_sample(jb, x, y, jb->sample_base + c, fs, st);
+        render_sample(jb, x, y, jb->sample_base + c, fs, bs, st);
         c++;
         if (c == decide) {
             if (adaptive_converged(pol, jb->film, x, y, c)) {
@@ -88,7 +91,10 @@ static void *worker(void *arg)
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
     film_sample fs;
-    if (film_sample_init(&fs, jb->film) != SL_OK) {
+    bdpt_scratch bs = {0};
+    if (film_sample_init(&fs, jb->film) != SL_OK ||
+        (jb->bidirectional && bdpt_scratch_init(&bs, jb->it.maxdepth) != SL_OK)) {
+        film_sample_free(&fs);
         atomic_store(&jb->status, SL_ERROR);
         return NULL;
     }
@@ -106,11 +112,12 @@ static void *worker(void *arg)
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
             for (int x = tx; x < xe; x++)
-                n += render_pixel(jb, x, y, &fs, &st);
+                n += render_pixel(jb, x, y, &fs, &bs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
     add_stats(jb, &st);
     film_sample_free(&fs);
+    bdpt_scratch_free(&bs);
     return NULL;
 }
 
@@ -260,6 +267,8 @@ static void start(passes_job *jb, const render_options *o, const checkpoint_coun
     if (!jb->tile_list)
         jb->ntiles = jb->tiles_x * ((jb->film->height + TILE - 1) / TILE);
     out->samples = prev->samples;
+    /* Light tracing: one light path per sample, over the whole film. */
+    jb->film->splat_paths = out->samples;
     out->passes = prev->passes;
     const adaptive *pol = &jb->policy;
     jb->target = o->resume && prev->pass_target ? prev->pass_target : pol->on ? pol->min_spp : 1u;
@@ -313,6 +322,7 @@ sl_status passes_run(passes_job *jb, const render_options *o, const checkpoint_c
         run_pass(jb, nthreads, &pi);
         unsigned long long n = atomic_load(&jb->samples_done);
         out->samples += n;
+        jb->film->splat_paths = out->samples;
         out->passes++;
         double t = now_seconds();
         /* Seconds for one more sample in every active pixel. */

@@ -13,6 +13,7 @@
 #include <stdatomic.h>
 
 #include "render/adaptive.h"
+#include "render/bdpt.h"
 #include "render/checkpoint.h"
 #include "render/integrator.h"
 #include "render/render.h"
@@ -21,6 +22,8 @@
 typedef struct passes_job {
     /* Set up by the caller. */
     integrator it;
+    bool bidirectional; /* bdpt instead of the path tracer */
+    bdpt_ctx bd;
     camera cam;
     sampler_desc sd;
     filter_desc filter;

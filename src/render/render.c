@@ -24,6 +24,7 @@ render_options render_options_default(void)
     o.shadow.skip_prob = -1;
     o.shadow.max_skips = -1;
     o.shadow.split_lights = o.shadow.split_direct = o.shadow.single_file = -1;
+    o.bdpt_s = o.bdpt_t = -1;
     return o;
 }
 
@@ -49,6 +50,8 @@ static char *settings_text(const scene *s, const render_options *o, const render
             s->integrator.maxdepth, (double)s->integrator.rrthreshold);
     const char *mode = o->plain ? "plain" : o->shadow.reference ? o->shadow.reference : "layers";
     fprintf(m, "mode %s\n", mode);
+    if (jb->bidirectional)
+        fprintf(m, "bdpt strategy %d %d\n", jb->bd.only_s, jb->bd.only_t);
     if (r->has_shadow) {
         const shadow_config *c = &r->shadow;
         fprintf(m, "skip %a %s max-skips %d noselfshadow %llx\n", (double)c->skip_prob,
@@ -124,6 +127,14 @@ static sl_status setup_film(const scene *s, const render_options *o, int w, int 
     }
     if (st == SL_OK)
         st = film_allocate(&out->film);
+    if (st == SL_OK && jb->bidirectional)
+        st = film_enable_splats(&out->film);
+    if (st == SL_OK && jb->bidirectional && out->has_shadow && out->shadow.ncasters > 0)
+        st = error_msg("the bdpt integrator renders no shadow layers yet: use --integrator "
+                       "path, or --plain");
+    if (st == SL_OK && jb->bidirectional && s->nmedia > 0)
+        st = error_msg("the bdpt integrator does not render participating media: use "
+                       "--integrator path");
     if (st != SL_OK)
         return st;
     size_t npix = (size_t)out->film.width * (size_t)out->film.height;
@@ -192,8 +203,8 @@ static sl_status farm_setup(passes_job *jb, const render_options *o, render_resu
 }
 
 /* The integrator over accelerator a. */
-static void setup_integrator(const scene *s, const render_result *out, const accel *a, int H,
-                             passes_job *jb)
+static sl_status setup_integrator(const scene *s, render_result *out, const accel *a, int H,
+                                  passes_job *jb)
 {
     jb->it.s = s;
     jb->it.a = a;
@@ -203,6 +214,14 @@ static void setup_integrator(const scene *s, const render_result *out, const acc
     jb->it.rrthreshold = s->integrator.rrthreshold;
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
+    if (!jb->bidirectional)
+        return SL_OK;
+    int only_s = jb->bd.only_s, only_t = jb->bd.only_t;
+    if (bdpt_ctx_init(&jb->bd, &jb->it, &jb->cam, &out->film, jb->x0, jb->y0, s->filter) != SL_OK)
+        return SL_ERROR;
+    jb->bd.only_s = only_s;
+    jb->bd.only_t = only_t;
+    return SL_OK;
 }
 
 sl_status render_scene(const scene *s, const render_options *o, render_result *out)
@@ -215,6 +234,10 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     if (!jb)
         return error_msg("out of memory");
     jb->sd = s->sampler;
+    jb->bidirectional = o->integrator == RENDER_BDPT ||
+                        (o->integrator == RENDER_SCENE_INTEGRATOR && s->integrator.bidirectional);
+    jb->bd.only_s = o->bdpt_s;
+    jb->bd.only_t = o->bdpt_t;
     adaptive_init(&jb->policy, o, &jb->sd);
     jb->sd.seed = o->seed;
     jb->filter = s->filter;
@@ -230,6 +253,10 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     checkpoint_counters prev;
     memset(&prev, 0, sizeof prev);
     bool farm = o->nparts > 0 || o->sample_end > 0;
+    /* Partial EXRs hold camera-side sums only; light tracing's splats are not in them. */
+    if (st == SL_OK && farm && jb->bidirectional)
+        st = error_msg("render farm parts (--part, --sample-range) do not support the bdpt "
+                       "integrator yet: use --integrator path");
     if (st == SL_OK && (o->checkpoint || o->resume || farm)) {
         settings = settings_text(s, o, out, jb);
         jb->scene_hash = scene_hash(s);
@@ -246,8 +273,9 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     accel *a = NULL;
     if (st == SL_OK)
         st = accel_build(s, &a);
+    if (st == SL_OK)
+        st = setup_integrator(s, out, a, out->full_h, jb);
     if (st == SL_OK) {
-        setup_integrator(s, out, a, out->full_h, jb);
         st = passes_run(jb, o, &prev, out);
         output_summary(o, out);
     }
