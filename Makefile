@@ -4,11 +4,7 @@ PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpn
 FUZZ_PACKAGES := clang libfuzzer-14-dev libclang-rt-14-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-<<<<<<< HEAD
-.PHONY: all build deps deps-browser deps-compositors demo test test-release test-sanitize bench clean format
-=======
-.PHONY: all build deps deps-browser deps-fuzz fuzz demo test test-release test-sanitize bench clean format
->>>>>>> main
+.PHONY: all build deps deps-browser deps-compositors deps-fuzz fuzz demo test test-release test-sanitize bench clean format
 
 all: build
 
@@ -22,11 +18,10 @@ deps:
 deps-browser:
 	@sh tools/deps-browser.sh
 
-<<<<<<< HEAD
 # Blender, oiiotool and Xvfb for the compositor tests (they skip without them).
 deps-compositors:
 	@sh tools/deps-compositors.sh
-=======
+
 deps-fuzz:
 	@sh tools/deps.sh $(FUZZ_PACKAGES)
 
@@ -34,7 +29,6 @@ deps-fuzz:
 # FUZZ_SEED (default 1), one after the other; fails on a crash, leak or hang.
 fuzz: deps deps-fuzz
 	@FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_SEED=$(FUZZ_SEED) JOBS=$(JOBS) bash tools/fuzz.sh
->>>>>>> main
 
 demo: deps build
 	@mkdir -p out
