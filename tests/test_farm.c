@@ -13,6 +13,7 @@
 
 #include "check.h"
 #include "io/exr.h"
+#include "layers/layer_names.h"
 
 static char dir[256];
 static const char *binary;
@@ -133,7 +134,8 @@ static void test_adaptive_parts(void)
     CHECK(run("merge a1.exr a2.exr -o amerged.exr --no-preview --quiet", err, sizeof err) == 0);
     CHECK(identical("afull.exr", "amerged.exr"));
     exr_image img;
-    CHECK(load("amerged.exr", &img) && exr_image_channel(&img, "Samples"));
+    CHECK(load("amerged.exr", &img) &&
+          exr_image_channel(&img, layer_names_samples_channel(LAYER_NAMES_COMPOSITOR)));
     exr_image_free(&img);
     snprintf(args, sizeof args, "render %s %s %s --sample-range 0:4 -o bad.exr", scene, ad, COMMON);
     CHECK(run(args, err, sizeof err) == 1);

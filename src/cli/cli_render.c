@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "cli/args.h"
+#include "layers/layer_names.h"
 #include "load/builder.h"
 #include "render/output.h"
 #include "render/cluster.h"
@@ -27,6 +28,15 @@ static int set_reference(void *ctx, const char *flag, const char *v)
                                 v);
     ((render_args *)ctx)->o.shadow.reference = v;
     return 0;
+}
+
+static int set_channel_names(void *ctx, const char *flag, const char *v)
+{
+    if (strcmp(v, "compositor") != 0 && strcmp(v, "paper") != 0)
+        return args_usage_error("render", "--channel-names takes compositor or paper, not \"%s\"",
+                                v);
+    return layer_names_scheme_parse(v, &((render_args *)ctx)->o.shadow.channel_names) == SL_OK ? 0
+                                                                                               : 2;
 }
 
 static int set_integrator(void *ctx, const char *flag, const char *v)
@@ -107,11 +117,17 @@ static const cli_opt render_opts[] = {
     CLI_INT("--max-skips", "N", o.shadow.max_skips, 0, 1 << 20,
             "compatibility limit on skip decisions per path"),
     CLI_ONE("--split-lights", o.shadow.split_lights,
-            "also one layer per caster and light: Shadow.C.Light<i>"),
+            "also one layer per caster and light: Shadow.C_Light<i>"),
     CLI_ONE("--split-direct", o.shadow.split_direct,
-            "also direct and indirect parts: Shadow.C[.Light<i>].Direct"),
+            "also direct and indirect parts: Shadow.C[_Light<i>]_Direct\n"
+            "and _Indirect"),
     CLI_ONE("--scattered", o.shadow.scattered,
             "also each caster's scattered layer Scattered.C = I - B_C"),
+    CLI_CALL("--channel-names", "compositor|paper", set_channel_names,
+             "compositor (default): channels Shadow.C_Light0_Direct.R,\n"
+             "Samples.Y, dots in caster names become _, as Blender, Nuke\n"
+             "and OpenImageIO show layers; paper: the paper's nested\n"
+             "Shadow.C.Light0.Direct.R and a bare Samples channel"),
     CLI_TRUE("--plain", o.plain, "an ordinary render: no layer bookkeeping at all"),
     CLI_CALL("--reference", "invisible:NAME | blackbody:NAME", set_reference,
              "the altered render T or B of caster NAME (main layer only)"),
