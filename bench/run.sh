@@ -11,7 +11,7 @@
 #   BENCH_BUILD=DIR the build directory with shadowlayers and libslcore.a (default build)
 #   BENCH_OUT=FILE  the report (default docs/BENCHMARKS.md)
 #   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory,
-#                   5 adaptive sampling)
+#                   5 adaptive sampling, 6 bdpt against path)
 set -u
 cd "$(dirname "$0")/.."
 QUICK=${BENCH_QUICK:-0}
@@ -19,7 +19,7 @@ if [ "$QUICK" = 1 ]; then REPEATS=${BENCH_REPEATS:-3}; else REPEATS=${BENCH_REPE
 BUILD=${BENCH_BUILD:-build}
 BIN=$BUILD/shadowlayers
 REPORT=${BENCH_OUT:-docs/BENCHMARKS.md}
-ONLY=${BENCH_ONLY:-1 2 3 4 5}
+ONLY=${BENCH_ONLY:-1 2 3 4 5 6}
 PLOTDIR=$(dirname "$REPORT")
 mkdir -p "$PLOTDIR"
 SCENES=../shared/scenes
@@ -56,7 +56,7 @@ HAVE_TIME=0
 # ---- the helper programs in bench/, against the built core library ----
 CFLAGS="-std=c17 -O2 -march=x86-64-v2 -Isrc"
 LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lpthread -lm"
-for t in embree_raw exrmse pixelnoise; do
+for t in embree_raw exrmse pixelnoise exrerr; do
     gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
         say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
 done
@@ -604,6 +604,82 @@ want 2 && section_naive
 want 3 && section_rays
 want 4 && section_memory
 want 5 && section_adaptive
+
+# ======================= 6. bidirectional path tracing =======================
+# Equal-time error of bdpt and path against a bdpt reference of many samples
+# (another seed), main layer only (bdpt renders no shadow layers yet).
+section_bdpt() {
+    md "## 6. Bidirectional path tracing against the path tracer"
+    md ""
+    absent "$SHADOW" "$WORK/exrerr" && return
+    local CAUSTIC=bench/scenes/caustic.pbrt
+    local times="1 2 4" RSPP_C=2048 RSPP_S=1024 W=96 H=54 i t sc
+    [ "$QUICK" = 1 ] && times="1 2" RSPP_C=512 RSPP_S=256
+    local dir=$WORK/bdpt
+    mkdir -p "$dir"
+    : >"$dir/plot.dat"
+    md "Error of the main layer (\`--plain\`) against a bdpt render of many samples (another seed),"
+    md "equal time (\`--time\`, 2 threads). Efficiency = 1 / (MSE x time); the ratio is bdpt's over"
+    md "path's at the same time budget. p99: the 99th percentile over pixels of the squared error."
+    md ""
+    md "| scene | seconds | path MSE | bdpt MSE | path p99 | bdpt p99 | efficiency bdpt / path |"
+    md "|---|---|---|---|---|---|---|"
+    for sc in caustic shadow; do
+        local f opts rspp
+        if [ "$sc" = caustic ]; then
+            f=$CAUSTIC opts="--width 64 --height 64" rspp=$RSPP_C
+        else
+            f=$SHADOW opts="--width $W --height $H --plain" rspp=$RSPP_S
+        fi
+        local C="$opts --threads 2 --quiet --no-preview"
+        say "bench 6: $sc reference (bdpt, $rspp spp)"
+        "$BIN" render "$f" $C --integrator bdpt --spp $rspp --seed 99 -o "$dir/${sc}_ref.exr"
+        for t in $times; do
+            for i in path bdpt; do
+                "$BIN" render "$f" $C --integrator $i --time $t --seed 5 -o "$dir/${sc}_${i}_$t.exr"
+            done
+            local ep eb mp mb pp pb
+            ep=$("$WORK/exrerr" "$dir/${sc}_path_$t.exr" "$dir/${sc}_ref.exr")
+            eb=$("$WORK/exrerr" "$dir/${sc}_bdpt_$t.exr" "$dir/${sc}_ref.exr")
+            mp=$(echo "$ep" | awk '{print $2}') pp=$(echo "$ep" | awk '{print $4}')
+            mb=$(echo "$eb" | awk '{print $2}') pb=$(echo "$eb" | awk '{print $4}')
+            md "| $sc | $t | $mp | $mb | $pp | $pb | $(awk -v a="$mp" -v b="$mb" 'BEGIN{printf "%.2f", (b > 0) ? a / b : 0}') |"
+            echo "$sc $t $mp $mb" >>"$dir/plot.dat"
+        done
+    done
+    md ""
+    md "Time for the same spp (16), 2 threads:"
+    md ""
+    md "| scene | path s | bdpt s | bdpt time / path time |"
+    md "|---|---|---|---|"
+    for sc in caustic shadow; do
+        local f opts a b c
+        if [ "$sc" = caustic ]; then f=$CAUSTIC opts="--width 64 --height 64"; else
+            f=$SHADOW opts="--width $W --height $H --plain"; fi
+        a=$(date +%s.%N)
+        "$BIN" render "$f" $opts --threads 2 --quiet --no-preview --spp 16 -o "$dir/sp_p.exr"
+        b=$(date +%s.%N)
+        "$BIN" render "$f" $opts --threads 2 --quiet --no-preview --spp 16 --integrator bdpt \
+            -o "$dir/sp_b.exr"
+        c=$(date +%s.%N)
+        md "| $sc | $(awk -v x="$a" -v y="$b" 'BEGIN{printf "%.2f", y - x}') | $(awk -v x="$b" -v y="$c" 'BEGIN{printf "%.2f", y - x}') | $(awk -v a="$a" -v b="$b" -v c="$c" 'BEGIN{printf "%.2f", (c - b) / (b - a)}') |"
+    done
+    md ""
+    if command -v gnuplot >/dev/null && [ -s "$dir/plot.dat" ]; then
+        gnuplot <<EOF 2>>"$WORK/gp.log" && md "![bdpt](bench-bdpt.png)" && md ""
+set terminal pngcairo size 720,400 font ',11'
+set output '$PLOTDIR/bench-bdpt.png'
+set title 'Equal-time error of the main layer: path vs bdpt'
+set xlabel 'seconds'; set ylabel 'MSE against the reference'
+set logscale xy; set grid; set key top right
+plot '< grep caustic $dir/plot.dat' u 2:3 w lp lc rgb '#3b6fb6' t 'caustic, path', \
+     '' u 2:4 w lp lc rgb '#e07b39' t 'caustic, bdpt', \
+     '< grep shadow $dir/plot.dat' u 2:3 w lp dt 2 lc rgb '#3b6fb6' t 'shadow.pbrt, path', \
+     '' u 2:4 w lp dt 2 lc rgb '#e07b39' t 'shadow.pbrt, bdpt'
+EOF
+    fi
+}
+want 6 && section_bdpt
 
 # ======================= the report =======================
 cpu=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)

@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -364,6 +365,36 @@ static void resume(const char *path)
     scene_free(&s);
 }
 
+/* The command line: --integrator takes path or bdpt; bdpt refuses casters
+ * (no shadow layers yet) with a message instead of wrong layers. */
+static void command_line(const char *scene_path)
+{
+    const char *bin = getenv("SL_BINARY");
+    if (!bin) {
+        printf("no SL_BINARY: command-line checks skipped\n");
+        return;
+    }
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "%s render %s --integrator bdpx -o /dev/null 2>/dev/null", bin,
+             scene_path);
+    int rc = system(cmd);
+    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 2);
+    char err[256];
+    snprintf(err, sizeof err, "/tmp/sl_test_bdpt_err_%d.txt", (int)getpid());
+    snprintf(cmd, sizeof cmd,
+             "%s render %s --integrator bdpt --casters Chrome --spp 1 --quiet -o /dev/null "
+             "2>%s",
+             bin, scene_path, err);
+    rc = system(cmd);
+    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 1);
+    FILE *f = fopen(err, "r");
+    char line[512] = "";
+    CHECK(f && fgets(line, sizeof line, f) && strstr(line, "no shadow layers yet"));
+    if (f)
+        fclose(f);
+    remove(err);
+}
+
 int main(void)
 {
     quick = getenv("SL_TEST_QUICK") != NULL;
@@ -397,5 +428,6 @@ int main(void)
     mis_sum(SCENE("bdpt_mirror.pbrt"));
     thread_independence(SCENE("bdpt_caustic.pbrt"));
     resume(SCENE("bdpt_glossy.pbrt"));
+    command_line(SCENE("bdpt_glossy.pbrt"));
     return check_done("test_bdpt");
 }
