@@ -11,7 +11,9 @@
  *   L = sigma_s p E (1 - exp(-sigma_t D k)) / (sigma_t k), k = 1 + 1/cos(theta),
  *   p the Henyey-Greenstein value at the scattering angle. A constant-density
  *   grid filling the slab's cross-section gives the same.
- * - An absorbing sphere of medium between a distant light and a matte floor:
+ * - An absorbing sphere of medium between a distant light and a matte floor
+ *   (plain, and as the caster of a layered render, whose Shadow.smoke holds
+ *   the rest of the open radiance):
  *   the floor's radiance is exp(-sigma_t chord) times the open radiance
  *   Kd/pi E, the chord 2 sqrt(R^2 - r^2) of the vertical line through the
  *   floor point, averaged over each pixel's footprint. */
@@ -182,13 +184,13 @@ static void test_single_scattering(void)
 
 #define ARES 32
 #define BALL_R 0.8
-static const char *ball_text =
+static const char *ball_fmt =
     "LookAt 0 0 1  0 0 0  0 1 0\n"
     "Camera \"perspective\" \"float fov\" 90\n"
     "Sampler \"random\" \"integer pixelsamples\" 1\n"
     "Film \"image\" \"integer xresolution\" 32 \"integer yresolution\" 32\n"
     "PixelFilter \"box\"\n"
-    "Integrator \"path\" \"integer maxdepth\" 1\n"
+    "Integrator %s \"integer maxdepth\" 1\n"
     "MakeNamedMedium \"smoke\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.5 1 2.5]\n"
     "  \"rgb sigma_s\" [0 0 0]\n"
     "WorldBegin\n"
@@ -214,17 +216,25 @@ static double ball_transmittance(double x, double y, double sigma)
     return exp(-sigma * 2 * sqrt(BALL_R * BALL_R - r2));
 }
 
-static void test_absorbing_ball(void)
+/* With the ball as caster (layered), Shadow.smoke is the rest of the open
+ * radiance: (1 - exp(-sigma_t chord)) Kd/pi E. */
+static void test_absorbing_ball(bool layered)
 {
     const double sigma[3] = {0.5, 1, 2.5};
     render_result r;
     int spp = quick ? 16 : 64;
-    if (!render_text("ball.pbrt", ball_text, spp, &r))
+    char text[4096];
+    snprintf(text, sizeof text, ball_fmt,
+             layered ? "\"shadow\" \"string casters\" [\"smoke\"]" : "\"path\"");
+    if (!render_text("ball.pbrt", text, spp, &r))
         return;
+    int ls = layered ? film_find_layer(&r.film, "Shadow.smoke") : -1;
+    if (layered)
+        CHECK(ls >= 0);
     /* the floor at distance 1 below a 90-degree camera: raster maps linearly onto
      * [-1, 1]^2 (the shadow is symmetric, so the axes' signs do not matter) */
     int bad = 0, shadowed = 0;
-    double diff[3] = {0}, var[3] = {0};
+    double diff[3] = {0}, var[3] = {0}, sdiff[3] = {0};
     for (int y = 0; y < ARES; y++)
         for (int x = 0; x < ARES; x++) {
             double e[3] = {0, 0, 0}, e2[3] = {0, 0, 0};
@@ -241,6 +251,7 @@ static void test_absorbing_ball(void)
                 }
             vec3 v = film_value(&r.film, 0, x, y), s2 = film_variance(&r.film, 0, x, y);
             shadowed += e[2] < 0.49;
+            vec3 sv = ls >= 0 ? film_value(&r.film, ls, x, y) : v3s(0);
             for (int c = 0; c < 3; c++) {
                 double d = (double)v3_get(v, c) - e[c];
                 /* the exact variance over the footprint: a pixel's samples may all miss
@@ -252,6 +263,16 @@ static void test_absorbing_ball(void)
                         fprintf(stderr, "ball: pixel %d %d channel %d: %.5f, expected %.5f\n", x, y,
                                 c, (double)v3_get(v, c), e[c]);
                 }
+                /* I + Shadow.smoke is the open radiance, sample by sample */
+                double ds = (double)v3_get(sv, c) - (0.5 - e[c]);
+                if (ls >= 0 && !(fabs(ds) <= tol)) {
+                    if (bad++ < 5)
+                        fprintf(stderr,
+                                "ball: Shadow.smoke at %d %d channel %d: %.5f, expected "
+                                "%.5f\n",
+                                x, y, c, (double)v3_get(sv, c), 0.5 - e[c]);
+                }
+                sdiff[c] += ds;
                 diff[c] += d;
                 var[c] += (double)v3_get(s2, c);
             }
@@ -263,6 +284,8 @@ static void test_absorbing_ball(void)
         printf("absorbing ball, channel %d: mean difference %.2g (se %.2g)\n", c, diff[c] / n,
                sqrt(var[c]) / n);
         CHECK(fabs(diff[c] / n) <= 4.5 * sqrt(var[c]) / n + 1e-4);
+        if (layered)
+            CHECK(fabs(sdiff[c] / n) <= 4.5 * sqrt(var[c]) / n + 1e-4);
     }
     render_result_free(&r);
 }
@@ -273,6 +296,7 @@ int main(void)
     error_set_quiet(true);
     test_furnace();
     test_single_scattering();
-    test_absorbing_ball();
+    test_absorbing_ball(false);
+    test_absorbing_ball(true);
     return check_done("test_media_render");
 }

@@ -1,5 +1,7 @@
 #include "layers/shadow_layers.h"
 
+#include "layers/media_layers.h"
+
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -284,6 +286,8 @@ sl_status shadow_config_init(shadow_config *c, const scene *s, const shadow_opti
                         o->noselfshadow ? (list_origin){{0}, "--noselfshadow"} : scene_origin);
     if (st == SL_OK && o->reference)
         st = set_reference(c, s, o->reference);
+    if (st == SL_OK)
+        st = media_layers_init(c);
     return st;
 }
 

@@ -76,7 +76,8 @@ typedef struct shadow_config {
     int *object_caster;   /* object id -> caster index, -1 */
     bool *object_catcher; /* object id -> catcher (all false when all_catchers) */
     bool all_catchers;
-    uint64_t noself; /* casters that do not separate their own shadow */
+    uint64_t noself;         /* casters that do not separate their own shadow */
+    uint64_t medium_casters; /* casters that are media (media_layers) */
     float skip_prob;
     bool skip_both; /* follow both outcomes of a skip decision instead of choosing */
     int max_skips;
@@ -121,6 +122,8 @@ typedef struct shadow_path {
     bool skipped_here; /* the current segment passed the assigned caster first */
     bool resumed;      /* a skip branch waits to trace its first segment */
     bool absorbed;     /* blackbody reference: the path ended on the caster */
+    vec3 medium_tr;    /* a medium caster assigned: the product P of its transmittance
+                          along the path since the decision (media_layers) */
 } shadow_path;
 
 static inline void shadow_path_init(shadow_path *p)
@@ -132,6 +135,7 @@ static inline void shadow_path_init(shadow_path *p)
     p->skipped_here = false;
     p->resumed = false;
     p->absorbed = false;
+    p->medium_tr = v3s(1);
 }
 
 /* True when the path ended on the blackbody reference's caster (its last

@@ -71,6 +71,23 @@ static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit 
     return accel_intersect(it->a, r, h, pf);
 }
 
+/* A light connection in a scene with media: the transmittance of the shadow
+ * ray from medium m, per shadow-layer class, and the media's routing. */
+static void route_through_media(const integrator *it, const path *pa, int m, const ray *shadow,
+                                film_sample *fs, shadow_dest dest, int light_idx, vec3 L)
+{
+    vec3 tr[MEDIA_LAYERS_CLASSES];
+    volume_transmittance_split(it->s, it->a, it->shadow, m, *shadow, pa->mrng, tr);
+    media_layers_route(it->shadow, &pa->sl, fs, dest, light_idx, L, tr);
+}
+
+/* Emission found by a continuation ray: with a medium caster assigned, only
+ * the part its extinction removes belongs to its layer. */
+static vec3 found_emission(const integrator *it, const path *pa, vec3 L)
+{
+    return has_media(it) ? media_layers_emission(it->shadow, &pa->sl, L) : L;
+}
+
 /* Stage: a ray that left the scene sees the infinite light. */
 static void shade_background(const integrator *it, const path *pa, const ray *r, film_sample *fs)
 {
@@ -86,7 +103,8 @@ static void shade_background(const integrator *it, const path *pa, const ray *r,
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
     shadow_route(it->shadow, &pa->sl, fs, shadow_emission_dest(it->shadow, &pa->sl),
-                 s->lights[s->infinite_light].index, v3_scale(v3_mul(pa->beta, L), w));
+                 s->lights[s->infinite_light].index,
+                 found_emission(it, pa, v3_scale(v3_mul(pa->beta, L), w)));
 }
 
 /* Stage: emission of an area light that the path hits. */
@@ -106,7 +124,8 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
     shadow_route(it->shadow, &pa->sl, fs, shadow_emission_dest(it->shadow, &pa->sl),
-                 s->lights[sf->light].index, v3_scale(v3_mul(pa->beta, L), w));
+                 s->lights[sf->light].index,
+                 found_emission(it, pa, v3_scale(v3_mul(pa->beta, L), w)));
 }
 
 /* Stage: next-event estimation, one light chosen by power, with MIS. */
@@ -137,9 +156,10 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
         w = sampling_power_heuristic(1, ls.pdf * sel, 1, bsdf_pdf(b, wo, ls.wi));
     vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, f), ls.L), w / (ls.pdf * sel));
     if (has_media(it))
-        L = v3_mul(L, volume_transmittance(s, it->a, volume_medium_after(s, sf, ls.wi, pa->medium),
-                                           ls.shadow, pa->mrng));
-    shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
+        route_through_media(it, pa, volume_medium_after(s, sf, ls.wi, pa->medium), &ls.shadow, fs,
+                            dest, s->lights[l].index, L);
+    else
+        shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
 }
 
 /* Stage: the next direction, by BSDF sampling; false ends the path. */
@@ -171,6 +191,30 @@ typedef enum segment_event {
     EVENT_ABSORBED /* the medium took the path */
 } segment_event;
 
+/* The segment of r up to tmax in the path's medium, as the shadow layers
+ * see that medium (media_layers: the skip decision is made here): true with
+ * *t at a scattering event. */
+static bool sample_segment(const integrator *it, path *pa, const ray *r, float tmax, float *t,
+                           rng *skip_rng)
+{
+    const medium *m = &it->s->media[pa->medium];
+    ray seg = *r;
+    seg.tmax = tmax;
+    switch (media_layers_segment(it->shadow, &pa->sl, pa->medium, skip_rng, &pa->beta)) {
+    case MEDIA_REAL:
+        return medium_sample(m, &seg, pa->mrng, &pa->beta, t);
+    case MEDIA_VACUUM:
+        return false;
+    case MEDIA_ASSIGNED:
+        media_layers_carry(&pa->sl, medium_transmittance(m, &seg, pa->mrng));
+        return false;
+    case MEDIA_ABSORBING:
+        pa->beta = v3_mul(pa->beta, medium_transmittance(m, &seg, pa->mrng));
+        return false;
+    }
+    return false;
+}
+
 /* Stage (media): the continuation ray through the current medium. Distance
  * sampling runs up to the closest surface before that surface's skip
  * decision, so a ray that scatters in the medium first never decides on a
@@ -187,14 +231,10 @@ static segment_event intersect_volume(const integrator *it, path *pa, ray *r, hi
         shadow_filter_data d;
         const accel_filter *pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
         bool found = accel_intersect(it->a, r, h, pf);
-        if (pa->medium >= 0) {
-            ray seg = *r;
-            seg.tmax = found ? h->t : INFINITY;
-            if (medium_sample(&it->s->media[pa->medium], &seg, pa->mrng, &pa->beta, t))
-                return v3_is_black(pa->beta) ? EVENT_ABSORBED : EVENT_MEDIUM;
-            if (v3_is_black(pa->beta))
-                return EVENT_ABSORBED;
-        }
+        if (pa->medium >= 0 && sample_segment(it, pa, r, found ? h->t : INFINITY, t, skip_rng))
+            return v3_is_black(pa->beta) ? EVENT_ABSORBED : EVENT_MEDIUM;
+        if (v3_is_black(pa->beta))
+            return EVENT_ABSORBED;
         if (!found)
             return EVENT_ESCAPED;
         switch (shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, br->n < MAX_BRANCHES,
@@ -242,9 +282,8 @@ static void shade_medium_direct(const integrator *it, const path *pa, vec3 p, ve
         return;
     }
     float w = ls.delta || it->direct_only ? 1 : sampling_power_heuristic(1, ls.pdf * sel, 1, ph);
-    vec3 tr = volume_transmittance(s, it->a, pa->medium, ls.shadow, pa->mrng);
-    vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, tr), ls.L), ph * w / (ls.pdf * sel));
-    shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
+    vec3 L = v3_scale(v3_mul(pa->beta, ls.L), ph * w / (ls.pdf * sel));
+    route_through_media(it, pa, pa->medium, &ls.shadow, fs, dest, s->lights[l].index, L);
 }
 
 /* Stage (media): the next direction at a medium vertex, by the phase function

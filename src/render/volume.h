@@ -9,6 +9,7 @@
 #define SL_VOLUME_H
 
 #include "base/rng.h"
+#include "layers/media_layers.h"
 #include "scene/scene.h"
 #include "shading/surface.h"
 #include "trace/accel.h"
@@ -20,5 +21,9 @@ int volume_medium_after(const scene *s, const surface *sf, vec3 d, int current);
  * through the medium boundaries it crosses. Other surfaces are not looked at:
  * the caller's visibility test decides about them. */
 vec3 volume_transmittance(const scene *s, const accel *a, int m, ray r, rng *g);
+/* The same per shadow-layer class of medium (media_layers_class under c; c
+ * NULL: everything in class 0): tr[MEDIA_LAYERS_CLASSES] is set. */
+void volume_transmittance_split(const scene *s, const accel *a, const shadow_config *c, int m,
+                                ray r, rng *g, vec3 *tr);
 
 #endif
