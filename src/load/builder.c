@@ -14,6 +14,9 @@
 #include "shading/textures.h"
 
 #define MAX_STACK 256
+/* Mix materials visited per shading point at most (a mix of mixes is a tree
+ * walk, so reusing a material at every level would cost 2^depth). */
+#define BUILDER_MAX_MIX_COST 1024
 
 /* The part of the graphics state that AttributeBegin saves. */
 typedef struct gstate {
@@ -211,6 +214,21 @@ static int create_material(builder *b, src_loc loc, const char *type, param_list
     material_resolver mres = {b, resolve_named_material};
     if (materials_create_ex(type, params, loc, &res, &mres, &m) != SL_OK)
         return -1;
+    if (m.kind == MAT_MIX) {
+        /* Mixes are evaluated as trees, like textures: bound the work. */
+        unsigned c = 1;
+        const int sub[2] = {m.mix1, m.mix2};
+        for (int i = 0; i < 2; i++)
+            if (sub[i] >= 0 && sub[i] < b->s->nmaterials)
+                c += b->s->materials[sub[i]].kind == MAT_MIX ? b->s->materials[sub[i]].mix_cost : 1;
+        m.mix_cost = c;
+        if (c > BUILDER_MAX_MIX_COST) {
+            error_at(loc,
+                     "Material \"mix\" would visit %u materials per shading point (more than %d)",
+                     c, BUILDER_MAX_MIX_COST);
+            return -1;
+        }
+    }
     material *slot = PUSH(b->s->materials, b->s->nmaterials, b->caps.materials);
     if (!slot)
         return -1;
@@ -657,6 +675,7 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         return SL_ERROR;
     integrator_desc *d = &b->s->integrator;
     d->loc = loc;
+    d->bidirectional = false;
     if (strcmp(type, "path") == 0) {
         d->kind = INTEGRATOR_PATH;
     } else if (strcmp(type, "directlighting") == 0) {
@@ -664,6 +683,12 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         params_find(params, "strategy");
     } else if (strcmp(type, "shadow") == 0) {
         d->kind = INTEGRATOR_SHADOW;
+    } else if (strcmp(type, "bdpt") == 0) {
+        /* Takes the shadow integrator's parameters too. */
+        d->kind = INTEGRATOR_SHADOW;
+        d->bidirectional = true;
+        params_find(params, "visualizestrategies");
+        params_find(params, "visualizeweights");
     } else if (strcmp(type, "volpath") == 0) {
         d->kind = INTEGRATOR_VOLPATH;
     } else {
@@ -684,8 +709,9 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
     b->s->shadow = shadow_desc_default(d->maxdepth);
     if (d->kind == INTEGRATOR_SHADOW && read_shadow_params(&b->s->shadow, loc, params) != SL_OK)
         return SL_ERROR;
-    params_report_unused(params,
-                         d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\"" : "Integrator");
+    params_report_unused(params, d->bidirectional               ? "Integrator \"bdpt\""
+                                 : d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\""
+                                                                : "Integrator");
     return SL_OK;
 }
 
@@ -823,6 +849,14 @@ static sl_status cb_texture(void *u, src_loc loc, const char *name, const char *
     texture_resolver res = {b, resolve_input};
     if (textures_create_at(name, tex_class, is_float, params, loc, &b->gs.ctm, &res, &t) != SL_OK)
         return SL_ERROR;
+    t.cost = textures_cost(b->s, &t);
+    if (t.cost > TEXTURES_MAX_COST) {
+        textures_release(&t);
+        return error_at(loc,
+                        "texture \"%s\" would take %u evaluations per lookup (more than %u): its "
+                        "graph uses textures more than once at too many levels",
+                        name, t.cost, TEXTURES_MAX_COST);
+    }
     texture *slot = PUSH(b->s->textures, b->s->ntextures, b->caps.textures);
     if (!slot)
         return SL_ERROR;
@@ -1217,7 +1251,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->film = (film_desc){1280, 720, {0, 1, 0, 1}, error_intern("pbrt.exr")};
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
-    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f};
+    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false};
     out->shadow = shadow_desc_default(out->integrator.maxdepth);
 
     sl_status st = SL_OK;
