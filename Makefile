@@ -4,7 +4,11 @@ PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpn
 FUZZ_PACKAGES := clang libfuzzer-14-dev libclang-rt-14-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
+<<<<<<< HEAD
+.PHONY: all build deps deps-browser deps-compositors demo test test-release test-sanitize bench clean format
+=======
 .PHONY: all build deps deps-browser deps-fuzz fuzz demo test test-release test-sanitize bench clean format
+>>>>>>> main
 
 all: build
 
@@ -18,6 +22,11 @@ deps:
 deps-browser:
 	@sh tools/deps-browser.sh
 
+<<<<<<< HEAD
+# Blender, oiiotool and Xvfb for the compositor tests (they skip without them).
+deps-compositors:
+	@sh tools/deps-compositors.sh
+=======
 deps-fuzz:
 	@sh tools/deps.sh $(FUZZ_PACKAGES)
 
@@ -25,13 +34,14 @@ deps-fuzz:
 # FUZZ_SEED (default 1), one after the other; fails on a crash, leak or hang.
 fuzz: deps deps-fuzz
 	@FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_SEED=$(FUZZ_SEED) JOBS=$(JOBS) bash tools/fuzz.sh
+>>>>>>> main
 
 demo: deps build
 	@mkdir -p out
 	./build/shadowlayers render scenes/demo.pbrt -o out/demo.exr
 
 # The whole suite in release, then the unit tests again under ASan and UBSan.
-test: deps deps-browser test-release test-sanitize
+test: deps deps-browser deps-compositors test-release test-sanitize
 
 test-release: build
 	cd build && ctest --output-on-failure -j $(JOBS)

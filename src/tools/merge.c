@@ -6,6 +6,7 @@
 
 #include "io/exr.h"
 #include "io/pngio.h"
+#include "layers/layer_names.h"
 #include "render/partial.h"
 #include "trace/film.h"
 
@@ -189,11 +190,17 @@ static sl_status write_frame(const partial *p0, const film *f, const uint32_t *c
         layers[l] = (exr_layer){f->names[l], 3, px};
     }
     int nlayers = f->nlayers;
+    /* The parts' channel-name scheme (layers/layer_names) names Samples. */
+    const char *scheme = NULL;
+    for (int a = 0; a < nattrs; a++)
+        if (strcmp(attrs[a].name, LAYER_NAMES_ATTR) == 0 && attrs[a].kind == EXR_ATTR_STRING)
+            scheme = attrs[a].s;
     if (with_samples) {
         float *px = pixels + (size_t)f->nlayers * npix * 3;
         for (size_t i = 0; i < npix; i++)
             px[i] = (float)counts[i];
-        layers[nlayers++] = (exr_layer){"Samples", 1, px};
+        layers[nlayers++] =
+            (exr_layer){layer_names_samples_channel(layer_names_file_scheme(scheme)), 1, px};
     }
     (void)p0;
     sl_status st = exr_write(out, f->width, f->height, layers, nlayers, attrs, nattrs);
