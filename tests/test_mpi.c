@@ -229,7 +229,7 @@ static void test_interrupt_resume(void)
     CHECK(load("cut.exr", &img));
     const char *intr = exr_image_attr(&img, "shadowlayers.interrupted");
     CHECK(intr && strcmp(intr, "1") == 0);
-    CHECK(exr_image_channel(&img, "Samples") != NULL);
+    CHECK(exr_image_channel(&img, "Samples.Y") || exr_image_channel(&img, "Samples"));
     exr_image_free(&img);
     CHECK(!identical("full.exr", "cut.exr"));
 
