@@ -399,8 +399,8 @@ static void test_time_budget(void)
 static void pixel_moments(const film *f, int layer, int x, int y, unsigned n, double *var,
                           double *mean)
 {
-    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
-    const float *sum = &px[1 + 3 * (size_t)layer], *sq = sum + 3 * (size_t)f->nlayers;
+    float sum[3], sq[3];
+    film_sums(f, layer, x, y, sum, sq);
     *var = *mean = 0;
     for (int c = 0; c < 3; c++) {
         double m = (double)sum[c] / n;

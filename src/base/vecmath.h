@@ -58,10 +58,6 @@ static inline vec3 v3_mul(vec3 a, vec3 b)
 {
     return v3(a.x * b.x, a.y * b.y, a.z * b.z);
 }
-static inline vec3 v3_div(vec3 a, vec3 b)
-{
-    return v3(a.x / b.x, a.y / b.y, a.z / b.z);
-}
 static inline vec3 v3_scale(vec3 a, float s)
 {
     return v3(a.x * s, a.y * s, a.z * s);

@@ -112,17 +112,6 @@ void image_cache_release(const image_mip *mip)
     pthread_mutex_unlock(&cache_lock);
 }
 
-void image_cache_clear(void)
-{
-    pthread_mutex_lock(&cache_lock);
-    while (cache_head) {
-        cache_entry *e = cache_head;
-        cache_head = e->next;
-        entry_free(e);
-    }
-    pthread_mutex_unlock(&cache_lock);
-}
-
 int image_cache_reads(void)
 {
     pthread_mutex_lock(&cache_lock);

@@ -18,8 +18,6 @@ const image_mip *image_cache_get(const char *path, bool is_float, bool gamma, im
 /* Drops one reference; the pyramid is freed with its last one. NULL is fine. */
 void image_cache_release(const image_mip *mip);
 
-/* Frees every cached image. Only when no scene uses them any more (tests). */
-void image_cache_clear(void);
 /* Number of image files read since the start (cache misses), and number of
  * images in the cache now. For tests. */
 int image_cache_reads(void);

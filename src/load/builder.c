@@ -1031,15 +1031,6 @@ static sl_status cb_shape(void *u, src_loc loc, const char *type, param_list *pa
 
 /* ---- finishing ---- */
 
-static float tri_area(const shape *sh, size_t t)
-{
-    const uint32_t *i = &sh->indices[3 * t];
-    vec3 a = v3(sh->P[3 * i[0]], sh->P[3 * i[0] + 1], sh->P[3 * i[0] + 2]);
-    vec3 b = v3(sh->P[3 * i[1]], sh->P[3 * i[1] + 1], sh->P[3 * i[1] + 2]);
-    vec3 c = v3(sh->P[3 * i[2]], sh->P[3 * i[2] + 1], sh->P[3 * i[2] + 2]);
-    return 0.5f * v3_len(v3_cross(v3_sub(b, a), v3_sub(c, a)));
-}
-
 static void grow_bounds(scene *s, vec3 p)
 {
     s->bounds_min = v3_min(s->bounds_min, p);
@@ -1089,7 +1080,7 @@ static sl_status finish(builder *b)
         sh->area = 0;
         if (sh->kind == SHAPE_MESH) {
             for (size_t t = 0; t < sh->ntris; t++)
-                sh->area += tri_area(sh, t);
+                sh->area += shapes_triangle_area(sh, t);
         } else {
             sh->area = analytic_area(sh);
         }
@@ -1108,53 +1099,7 @@ static sl_status finish(builder *b)
     if (!(world_radius > 0))
         world_radius = 1;
 
-    float *power = malloc((size_t)(s->nlights ? s->nlights : 1) * sizeof *power);
-    if (!power)
-        return error_msg("out of memory");
-    for (int i = 0; i < s->nlights; i++) {
-        light *l = &s->lights[i];
-        float lum = fmaxf(v3_avg(l->L), 0.0f);
-        switch (l->kind) {
-        case LIGHT_POINT:
-            l->power = 4 * SL_PI * lum;
-            break;
-        case LIGHT_SPOT:
-            l->power = 2 * SL_PI * lum * (1 - 0.5f * (l->cos_falloff + l->cos_total));
-            break;
-        case LIGHT_DISTANT:
-        case LIGHT_INFINITE:
-            l->power = SL_PI * world_radius * world_radius * lum;
-            break;
-        case LIGHT_AREA: {
-            shape *sh = &s->shapes[l->shape];
-            if (sh->kind == SHAPE_MESH) {
-                float *areas = malloc((sh->ntris ? sh->ntris : 1) * sizeof *areas);
-                if (!areas) {
-                    free(power);
-                    return error_msg("out of memory");
-                }
-                for (size_t t = 0; t < sh->ntris; t++)
-                    areas[t] = tri_area(sh, t);
-                sl_status st = distrib1d_init(&l->tris, areas, (int)sh->ntris);
-                free(areas);
-                if (st == SL_OK)
-                    st = lights_cache_normals(l, sh);
-                if (st != SL_OK) {
-                    free(power);
-                    return SL_ERROR;
-                }
-            }
-            l->power = SL_PI * (l->twosided ? 2 : 1) * sh->area * lum;
-            break;
-        }
-        }
-        power[i] = isfinite(l->power) ? l->power : 0;
-    }
-    sl_status st = SL_OK;
-    if (s->nlights > 0)
-        st = distrib1d_init(&s->light_select, power, s->nlights);
-    free(power);
-    return st;
+    return lights_prepare(s, world_radius);
 }
 
 static const parser_target builder_target = {

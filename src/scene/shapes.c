@@ -1102,6 +1102,15 @@ static sl_status shape_plymesh(param_list *params, src_loc loc, ply_mesh *out)
     return st;
 }
 
+float shapes_triangle_area(const shape *sh, size_t t)
+{
+    const uint32_t *i = &sh->indices[3 * t];
+    vec3 a = v3(sh->P[3 * i[0]], sh->P[3 * i[0] + 1], sh->P[3 * i[0] + 2]);
+    vec3 b = v3(sh->P[3 * i[1]], sh->P[3 * i[1] + 1], sh->P[3 * i[1] + 2]);
+    vec3 c = v3(sh->P[3 * i[2]], sh->P[3 * i[2] + 1], sh->P[3 * i[2] + 2]);
+    return 0.5f * v3_len(v3_cross(v3_sub(b, a), v3_sub(c, a)));
+}
+
 sl_status shapes_sphere(param_list *params, src_loc loc, shape *sh)
 {
     sh->radius = params_get_float(params, "radius", 1.0f);

@@ -44,6 +44,9 @@ typedef struct shapes_state {
 sl_status shapes_sphere(param_list *params, src_loc loc, shape *sh);
 sl_status shapes_disk(param_list *params, src_loc loc, shape *sh);
 
+/* The world-space area of triangle t of mesh sh. */
+float shapes_triangle_area(const shape *sh, size_t t);
+
 /* Builds the mesh of shape `type` from params into *out (object space; the
  * caller frees it with ply_mesh_free). *supported is false, with nothing
  * built, for types this module does not know. Errors are reported at loc or

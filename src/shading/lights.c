@@ -7,6 +7,7 @@
 #include "io/image.h"
 #include "base/fileio.h"
 #include "base/sampling.h"
+#include "scene/shapes.h"
 
 /* ---- image maps ---- */
 
@@ -570,4 +571,57 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
     }
     }
     return false;
+}
+
+/* The triangle distribution by area and the cached normals of a mesh area light. */
+static sl_status prepare_area_mesh(light *l, const shape *sh)
+{
+    float *areas = malloc((sh->ntris ? sh->ntris : 1) * sizeof *areas);
+    if (!areas)
+        return error_msg("out of memory");
+    for (size_t t = 0; t < sh->ntris; t++)
+        areas[t] = shapes_triangle_area(sh, t);
+    sl_status st = distrib1d_init(&l->tris, areas, (int)sh->ntris);
+    free(areas);
+    if (st == SL_OK)
+        st = lights_cache_normals(l, sh);
+    return st;
+}
+
+sl_status lights_prepare(scene *s, float world_radius)
+{
+    float *power = malloc((size_t)(s->nlights ? s->nlights : 1) * sizeof *power);
+    if (!power)
+        return error_msg("out of memory");
+    for (int i = 0; i < s->nlights; i++) {
+        light *l = &s->lights[i];
+        float lum = fmaxf(v3_avg(l->L), 0.0f);
+        switch (l->kind) {
+        case LIGHT_POINT:
+            l->power = 4 * SL_PI * lum;
+            break;
+        case LIGHT_SPOT:
+            l->power = 2 * SL_PI * lum * (1 - 0.5f * (l->cos_falloff + l->cos_total));
+            break;
+        case LIGHT_DISTANT:
+        case LIGHT_INFINITE:
+            l->power = SL_PI * world_radius * world_radius * lum;
+            break;
+        case LIGHT_AREA: {
+            shape *sh = &s->shapes[l->shape];
+            if (sh->kind == SHAPE_MESH && prepare_area_mesh(l, sh) != SL_OK) {
+                free(power);
+                return SL_ERROR;
+            }
+            l->power = SL_PI * (l->twosided ? 2 : 1) * sh->area * lum;
+            break;
+        }
+        }
+        power[i] = isfinite(l->power) ? l->power : 0;
+    }
+    sl_status st = SL_OK;
+    if (s->nlights > 0)
+        st = distrib1d_init(&s->light_select, power, s->nlights);
+    free(power);
+    return st;
 }

@@ -63,6 +63,13 @@ vec3 lights_infinite_le(const light *l, vec3 d);
 float lights_infinite_dir_pdf(const light *l, vec3 d);
 bool lights_sample_infinite(const light *l, vec2 u, vec3 *wi, vec3 *L, float *pdf);
 
+/* Once the scene is complete (shape areas known): each light's power, which
+ * light selection is proportional to (delta lights by their intensity,
+ * distant and infinite ones over a disk of the scene's world_radius, area
+ * lights by area), the triangle distributions and cached normals of mesh area
+ * lights, and the scene's light selection distribution. */
+sl_status lights_prepare(scene *s, float world_radius);
+
 /* Probability of choosing light l (by power). */
 float lights_select_pdf(const scene *s, int l);
 /* Chooses a light with u; returns its index and its probability, or -1. */

@@ -16,7 +16,6 @@ struct accel {
     int nprotos;
     /* World geomID -> shape index (>= 0) or -(instance + 1). */
     int *world_geom;
-    unsigned nworld_geom;
     /* Prototype p's geomID -> shape index. */
     int **proto_geom;
     /* Per shape: the user data of its geometry (callbacks and filters). */
@@ -46,10 +45,6 @@ static void embree_error(void *user, enum RTCError code, const char *str)
 }
 
 /* ---- exact spheres and disks ---- */
-
-typedef struct analytic {
-    const shape *sh;
-} analytic;
 
 static void analytic_bounds(const struct RTCBoundsFunctionArguments *args)
 {
@@ -402,8 +397,6 @@ sl_status accel_build(const scene *s, accel **out)
         unsigned id = rtcAttachGeometry(a->world, g);
         rtcReleaseGeometry(g);
         a->world_geom[id] = i;
-        if (id + 1 > a->nworld_geom)
-            a->nworld_geom = id + 1;
     }
     for (int i = 0; i < s->ninstances; i++) {
         const instance *in = &s->instances[i];

@@ -154,10 +154,15 @@ double film_standard_error(const film *f, int layer, int x, int y, unsigned n, d
     return sqrt(se2 / 3);
 }
 
-double film_relative_error(const film *f, int layer, int x, int y, unsigned n)
+float film_sums(const film *f, int layer, int x, int y, float sum[3], float sum_sq[3])
 {
-    double mean, se = film_standard_error(f, layer, x, y, n, &mean);
-    return mean > 0 ? se / mean : -1;
+    const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
+    const float *s = &px[1 + 3 * (size_t)layer];
+    for (int c = 0; c < 3; c++) {
+        sum[c] = s[c];
+        sum_sq[c] = f->squares ? s[c + 3 * (size_t)f->nlayers] : 0;
+    }
+    return px[0];
 }
 
 void film_resolve(const film *f, int layer, float *rgb)
@@ -168,12 +173,4 @@ void film_resolve(const film *f, int layer, float *rgb)
             float *o = &rgb[3 * ((size_t)y * (size_t)f->width + (size_t)x)];
             o[0] = v.x, o[1] = v.y, o[2] = v.z;
         }
-}
-
-void film_merge(film *f, const film *other)
-{
-    size_t n = (size_t)f->width * (size_t)f->height * f->stride;
-    for (size_t i = 0; i < n; i++)
-        f->data[i] += other->data[i];
-    f->dropped += other->dropped;
 }

@@ -65,11 +65,6 @@ static inline void film_sample_add(film_sample *s, int layer, vec3 L)
  * threads share the count). Returns false if dropped. */
 bool film_commit(film *f, int x, int y, float w, film_sample *s);
 
-/* Weighted sum of the main-layer weights at (x, y). */
-static inline float film_weight(const film *f, int x, int y)
-{
-    return f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
-}
 /* The layer's value at (x, y): its sum over the weight sum (0 where no weight). */
 vec3 film_value(const film *f, int layer, int x, int y);
 /* Estimated variance of that value, from the sums of squares (box filter:
@@ -80,12 +75,11 @@ vec3 film_variance(const film *f, int layer, int x, int y);
  * absolute value of its channels. Infinite with fewer than 2 samples or
  * without squares. */
 double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean);
-/* The standard error over the mean absolute value; -1 where the layer's
- * value is zero (the pixel contributes nothing to it). */
-double film_relative_error(const film *f, int layer, int x, int y, unsigned n);
+/* The raw sums of the layer at (x, y): the weighted sum of its values in
+ * sum and of their squares in sum_sq (zeros without squares); returns the
+ * pixel's weight sum. */
+float film_sums(const film *f, int layer, int x, int y, float sum[3], float sum_sq[3]);
 /* Resolves a layer to interleaved RGB floats, width*height*3. */
 void film_resolve(const film *f, int layer, float *rgb);
-/* Adds another film's sums (same size and layers) into f. */
-void film_merge(film *f, const film *other);
 
 #endif

@@ -760,5 +760,5 @@ int main(void)
     test_mix();
     test_subsurface();
     test_bump();
-    return check_done("test_materials_extra");
+    return check_done("test_materials_multilobe");
 }

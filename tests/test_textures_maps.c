@@ -662,5 +662,5 @@ int main(void)
     for (size_t i = 0; i < sizeof names / sizeof *names; i++)
         unlink(tmp_path(names[i]));
     rmdir(dir);
-    return check_done("test_textures_extra");
+    return check_done("test_textures_maps");
 }
