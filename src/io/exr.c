@@ -163,13 +163,7 @@ static exr_result_t compress_checked(exr_encode_pipeline_t *enc)
     return rv;
 }
 
-static exr_result_t write_contents(exr_context_t ctxt, int width, int height, const wchan *ch,
-                                   int nch, const exr_attr *attrs, int nattrs, const char **what)
-{
-    exr_result_t rv;
-    int part;
-    bool longnames = false;
-
+/* Each library call names its step in *what and leaves on failure. */
 #define TRY(step, call)                                                                            \
     do {                                                                                           \
         *what = step;                                                                              \
@@ -178,10 +172,14 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
             goto done;                                                                             \
     } while (0)
 
-    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
-    bool enc_init = false;
-    compress_routine library_compress = {NULL};
-
+/* The part, its channels and attributes, and the header written. */
+static exr_result_t write_header(exr_context_t ctxt, int width, int height, const wchan *ch,
+                                 int nch, const exr_attr *attrs, int nattrs, int *part_out,
+                                 const char **what)
+{
+    exr_result_t rv;
+    int part;
+    bool longnames = false;
     TRY("adding the part", exr_add_part(ctxt, NULL, EXR_STORAGE_SCANLINE, &part));
     TRY("setting the header",
         exr_initialize_required_attr_simple(ctxt, part, width, height, EXR_COMPRESSION_ZIP));
@@ -221,7 +219,21 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
         }
     }
     TRY("writing the header", exr_write_header(ctxt));
+    *part_out = part;
+done:
+    return rv;
+}
 
+static exr_result_t write_contents(exr_context_t ctxt, int width, int height, const wchan *ch,
+                                   int nch, const exr_attr *attrs, int nattrs, const char **what)
+{
+    exr_result_t rv;
+    int part = 0;
+    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+    bool enc_init = false;
+    compress_routine library_compress = {NULL};
+    TRY("writing the header",
+        write_header(ctxt, width, height, ch, nch, attrs, nattrs, &part, what));
     int32_t spc;
     TRY("querying chunks", exr_get_scanlines_per_chunk(ctxt, part, &spc));
     for (int y = 0; y < height; y += spc) {

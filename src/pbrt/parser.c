@@ -529,6 +529,9 @@ static const struct {
 /* Calls a location-only callback if present. */
 #define SIMPLE(fn) (t->fn ? t->fn(t->user, loc) : SL_OK)
 
+/* One directive's arguments, read and handed to the target. Longer than 100
+ * lines because it is one short case per pbrt directive (about 40): split,
+ * the cases would only move into as many two-line functions. */
 static sl_status directive(pfile *f, const token *dir, dkind k)
 {
     const parser_target *t = f->t;

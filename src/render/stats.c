@@ -84,9 +84,10 @@ sl_status stats_write_json(const char *path, const scene *s, const render_option
     fputs(",\n  \"rays_per_second\": ", f);
     json_number(f, (double)r->rays / secs);
     fprintf(f, ",\n  \"paths\": %llu,\n", r->paths);
-    /* The histogram counts bounces; it is null until the integrator records lengths. */
+    /* Paths by bounces, the last bin holding every longer one; null without paths or when
+     * the bins do not add up to them. */
     unsigned long long hsum = 0;
-    int bins = (int)(sizeof r->length_hist / sizeof r->length_hist[0]);
+    int bins = INTEGRATOR_LENGTH_BINS;
     for (int i = 0; i < bins; i++)
         hsum += r->length_hist[i];
     fputs("  \"path_length_histogram\": ", f);

@@ -855,22 +855,32 @@ static void perpendicular(const double t[3], double w[3])
         w[0] = 1, w[1] = 0, w[2] = 0;
 }
 
-static sl_status shape_curve(shapes_state *state, param_list *params, src_loc loc, ply_mesh *out)
+/* A curve's parameters, checked. */
+typedef struct curve_spec {
+    double width0, width1;
+    int degree;
+    bool bspline;
+    int type;           /* C_FLAT, C_RIBBON, C_CYLINDER */
+    const param *P, *N; /* N: ribbons only */
+    size_t nseg;
+} curve_spec;
+
+static sl_status read_curve(shapes_state *state, param_list *params, src_loc loc, curve_spec *c)
 {
-    double width, width0, width1;
+    double width;
     if (get_float(params, "width", 1.0f, loc, &width) != SL_OK ||
-        get_float(params, "width0", (float)width, loc, &width0) != SL_OK ||
-        get_float(params, "width1", (float)width, loc, &width1) != SL_OK)
+        get_float(params, "width0", (float)width, loc, &c->width0) != SL_OK ||
+        get_float(params, "width1", (float)width, loc, &c->width1) != SL_OK)
         return SL_ERROR;
-    if (width0 < 0 || width1 < 0)
+    if (c->width0 < 0 || c->width1 < 0)
         return error_at(loc, "curve widths must not be negative");
-    int degree = params_get_int(params, "degree", 3);
+    int degree = c->degree = params_get_int(params, "degree", 3);
     if (degree != 2 && degree != 3)
         return error_at(param_loc(params, "degree", loc), "curve degree must be 2 or 3 (got %d)",
                         degree);
     const char *basis = params_get_string(params, "basis", "bezier");
-    bool bspline = strcmp(basis, "bspline") == 0;
-    if (!bspline && strcmp(basis, "bezier") != 0)
+    c->bspline = strcmp(basis, "bspline") == 0;
+    if (!c->bspline && strcmp(basis, "bezier") != 0)
         return error_at(param_loc(params, "basis", loc),
                         "curve basis must be \"bezier\" or \"bspline\" (got \"%s\")", basis);
     param *P, *N;
@@ -882,7 +892,7 @@ static sl_status shape_curve(shapes_state *state, param_list *params, src_loc lo
     if (ncp < (size_t)degree + 1 || ncp > 1u << 26)
         return error_at(P->loc, "curve of degree %d needs at least %d control points (got %zu)",
                         degree, degree + 1, ncp);
-    if (!bspline) {
+    if (!c->bspline) {
         if ((ncp - 1) % (size_t)degree)
             return error_at(P->loc,
                             "a degree %d Bezier curve needs %d + n * %d control points (got %zu)",
@@ -915,7 +925,97 @@ static sl_status shape_curve(shapes_state *state, param_list *params, src_loc lo
                       "(pbrt turns them towards each ray)",
                       tname);
     }
+    c->type = type;
+    c->P = P;
+    c->N = N;
+    c->nseg = nseg;
+    return SL_OK;
+}
 
+/* The width direction carried from one strip vertex to the next (flat and
+ * cylinder curves). */
+typedef struct curve_transport {
+    double w_prev[3];
+    bool have_frame;
+} curve_transport;
+
+/* The 2 (pieces + 1) vertices and 2 pieces triangles of segment s, from
+ * vertex base on. */
+static sl_status emit_segment(const curve_spec *c, size_t s, int pieces, curve_transport *tr,
+                              size_t base, ply_mesh *out)
+{
+    const param *N = c->N;
+    double b[4][3], n0[3] = {0, 0, 1}, n1[3] = {0, 0, 1}, ang = 0;
+    curve_segment(c->P->nums, c->bspline, c->degree, (int)s, b);
+    if (N) {
+        memcpy(n0, &N->nums[3 * s], sizeof n0), memcpy(n1, &N->nums[3 * s + 3], sizeof n1);
+        if (!d3_normalize(n0) || !d3_normalize(n1))
+            return error_at(N->loc, "curve normal %zu has zero length", s);
+        ang = acos(fmin(fmax(d3_dot(n0, n1), 0.0), 1.0)); /* pbrt clamps to [0, 1] */
+    }
+    double chord[3] = {b[3][0] - b[0][0], b[3][1] - b[0][1], b[3][2] - b[0][2]};
+    for (int i = 0; i <= pieces; i++) {
+        double u = (double)i / pieces, p[3], t[3], w[3], n[3];
+        bezier_eval(b, u, p, t);
+        if (!d3_normalize(t)) { /* coincident control points at an end */
+            double p2[3], t2[3];
+            bezier_eval(b, u < 0.5 ? u + 1e-3 : u - 1e-3, p2, t2);
+            memcpy(t, t2, sizeof t);
+            if (!d3_normalize(t)) {
+                memcpy(t, chord, sizeof t);
+                if (!d3_normalize(t))
+                    t[0] = 1, t[1] = 0, t[2] = 0;
+            }
+        }
+        if (c->type == C_RIBBON) {
+            if (ang > 1e-6) {
+                double s0 = sin((1.0 - u) * ang) / sin(ang), s1 = sin(u * ang) / sin(ang);
+                for (int k = 0; k < 3; k++)
+                    n[k] = s0 * n0[k] + s1 * n1[k];
+            } else {
+                memcpy(n, n0, sizeof n);
+            }
+            d3_cross(n, t, w);
+            if (!d3_normalize(w))
+                perpendicular(t, w);
+        } else {
+            /* parallel transport: remove the tangent part of the last width direction */
+            double dt = d3_dot(tr->w_prev, t);
+            for (int k = 0; k < 3; k++)
+                w[k] = tr->w_prev[k] - dt * t[k];
+            if (!tr->have_frame || !d3_normalize(w))
+                perpendicular(t, w);
+            tr->have_frame = true;
+            memcpy(tr->w_prev, w, sizeof w);
+        }
+        d3_cross(t, w, n); /* the strip's normal: dp/du x dp/dv */
+        d3_normalize(n);
+        double gu = ((double)s + u) / (double)c->nseg;
+        double half = 0.5 * ((1.0 - gu) * c->width0 + gu * c->width1);
+        for (int side = 0; side < 2; side++) {
+            size_t id = base + 2 * (size_t)i + (size_t)side;
+            double q[3], sg = side ? half : -half;
+            for (int k = 0; k < 3; k++)
+                q[k] = p[k] + sg * w[k];
+            put3(out->P, id, q);
+            put3(out->N, id, n);
+            out->uv[2 * id] = (float)u, out->uv[2 * id + 1] = (float)side;
+        }
+    }
+    for (int i = 0; i < pieces; i++) {
+        uint32_t a = (uint32_t)(base + 2 * (size_t)i), e = a + 3;
+        emit_tri(out, a, a + 2, e);
+        emit_tri(out, a, e, a + 1);
+    }
+    return SL_OK;
+}
+
+static sl_status shape_curve(shapes_state *state, param_list *params, src_loc loc, ply_mesh *out)
+{
+    curve_spec c = {0};
+    if (read_curve(state, params, loc, &c) != SL_OK)
+        return SL_ERROR;
+    size_t nseg = c.nseg;
     /* Pieces per segment first, to size the mesh. */
     int *pieces = malloc(nseg * sizeof *pieces);
     if (!pieces)
@@ -923,10 +1023,10 @@ static sl_status shape_curve(shapes_state *state, param_list *params, src_loc lo
     size_t nvert = 0, ntri = 0;
     for (size_t s = 0; s < nseg; s++) {
         double b[4][3], turn = 0;
-        curve_segment(P->nums, bspline, degree, (int)s, b);
-        if (N) {
+        curve_segment(c.P->nums, c.bspline, c.degree, (int)s, b);
+        if (c.N) {
             double n0[3], n1[3];
-            memcpy(n0, &N->nums[3 * s], sizeof n0), memcpy(n1, &N->nums[3 * s + 3], sizeof n1);
+            memcpy(n0, &c.N->nums[3 * s], sizeof n0), memcpy(n1, &c.N->nums[3 * s + 3], sizeof n1);
             if (d3_normalize(n0) && d3_normalize(n1))
                 turn = acos(fmin(fmax(d3_dot(n0, n1), 0.0), 1.0));
         }
@@ -938,74 +1038,13 @@ static sl_status shape_curve(shapes_state *state, param_list *params, src_loc lo
         free(pieces);
         return SL_ERROR;
     }
-    double w_prev[3] = {0, 0, 0};
-    bool have_frame = false;
+    curve_transport tr = {{0, 0, 0}, false};
     size_t base = 0;
     for (size_t s = 0; s < nseg; s++) {
-        double b[4][3], n0[3] = {0, 0, 1}, n1[3] = {0, 0, 1}, ang = 0;
-        curve_segment(P->nums, bspline, degree, (int)s, b);
-        if (N) {
-            memcpy(n0, &N->nums[3 * s], sizeof n0), memcpy(n1, &N->nums[3 * s + 3], sizeof n1);
-            if (!d3_normalize(n0) || !d3_normalize(n1)) {
-                ply_mesh_free(out);
-                free(pieces);
-                return error_at(N->loc, "curve normal %zu has zero length", s);
-            }
-            ang = acos(fmin(fmax(d3_dot(n0, n1), 0.0), 1.0)); /* pbrt clamps to [0, 1] */
-        }
-        double chord[3] = {b[3][0] - b[0][0], b[3][1] - b[0][1], b[3][2] - b[0][2]};
-        for (int i = 0; i <= pieces[s]; i++) {
-            double u = (double)i / pieces[s], p[3], t[3], w[3], n[3];
-            bezier_eval(b, u, p, t);
-            if (!d3_normalize(t)) { /* coincident control points at an end */
-                double p2[3], t2[3];
-                bezier_eval(b, u < 0.5 ? u + 1e-3 : u - 1e-3, p2, t2);
-                memcpy(t, t2, sizeof t);
-                if (!d3_normalize(t)) {
-                    memcpy(t, chord, sizeof t);
-                    if (!d3_normalize(t))
-                        t[0] = 1, t[1] = 0, t[2] = 0;
-                }
-            }
-            if (type == C_RIBBON) {
-                if (ang > 1e-6) {
-                    double s0 = sin((1.0 - u) * ang) / sin(ang), s1 = sin(u * ang) / sin(ang);
-                    for (int k = 0; k < 3; k++)
-                        n[k] = s0 * n0[k] + s1 * n1[k];
-                } else {
-                    memcpy(n, n0, sizeof n);
-                }
-                d3_cross(n, t, w);
-                if (!d3_normalize(w))
-                    perpendicular(t, w);
-            } else {
-                /* parallel transport: remove the tangent part of the last width direction */
-                double dt = d3_dot(w_prev, t);
-                for (int k = 0; k < 3; k++)
-                    w[k] = w_prev[k] - dt * t[k];
-                if (!have_frame || !d3_normalize(w))
-                    perpendicular(t, w);
-                have_frame = true;
-                memcpy(w_prev, w, sizeof w);
-            }
-            d3_cross(t, w, n); /* the strip's normal: dp/du x dp/dv */
-            d3_normalize(n);
-            double gu = ((double)s + u) / (double)nseg;
-            double half = 0.5 * ((1.0 - gu) * width0 + gu * width1);
-            for (int side = 0; side < 2; side++) {
-                size_t id = base + 2 * (size_t)i + (size_t)side;
-                double q[3], sg = side ? half : -half;
-                for (int k = 0; k < 3; k++)
-                    q[k] = p[k] + sg * w[k];
-                put3(out->P, id, q);
-                put3(out->N, id, n);
-                out->uv[2 * id] = (float)u, out->uv[2 * id + 1] = (float)side;
-            }
-        }
-        for (int i = 0; i < pieces[s]; i++) {
-            uint32_t a = (uint32_t)(base + 2 * (size_t)i), c = a + 3;
-            emit_tri(out, a, a + 2, c);
-            emit_tri(out, a, c, a + 1);
+        if (emit_segment(&c, s, pieces[s], &tr, base, out) != SL_OK) {
+            ply_mesh_free(out);
+            free(pieces);
+            return SL_ERROR;
         }
         base += 2 * ((size_t)pieces[s] + 1);
     }

@@ -576,6 +576,9 @@ static bool specular_refract(const bxdf *x, vec3 wo, vec3 *wi, float *c, float *
     return true;
 }
 
+/* Samples wi for one lobe. Longer than 100 lines: one branch per lobe kind,
+ * each the sampling formula of that kind; keeping them side by side with
+ * lobe_f_raw and lobe_pdf's branches makes the three easy to check together. */
 static vec3 lobe_sample_raw(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
 {
     *pdf = 0.0f;

@@ -227,6 +227,9 @@ static sl_status create_disney(param_list *params, src_loc loc, const texture_re
     return SL_OK;
 }
 
+/* Longer than 100 lines: one case per pbrt-v3 material type, each a few
+ * parameter reads with pbrt's defaults; the types with more logic (disney,
+ * subsurface, mix) already have their own functions. */
 sl_status materials_create_ex(const char *type, param_list *params, src_loc loc,
                               const texture_resolver *res, const material_resolver *mres,
                               material *out)
@@ -553,7 +556,8 @@ static void add_subsurface(const scene *s, const material *mt, const texture_ctx
 #define MAX_MIX_DEPTH 16
 
 /* Adds material m's lobes to b. The first material that adds lobes sets
- * b's shading frame (with its bump map) while b is still empty. */
+ * b's shading frame (with its bump map) while b is still empty. Longer than
+ * 100 lines: one case per material kind, each the lobes pbrt-v3 gives it. */
 static void add_lobes(const scene *s, int m, const surface_ctx *sc, bsdf *b, int depth,
                       bool *framed)
 {

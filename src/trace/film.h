@@ -48,7 +48,8 @@ static inline void film_sample_add(film_sample *s, int layer, vec3 L)
 {
     vec3 *dst = &s->L[layer];
     if (v3_is_black(*dst)) {
-        /* Touched twice is harmless: commit walks distinct layers below. */
+        /* Black may also mean already listed (contributions that cancelled): look first, so
+         * that commit walks each layer once. */
         bool seen = false;
         for (int i = 0; i < s->ntouched; i++)
             if (s->touched[i] == layer) {
