@@ -81,13 +81,19 @@ static void get_counters(const unsigned char **p, checkpoint_counters *c)
     get(p, &c->passes, 4);
 }
 
+/* Light-tracing splats (bdpt) follow the sums. */
+static size_t splat_bytes(const film *f)
+{
+    return f->splat ? 8 * 3 * (size_t)f->width * (size_t)f->height * (size_t)f->nlayers : 0;
+}
+
 sl_status checkpoint_write(const char *path, const char *settings, uint64_t scene_hash,
                            const film *f, const uint32_t *counts, const uint8_t *done,
                            const checkpoint_counters *c)
 {
     size_t npix = (size_t)f->width * (size_t)f->height;
     uint32_t slen = (uint32_t)strlen(settings);
-    size_t n = body_size(slen, npix, f->stride);
+    size_t n = body_size(slen, npix, f->stride) + splat_bytes(f);
     unsigned char *buf = malloc(n + 8);
     if (!buf)
         return error_msg("out of memory for the checkpoint %s", path);
@@ -106,6 +112,8 @@ sl_status checkpoint_write(const char *path, const char *settings, uint64_t scen
     put(&p, counts, 4 * npix);
     put(&p, done, npix);
     put(&p, f->data, 4 * npix * f->stride);
+    if (f->splat)
+        put(&p, f->splat, splat_bytes(f));
     uint64_t h = checkpoint_hash(buf, n, CHECKPOINT_HASH_INIT);
     put(&p, &h, 8);
 
@@ -145,35 +153,19 @@ static void first_difference(const char *a, const char *b, char *buf, size_t n)
 sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene_hash, film *f,
                           uint32_t *counts, uint8_t *done, checkpoint_counters *c)
 {
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return error_msg("cannot open the checkpoint %s", path);
+    /* The file is the expected body plus a settings text of another length
+     * at most: a larger one cannot be this render's, and is refused before
+     * anything is allocated for it. */
+    size_t npix = (size_t)f->width * (size_t)f->height;
+    size_t expect = body_size(strlen(settings), npix, f->stride) + 8;
     unsigned char *buf = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len == cap) {
-            cap = cap ? 2 * cap : 1 << 16;
-            unsigned char *nb = realloc(buf, cap);
-            if (!nb) {
-                free(buf);
-                fclose(fp);
-                return error_msg("out of memory reading the checkpoint %s", path);
-            }
-            buf = nb;
-        }
-        size_t got = fread(buf + len, 1, cap - len, fp);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    bool rerr = ferror(fp);
-    fclose(fp);
+    size_t len = 0;
+    if (fileio_read(path, expect + CHECKPOINT_MAX_SETTINGS, &buf, &len) != SL_OK)
+        return SL_ERROR;
     sl_status st = SL_ERROR;
-    if (rerr) {
-        error_msg("cannot read the checkpoint %s", path);
-        goto done;
-    }
-    if (len < sizeof magic + 4 + 8 || memcmp(buf, magic, sizeof magic) != 0) {
+    /* Every length below is checked against what is left before it is used,
+     * as a difference of sizes that cannot wrap. */
+    if (len < sizeof magic + 4 + 8 + 8 || memcmp(buf, magic, sizeof magic) != 0) {
         error_msg("%s is not a shadowlayers checkpoint", path);
         goto done;
     }
@@ -188,6 +180,7 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     const unsigned char *p = buf + sizeof magic;
     uint32_t slen;
     get(&p, &slen, 4);
+    /* len >= header + scene hash + checksum, checked above. */
     if ((size_t)slen > len - (size_t)(p - buf) - 8 - 8) {
         error_msg("the checkpoint %s is corrupt (bad settings length)", path);
         goto done;
@@ -217,11 +210,10 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
         goto done;
     }
     free(their);
-    size_t npix = (size_t)f->width * (size_t)f->height;
     int32_t dims[3];
     uint32_t squares;
     uint64_t stride;
-    if ((size_t)(len - (size_t)(p - buf)) < sizeof dims + 12) {
+    if (len - (size_t)(p - buf) < sizeof dims + 12 + 8) {
         error_msg("the checkpoint %s is truncated", path);
         goto done;
     }
@@ -230,7 +222,7 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     get(&p, &stride, 8);
     if (dims[0] != f->width || dims[1] != f->height || dims[2] != f->nlayers ||
         squares != (uint32_t)f->squares || stride != f->stride ||
-        len != body_size(slen, npix, f->stride) + 8) {
+        len != body_size(slen, npix, f->stride) + splat_bytes(f) + 8) {
         error_msg("the checkpoint %s does not match this render's film (%dx%d, %d layers)", path,
                   f->width, f->height, f->nlayers);
         goto done;
@@ -246,6 +238,8 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     get(&pc, counts, 4 * npix);
     get(&pd, done, npix);
     memcpy(f->data, pd, 4 * npix * f->stride);
+    if (f->splat)
+        memcpy(f->splat, pd + 4 * npix * f->stride, splat_bytes(f));
     f->dropped = cc.dropped;
     *c = cc;
     st = SL_OK;

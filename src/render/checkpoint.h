@@ -18,6 +18,11 @@
 #include "render/integrator.h"
 #include "trace/film.h"
 
+/* A checkpoint may hold a settings text up to this much longer than the
+ * render's own (so that it is refused with the line that differs); any
+ * larger file is refused unread. */
+#define CHECKPOINT_MAX_SETTINGS ((size_t)1 << 20)
+
 typedef struct checkpoint_counters {
     double seconds; /* rendering time spent so far, over every session */
     unsigned long long samples, rays, shadow_rays, zero_connections, paths, dropped;
