@@ -14,6 +14,7 @@
 #include "io/exr.h"
 #include "tools/info.h"
 #include "io/pngio.h"
+#include "tools/split.h"
 #include "tools/view.h"
 
 static bool parse_float(const char *s, float *out)
@@ -66,8 +67,11 @@ typedef struct info_args {
 static const cli_opt info_opts[] = {
     CLI_TRUE("--json", json,
              "the same as one JSON object: {file, width, height,\n"
-             "layers: [{name, channels: [{name, channel, mean, max,\n"
-             "nonfinite}]}], settings: {name: value}}"),
+             "layers: [{name, kind, [caster, light, part,] channels:\n"
+             "[{name, channel, mean, max, nonfinite}]}], settings:\n"
+             "{name: value}}; kind: image, shadow, scattered, samples\n"
+             "or other; caster: the scene's name; light: null for all;\n"
+             "part: all, direct or indirect"),
     CLI_STRING(NULL, "--contact-sheet", "FILE", sheet,
                "also write a PNG with every layer shrunk to a thumbnail\n"
                "and its name under it (the image is \"(image)\")"),
@@ -286,7 +290,9 @@ static const cli_command composite_command = {
                 "[edits]",
     .about = "Edits the shadows of a render with shadow layers, without rendering again.\n"
              "LAYER is a caster (Glass), or one of its sub-layers when the file has them\n"
-             "(Glass.Light0, Glass.Light0.Direct, Glass.Indirect); \"Shadow.Glass\" works too.\n",
+             "(Glass_Light0, Glass_Light0_Direct, Glass_Indirect); \"Shadow.Glass\", the paper's\n"
+             "names (Glass.Light0.Direct) and a caster's scene name (Glass.001 for the\n"
+             "channels' Glass_001) work too.\n",
     .input_offset = offsetof(composite_args, in),
     .input_noun = "input",
     .input_desc = "an EXR file",
@@ -431,6 +437,65 @@ int cli_view(int argc, char **argv)
         view_write_page(&src, args.in, args.out) != SL_OK)
         rc = 1;
     composite_source_free(&src);
+    exr_image_free(&img);
+    return rc;
+}
+
+/* ------------------------------------------------------------ split */
+
+typedef struct split_args {
+    const char *in, *dir;
+    bool no_preview, quiet;
+    float exposure;
+} split_args;
+
+/* The two positionals: FILE.exr, then DIR. */
+static int split_input(void *ctx, const char *flag, const char *v)
+{
+    split_args *a = ctx;
+    if (!a->in)
+        a->in = v;
+    else if (!a->dir)
+        a->dir = v;
+    else
+        return args_usage_error("split", "more than two arguments given (\"%s\")", v);
+    return 0;
+}
+
+#define CLI_CTX split_args
+static const cli_opt split_opts[] = {
+    CLI_TRUE("--no-preview", no_preview, "no PNG previews"),
+    CLI_FLOAT("--exposure", "EV", exposure, -HUGE_VAL, HUGE_VAL, false,
+              "previews scaled by 2^EV (default 0)"),
+    CLI_TRUE("--quiet", quiet, "do not list the files written"),
+};
+#undef CLI_CTX
+
+static const cli_command split_command = {
+    .name = "split",
+    .synopsis = "split FILE.exr DIR/ [--no-preview] [--exposure EV] [--quiet]",
+    .about = "Writes each layer of FILE.exr as its own EXR in DIR (created if missing), for\n"
+             "tools that read one layer per file (GIMP, Krita, image viewers): the image as\n"
+             "DIR/image.exr, Shadow.Glass as DIR/Shadow.Glass.exr with channels R, G, B (the\n"
+             "values bit for bit), Samples as one channel Y; each with a PNG preview.\n\n",
+    .input_fn = split_input,
+    .opts = split_opts,
+    .nopts = CLI_COUNT(split_opts),
+};
+
+int cli_split(int argc, char **argv)
+{
+    split_args args = {0};
+    int rc = args_parse(&split_command, argc, argv, &args);
+    if (rc >= 0)
+        return rc;
+    if (!args.in || !args.dir)
+        return args_usage_error("split", "%s", "split needs FILE.exr and DIR");
+    exr_image img = {0};
+    rc = 0;
+    if (exr_read(args.in, &img) != SL_OK ||
+        split_write(&img, args.in, args.dir, args.exposure, !args.no_preview, args.quiet) != SL_OK)
+        rc = 1;
     exr_image_free(&img);
     return rc;
 }

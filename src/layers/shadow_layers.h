@@ -27,6 +27,7 @@
 
 #include <stdint.h>
 
+#include "layers/layer_names.h"
 #include "base/rng.h"
 #include "scene/scene.h"
 #include "trace/accel.h"
@@ -52,6 +53,7 @@ typedef struct shadow_options {
     int scattered;                               /* > 0: Scattered.<caster> layers */
     /* --reference invisible:NAME or blackbody:NAME */
     const char *reference;
+    layer_names_scheme channel_names; /* --channel-names; 0: compositor */
 } shadow_options;
 
 /* Nothing overridden: everything as the scene says. */
@@ -81,6 +83,7 @@ typedef struct shadow_config {
     bool skip_both; /* follow both outcomes of a skip decision instead of choosing */
     int max_skips;
     bool split_lights, split_direct, scattered, single_file;
+    layer_names_scheme channel_names;
     reference_kind reference;
     int reference_caster;
     int nlights;

@@ -6,6 +6,7 @@
 
 #include "io/exr.h"
 #include "io/pngio.h"
+#include "layers/layer_names.h"
 #include "render/partial.h"
 #include "render/tiles.h"
 
@@ -62,10 +63,12 @@ typedef struct resolved {
     exr_layer *layers;
     int nlayers; /* f->nlayers, plus one with Samples */
     bool with_samples;
+    const char *samples_channel; /* layers/layer_names: "Samples.Y" or the paper's "Samples" */
 } resolved;
 
-static sl_status resolve(const render_result *r, resolved *out)
+static sl_status resolve(const render_options *o, const render_result *r, resolved *out)
 {
+    out->samples_channel = layer_names_samples_channel(o->shadow.channel_names);
     const film *f = &r->film;
     size_t npix = (size_t)f->width * (size_t)f->height;
     out->with_samples = r->counts && (r->adaptive || r->interrupted || r->spp_min != r->spp);
@@ -86,7 +89,7 @@ static sl_status resolve(const render_result *r, resolved *out)
         float *px = out->pixels + (size_t)f->nlayers * npix * 3;
         for (size_t i = 0; i < npix; i++)
             px[i] = (float)r->counts[i];
-        out->layers[out->nlayers++] = (exr_layer){"Samples", 1, px};
+        out->layers[out->nlayers++] = (exr_layer){out->samples_channel, 1, px};
     }
     return SL_OK;
 }
@@ -100,7 +103,7 @@ static sl_status write_separate(const char *path, const film *f, const resolved 
         char p[8192], suffix[600];
         snprintf(suffix, sizeof suffix, "%s%s.exr", l ? "." : "", f->names[l]);
         sibling(path, suffix, p, sizeof p);
-        exr_layer one[2] = {{"", 3, rs->layers[l].pixels}, {"Samples", 1, NULL}};
+        exr_layer one[2] = {{"", 3, rs->layers[l].pixels}, {rs->samples_channel, 1, NULL}};
         if (rs->with_samples)
             one[1].pixels = rs->layers[f->nlayers].pixels;
         st = exr_write(p, f->width, f->height, one, rs->with_samples ? 2 : 1, attrs, nattrs);
@@ -156,7 +159,7 @@ sl_status output_write(const scene *s, const render_options *o, const render_res
 {
     const film *f = &r->film;
     resolved rs = {0};
-    if (resolve(r, &rs) != SL_OK)
+    if (resolve(o, r, &rs) != SL_OK)
         return SL_ERROR;
     char casters[4096], catchers[4096];
     shadow_lists(s, r, casters, sizeof casters, catchers, sizeof catchers);
@@ -181,6 +184,7 @@ sl_status output_write(const scene *s, const render_options *o, const render_res
         {"shadowlayers.sppMin", EXR_ATTR_INT, NULL, (int)r->spp_min, 0},
         {"shadowlayers.interrupted", EXR_ATTR_INT, NULL, (int)r->interrupted, 0},
         {"shadowlayers.targetNoise", EXR_ATTR_FLOAT, NULL, 0, r->adaptive ? o->target_noise : 0},
+        {LAYER_NAMES_ATTR, EXR_ATTR_STRING, layer_names_scheme_name(o->shadow.channel_names), 0, 0},
     };
     int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
     sl_status st;
