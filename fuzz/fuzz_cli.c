@@ -1,5 +1,5 @@
 /* The command line: the input is split at newlines into arguments, the
- * first naming the command (render, info, composite, view), and the command
+ * first naming the command (render, info, composite, view, merge), and the command
  * runs with the scratch directory as working directory, where tiny.pbrt (a
  * 4x3 scene of 1 sample) and tex.exr (a render of it) are. Arguments holding
  * '/' (paths outside), numbers above 16 (long renders, huge images) or
@@ -10,11 +10,34 @@
 #include "cli/cli.h"
 #include "fuzz.h"
 
+struct call {
+    int (*run)(int, char **);
+    int argc;
+    char **argv;
+};
+
+static int call_in(void *arg)
+{
+    struct call *c = arg;
+    return c->run(c->argc, c->argv);
+}
+
+/* part1.exr and part2.exr: samples 0:1 and 1:2 of tiny.pbrt, for merge. */
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
     (void)argc;
     (void)argv;
     fuzz_setup();
+    for (int i = 1; i <= 2; i++) {
+        char range[8], out[16];
+        snprintf(range, sizeof range, "%d:%d", i - 1, i);
+        snprintf(out, sizeof out, "part%d.exr", i);
+        char *args[] = {"tiny.pbrt", "--sample-range", range,          "--spp", "2", "-o",
+                        out,         "--quiet",        "--no-preview", NULL};
+        struct call c = {cli_render, 9, args};
+        if (fuzz_in_scratch(call_in, &c) != 0)
+            abort();
+    }
     return 0;
 }
 
@@ -31,18 +54,6 @@ static bool too_much(const char *a)
                 p++;
         }
     return false;
-}
-
-struct call {
-    int (*run)(int, char **);
-    int argc;
-    char **argv;
-};
-
-static int call_in(void *arg)
-{
-    struct call *c = arg;
-    return c->run(c->argc, c->argv);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -73,7 +84,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     } cmds[] = {{"render", cli_render},
                 {"info", cli_info},
                 {"composite", cli_composite},
-                {"view", cli_view}};
+                {"view", cli_view},
+                {"merge", cli_merge}};
     int errors = error_error_count();
     for (size_t i = 0; argc > 0 && i < sizeof cmds / sizeof cmds[0]; i++)
         if (strcmp(argv[0], cmds[i].name) == 0) {

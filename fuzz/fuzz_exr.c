@@ -1,6 +1,7 @@
 /* OpenEXR input: as an image texture (decoded, MIP-mapped), and as the input
- * of `info` (with a contact sheet) and `composite` (an edit of its first
- * shadow layer, written as EXR), through the commands themselves. */
+ * of `info` (with a contact sheet), `composite` (edits of the layer "Ball",
+ * written as EXR) and `merge` (the file as the only part, and twice),
+ * through the commands themselves. */
 #include "cli/cli.h"
 #include "fuzz.h"
 
@@ -34,5 +35,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     rc = run(cli_composite, 7, comp);
     /* Status 2 (usage) is the layer "Ball" missing; 1 must have been reported. */
     fuzz_reported(rc == 1 ? SL_ERROR : SL_OK, errors);
+    for (int twice = 0; twice < 2; twice++) {
+        const char *merge[] = {path, "-o", out, "--no-preview", "--quiet", path, NULL};
+        errors = error_error_count();
+        rc = run(cli_merge, twice ? 6 : 5, merge);
+        fuzz_reported(rc == 1 ? SL_ERROR : SL_OK, errors);
+    }
     return 0;
 }

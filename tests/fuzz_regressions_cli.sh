@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The commands on every fuzz regression input and seed: `render FILE`,
-# `info FILE`, `composite FILE -o ...` and `render tiny.pbrt --resume FILE`
+# `info FILE`, `composite FILE -o ...`, `merge FILE -o ...` and `render tiny.pbrt --resume FILE`
 # must end within a time limit, never by a signal, and when they fail, say
 # which file. Usage: fuzz_regressions_cli.sh BINARY SOURCE_DIR
 set -u
@@ -40,6 +40,7 @@ for f in "$src"/tests/fuzz-regressions/*/* "$src"/fuzz/seeds/*/*; do
         --no-preview
     check "$f" info "$f"
     check "$f" composite "$f" -o "$tmp/c.exr"
+    check "$f" merge "$f" -o "$tmp/m.exr" --no-preview --quiet
     check "$f" render "$tmp/tiny.pbrt" --resume "$f" -o "$tmp/t.exr" --threads 1 --quiet \
         --no-preview
 done
