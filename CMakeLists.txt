@@ -28,8 +28,9 @@ if(SL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(SL_FUZZ)
+  # clang's -Wdouble-promotion also flags float initialisers of doubles, which gcc does not.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined -g)
+                      -fno-sanitize-recover=undefined -g -Wno-double-promotion)
   add_link_options(-fsanitize=address,undefined)
 endif()
 set(CMAKE_C_FLAGS_RELEASE "-O3 -DNDEBUG -march=x86-64-v2")

@@ -17,7 +17,10 @@ jobs=${JOBS:-2}
 # clang warns where gcc does not (-Wdouble-promotion on initialisers): the
 # release build (gcc) is the one that keeps warnings errors.
 CC=clang cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSL_FUZZ=ON -DSL_WERROR=OFF >/dev/null
-cmake --build build-fuzz -j "$jobs" >/dev/null
+if ! cmake --build build-fuzz -j "$jobs" >build-fuzz/build.log 2>&1; then
+    grep -E 'error' -A3 build-fuzz/build.log | head -40
+    exit 1
+fi
 
 targets=${FUZZ_TARGETS:-$(ls fuzz/fuzz_*.c | sed 's|fuzz/fuzz_||; s|\.c$||')}
 
