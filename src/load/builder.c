@@ -675,6 +675,7 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         return SL_ERROR;
     integrator_desc *d = &b->s->integrator;
     d->loc = loc;
+    d->bidirectional = false;
     if (strcmp(type, "path") == 0) {
         d->kind = INTEGRATOR_PATH;
     } else if (strcmp(type, "directlighting") == 0) {
@@ -682,6 +683,12 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
         params_find(params, "strategy");
     } else if (strcmp(type, "shadow") == 0) {
         d->kind = INTEGRATOR_SHADOW;
+    } else if (strcmp(type, "bdpt") == 0) {
+        /* Takes the shadow integrator's parameters too. */
+        d->kind = INTEGRATOR_SHADOW;
+        d->bidirectional = true;
+        params_find(params, "visualizestrategies");
+        params_find(params, "visualizeweights");
     } else if (strcmp(type, "volpath") == 0) {
         d->kind = INTEGRATOR_VOLPATH;
     } else {
@@ -702,8 +709,9 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
     b->s->shadow = shadow_desc_default(d->maxdepth);
     if (d->kind == INTEGRATOR_SHADOW && read_shadow_params(&b->s->shadow, loc, params) != SL_OK)
         return SL_ERROR;
-    params_report_unused(params,
-                         d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\"" : "Integrator");
+    params_report_unused(params, d->bidirectional               ? "Integrator \"bdpt\""
+                                 : d->kind == INTEGRATOR_SHADOW ? "Integrator \"shadow\""
+                                                                : "Integrator");
     return SL_OK;
 }
 
@@ -1243,7 +1251,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->film = (film_desc){1280, 720, {0, 1, 0, 1}, error_intern("pbrt.exr")};
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
-    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f};
+    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false};
     out->shadow = shadow_desc_default(out->integrator.maxdepth);
 
     sl_status st = SL_OK;

@@ -244,6 +244,7 @@ typedef struct integrator_desc {
     src_loc loc;
     int maxdepth;
     float rrthreshold;
+    bool bidirectional; /* Integrator "bdpt": bidirectional path tracing */
 } integrator_desc;
 
 /* Defaults of the `Integrator "shadow"` parameters (METHOD.md). */
