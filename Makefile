@@ -4,7 +4,7 @@ PACKAGES := pkg-config cmake gcc make libembree-dev libopenexr-dev openexr libpn
 FUZZ_PACKAGES := clang libfuzzer-14-dev libclang-rt-14-dev
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build deps deps-browser deps-fuzz fuzz demo test test-release test-sanitize bench clean format
+.PHONY: all build deps deps-browser deps-compositors deps-fuzz fuzz demo test test-release test-sanitize bench clean format
 
 all: build
 
@@ -17,6 +17,10 @@ deps:
 
 deps-browser:
 	@sh tools/deps-browser.sh
+
+# Blender, oiiotool and Xvfb for the compositor tests (they skip without them).
+deps-compositors:
+	@sh tools/deps-compositors.sh
 
 deps-fuzz:
 	@sh tools/deps.sh $(FUZZ_PACKAGES)
@@ -31,7 +35,7 @@ demo: deps build
 	./build/shadowlayers render scenes/demo.pbrt -o out/demo.exr
 
 # The whole suite in release, then the unit tests again under ASan and UBSan.
-test: deps deps-browser test-release test-sanitize
+test: deps deps-browser deps-compositors test-release test-sanitize
 
 test-release: build
 	cd build && ctest --output-on-failure -j $(JOBS)

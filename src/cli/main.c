@@ -16,6 +16,7 @@ static const command commands[] = {
     {"composite", cli_composite, "edit shadows (strength, tint, blur, offset, matte) to EXR/PNG"},
     {"view", cli_view, "a self-contained HTML page that recomposites the shadows live"},
     {"merge", cli_merge, "the frame from the partial EXRs of render --part / --sample-range"},
+    {"split", cli_split, "each layer of an EXR as its own RGB EXR and PNG (GIMP, Krita)"},
 };
 
 static void help(FILE *f)
