@@ -60,6 +60,17 @@ static inline bool cc_setup(const char *tag)
     return mkdtemp(cc_dir) != NULL;
 }
 
+/* Removes the folder when every check passed (kept to look at otherwise). */
+static inline void cc_cleanup(int failures)
+{
+    char cmd[512];
+    if (failures == 0 && cc_dir[0] && strncmp(cc_dir, "/tmp/sl_", 8) == 0) {
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", cc_dir);
+        if (system(cmd) != 0)
+            fprintf(stderr, "could not remove %s\n", cc_dir);
+    }
+}
+
 /* Renders the test scene to out (scheme "compositor" or "paper"). */
 static inline bool cc_render(const char *out, const char *scheme)
 {

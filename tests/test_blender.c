@@ -178,5 +178,6 @@ int main(void)
     }
     exr_image_free(&a), exr_image_free(&b);
     exr_image_free(&cn), exr_image_free(&pa);
+    cc_cleanup(check_failures);
     return check_done("test_blender");
 }

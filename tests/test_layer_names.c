@@ -331,5 +331,6 @@ int main(void)
     }
     exr_image_free(&cn);
     exr_image_free(&pa);
+    cc_cleanup(check_failures);
     return check_done("test_layer_names");
 }

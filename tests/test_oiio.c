@@ -90,5 +90,6 @@ int main(void)
         exr_image_free(&a), exr_image_free(&b);
     }
     exr_image_free(&src);
+    cc_cleanup(check_failures);
     return check_done("test_oiio");
 }

@@ -90,6 +90,20 @@ sl_status layer_names_format(layer_names_scheme s, layer_kind kind, const char *
     return SL_OK;
 }
 
+const char *layer_names_prefix(layer_kind k)
+{
+    switch (k) {
+    case LAYER_SHADOW:
+        return "Shadow.";
+    case LAYER_SCATTERED:
+        return "Scattered.";
+    case LAYER_SAMPLES:
+        return "Samples.";
+    default:
+        return "";
+    }
+}
+
 const char *layer_names_kind_name(layer_kind k)
 {
     static const char *const names[] = {"image", "shadow", "scattered", "samples", "other"};

@@ -79,6 +79,8 @@ bool layer_names_caster(layer_names_scheme s, const char *caster, char *buf, siz
 sl_status layer_names_format(layer_names_scheme s, layer_kind kind, const char *caster, int light,
                              layer_part part, char *buf, size_t n);
 
+/* A kind's prefix with its dot ("Shadow."), "" for the image and others. */
+const char *layer_names_prefix(layer_kind k);
 /* "image", "shadow", "scattered", "samples", "other" (info --json). */
 const char *layer_names_kind_name(layer_kind k);
 /* "all", "direct", "indirect". */

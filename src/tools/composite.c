@@ -100,7 +100,7 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
         layer_names_parse(names[i], src->scheme, &id);
         l->light = id.light;
         l->part = id.part;
-        l->name = strdup(names[i] + strlen("Shadow."));
+        l->name = strdup(names[i] + strlen(layer_names_prefix(LAYER_SHADOW)));
         l->caster = strdup(id.caster);
         l->original = original_name(src->scheme, casters, id.caster);
         src->nlayers++;
@@ -119,7 +119,7 @@ sl_status composite_source_init(composite_source *src, const exr_image *img, con
 static bool names_layer(const composite_layer *l, const char *name, layer_names_scheme s)
 {
     char full[LAYER_NAMES_MAX + 8];
-    snprintf(full, sizeof full, "Shadow.%s", name);
+    snprintf(full, sizeof full, "%s%s", layer_names_prefix(LAYER_SHADOW), name);
     layer_id id;
     if (layer_names_parse(full, s, &id) != LAYER_SHADOW || id.light != l->light ||
         id.part != l->part)
@@ -131,7 +131,9 @@ static bool names_layer(const composite_layer *l, const char *name, layer_names_
 
 int composite_find_layer(const composite_source *src, const char *name)
 {
-    const char *bare = strncmp(name, "Shadow.", 7) == 0 ? name + 7 : name;
+    const char *prefix = layer_names_prefix(LAYER_SHADOW);
+    size_t pl = strlen(prefix);
+    const char *bare = strncmp(name, prefix, pl) == 0 ? name + pl : name;
     for (int i = 0; i < src->nlayers; i++)
         if (strcmp(src->layers[i].name, name) == 0)
             return i;
