@@ -159,24 +159,27 @@ int main(void)
         CHECK(cc_max_diff_rgb(&img, &a) > 1e-3);
     exr_image_free(&img), exr_image_free(&a);
 
-    /* The ratio matte of a tinted edit equals composite --ratio. */
-    snprintf(cmd, sizeof cmd,
-             "%s composite cn.exr --ratio Ball_Light0_Direct -o ratio.exr --strength "
-             "Ball_Light0_Direct=0.5 --tint Ball_Light0_Direct=0.2,0.4,1",
-             cc_binary);
-    CHECK(cc_sh(cmd) == 0);
-    CHECK(run_script("cn.exr",
-                     "--ratio Ball_Light0_Direct --strength Ball_Light0_Direct=0.5 --tint "
-                     "Ball_Light0_Direct=0.2,0.4,1 --render bratio.exr",
-                     NULL, NULL));
-    if (cc_read("ratio.exr", &a) && cc_read("bratio.exr", &b)) {
-        double d = cc_max_diff_rgb(&a, &b);
-        printf("blender ratio vs composite --ratio: max abs difference %.3g\n", d);
-        CHECK(d < 1e-6);
-    } else {
-        CHECK(!"ratio outputs");
+    /* The ratio matte of a tinted edit equals composite --ratio (one Blender
+     * run less under the sanitizers: the release run checks it). */
+    if (!getenv("SL_TEST_QUICK")) {
+        snprintf(cmd, sizeof cmd,
+                 "%s composite cn.exr --ratio Ball_Light0_Direct -o ratio.exr --strength "
+                 "Ball_Light0_Direct=0.5 --tint Ball_Light0_Direct=0.2,0.4,1",
+                 cc_binary);
+        CHECK(cc_sh(cmd) == 0);
+        CHECK(run_script("cn.exr",
+                         "--ratio Ball_Light0_Direct --strength Ball_Light0_Direct=0.5 --tint "
+                         "Ball_Light0_Direct=0.2,0.4,1 --render bratio.exr",
+                         NULL, NULL));
+        if (cc_read("ratio.exr", &a) && cc_read("bratio.exr", &b)) {
+            double d = cc_max_diff_rgb(&a, &b);
+            printf("blender ratio vs composite --ratio: max abs difference %.3g\n", d);
+            CHECK(d < 1e-6);
+        } else {
+            CHECK(!"ratio outputs");
+        }
+        exr_image_free(&a), exr_image_free(&b);
     }
-    exr_image_free(&a), exr_image_free(&b);
     exr_image_free(&cn), exr_image_free(&pa);
     cc_cleanup(check_failures);
     return check_done("test_blender");
