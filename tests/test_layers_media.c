@@ -8,6 +8,7 @@
  * on a floor, a chromatic ball of medium, and fog with both a surface and a
  * medium caster. The comparisons are in check_layers.h. */
 #include "check_layers.h"
+#include "check_names.h"
 
 /* Fog everywhere: the camera's medium, and no shape changes it. */
 #define FOG                                                                                        \
@@ -127,9 +128,9 @@ static void test_splits(int spp)
     sp.split_direct = 1;
     if (render_ok(&s, sp, &R, "smoke splits")) {
         int total = layer_of(&R, "Shadow.Smoke");
-        int parts[2] = {layer_of(&R, "Shadow.Smoke.Light0.Direct"),
-                        layer_of(&R, "Shadow.Smoke.Light0.Indirect")};
-        int l0 = layer_of(&R, "Shadow.Smoke.Light0");
+        int parts[2] = {layer_of(&R, check_layer(LAYER_SHADOW, "Smoke", 0, LAYER_PART_DIRECT)),
+                        layer_of(&R, check_layer(LAYER_SHADOW, "Smoke", 0, LAYER_PART_INDIRECT))};
+        int l0 = layer_of(&R, check_layer(LAYER_SHADOW, "Smoke", 0, LAYER_PART_ALL));
         if (total >= 0 && parts[0] >= 0 && parts[1] >= 0 && l0 >= 0) {
             check_sum_exact("smoke: Direct + Indirect == Shadow", &R.film, total, parts, 2);
             check_sum_exact("smoke: Light0 == Shadow", &R.film, total, &l0, 1);
