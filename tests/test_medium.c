@@ -385,6 +385,53 @@ static void test_errors(void)
                  "bad.pbrt:2:1: error: MediumInterface: no medium named \"fog\"");
 }
 
+/* Every prefix of scenes/fog.pbrt, and copies with bytes replaced, load or
+ * fail with an error, never crash (the sanitizer build checks memory). */
+static void test_robust(void)
+{
+    const char *src = getenv("SL_SOURCE_DIR");
+    char path[4096];
+    snprintf(path, sizeof path, "%s/scenes/fog.pbrt", src ? src : "..");
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        printf("no %s; robustness skipped\n", path);
+        return;
+    }
+    static char text[1 << 16], buf[1 << 16];
+    size_t n = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[n] = '\0';
+    scene s;
+    CHECK(builder_load_string("fog.pbrt", text, &s) == SL_OK);
+    if (s.nmedia == 2)
+        scene_free(&s);
+    else
+        CHECK(!"fog.pbrt has two media");
+    if (!freopen("/dev/null", "w", stderr))
+        return;
+    size_t step = quick ? 37 : 5;
+    int loaded = 0;
+    for (size_t len = 0; len < n; len += step) {
+        memcpy(buf, text, len);
+        buf[len] = '\0';
+        if (builder_load_string("prefix.pbrt", buf, &s) == SL_OK) {
+            loaded++;
+            scene_free(&s);
+        }
+    }
+    static const char junk[] = "\"[]#0-.e \n9";
+    rng r;
+    rng_seed(&r, 5, 1);
+    for (int k = 0; k < (quick ? 200 : 1000); k++) {
+        memcpy(buf, text, n + 1);
+        for (int j = 0; j < 2; j++)
+            buf[rng_u32(&r) % n] = junk[rng_u32(&r) % (sizeof junk - 1)];
+        if (builder_load_string("mutated.pbrt", buf, &s) == SL_OK)
+            scene_free(&s);
+    }
+    CHECK(loaded > 0);
+}
+
 int main(void)
 {
     quick = getenv("SL_TEST_QUICK") != NULL;
@@ -394,5 +441,6 @@ int main(void)
     test_hg();
     test_builder();
     test_errors();
+    test_robust(); /* last: it silences stderr */
     return check_done("test_medium");
 }
