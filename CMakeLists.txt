@@ -96,3 +96,6 @@ set_tests_properties(fuzz_regressions_cli PROPERTIES TIMEOUT 900)
 
 # The folder layering of src/ (docs/ARCHITECTURE.md): a forbidden include fails the suite.
 add_test(NAME include_rules COMMAND sh ${CMAKE_SOURCE_DIR}/tools/check-includes.sh ${CMAKE_SOURCE_DIR}/src)
+
+# STYLE: a function over about 100 lines says why above it (tools/long-functions.sh lists them).
+add_test(NAME function_lengths COMMAND sh ${CMAKE_SOURCE_DIR}/tools/long-functions.sh ${CMAKE_SOURCE_DIR}/src 100)
