@@ -1,5 +1,5 @@
 /* The command line: the input is split at newlines into arguments, the
- * first naming the command (render, info, composite, view, merge), and the command
+ * first naming the command (render, info, composite, view, merge, split), and the command
  * runs with the scratch directory as working directory, where tiny.pbrt (a
  * 4x3 scene of 1 sample) and tex.exr (a render of it) are. Arguments holding
  * '/' (paths outside), numbers above 16 (long renders, huge images) or
@@ -81,11 +81,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     static const struct {
         const char *name;
         int (*run)(int, char **);
-    } cmds[] = {{"render", cli_render},
-                {"info", cli_info},
-                {"composite", cli_composite},
-                {"view", cli_view},
-                {"merge", cli_merge}};
+    } cmds[] = {{"render", cli_render}, {"info", cli_info},   {"composite", cli_composite},
+                {"view", cli_view},     {"merge", cli_merge}, {"split", cli_split}};
     int errors = error_error_count();
     for (size_t i = 0; argc > 0 && i < sizeof cmds / sizeof cmds[0]; i++)
         if (strcmp(argv[0], cmds[i].name) == 0) {

@@ -1,7 +1,7 @@
 /* OpenEXR input: as an image texture (decoded, MIP-mapped), and as the input
  * of `info` (with a contact sheet), `composite` (edits of the layer "Ball",
- * written as EXR) and `merge` (the file as the only part, and twice),
- * through the commands themselves. */
+ * written as EXR), `merge` (the file as the only part, and twice) and
+ * `split` (its layers as files), through the commands themselves. */
 #include "cli/cli.h"
 #include "fuzz.h"
 
@@ -41,5 +41,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         rc = run(cli_merge, twice ? 6 : 5, merge);
         fuzz_reported(rc == 1 ? SL_ERROR : SL_OK, errors);
     }
+    char dir[256];
+    snprintf(dir, sizeof dir, "%s/split", fuzz_scratch);
+    const char *split[] = {path, dir, "--no-preview", "--quiet", NULL};
+    errors = error_error_count();
+    rc = run(cli_split, 4, split);
+    fuzz_reported(rc == 1 ? SL_ERROR : SL_OK, errors);
     return 0;
 }
