@@ -202,13 +202,14 @@ static int wait_exit(pid_t pid)
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-/* Long enough (seconds) that the signal comes well before the end. */
+/* Long enough (seconds, at the spp of the tests below) that the signal comes well before the
+ * end even on an idle machine. */
 #define LONG "--seed 5 --width 64 --threads 1 --quiet --no-preview --split-lights"
 
 static void test_interrupt_resume(void)
 {
     char err[8192], line[4096], args[4096];
-    const char *spp = quick ? "128" : "512";
+    const char *spp = quick ? "1024" : "4096";
     snprintf(line, sizeof line, "%s render %s --spp %s %s -o full.exr", binary, scene, spp, LONG);
     CHECK(sh(line, err, sizeof err) == 0);
 
@@ -220,7 +221,7 @@ static void test_interrupt_resume(void)
     for (int i = 0; i < 60000 && !exists("ck.bin"); i++)
         sleep_ms(1);
     CHECK(exists("ck.bin"));
-    sleep_ms(200);
+    /* At once: on an idle machine the frame would otherwise finish first. */
     kill(pid, SIGINT);
     int rc = wait_exit(pid);
     CHECK(rc != 0); /* mpirun reports the job it ended */
@@ -247,7 +248,7 @@ static void test_interrupt_resume(void)
 static void test_dead_rank(void)
 {
     char err[8192], line[4096], args[4096];
-    const char *spp = quick ? "128" : "512";
+    const char *spp = quick ? "1024" : "4096";
     snprintf(args, sizeof args,
              "render %s --spp %s %s -o dead.exr --checkpoint ck2.bin --checkpoint-every 0", scene,
              spp, LONG);
