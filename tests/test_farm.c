@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 
 #include "check.h"
+#include "check_workdir.h"
 #include "io/exr.h"
 #include "layers/layer_names.h"
 
@@ -22,59 +23,22 @@ static char scene[1024];
 /* Runs the binary with args in dir; its exit status, stderr in err. */
 static int run(const char *args, char *err, size_t n)
 {
-    char cmd[8192];
-    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>%s/stderr.txt >/dev/null", dir, binary, args, dir);
-    int st = system(cmd);
-    char p[512];
-    snprintf(p, sizeof p, "%s/stderr.txt", dir);
-    FILE *f = fopen(p, "rb");
-    size_t len = f ? fread(err, 1, n - 1, f) : 0;
-    err[len] = '\0';
-    if (f)
-        fclose(f);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-static bool exists(const char *name)
-{
-    char p[512];
-    struct stat sb;
-    snprintf(p, sizeof p, "%s/%s", dir, name);
-    return stat(p, &sb) == 0;
+    char line[8192];
+    snprintf(line, sizeof line, "%s %s", binary, args);
+    return workdir_sh(dir, line, err, n);
 }
 
 static bool load(const char *name, exr_image *img)
 {
-    char p[512];
-    snprintf(p, sizeof p, "%s/%s", dir, name);
-    return exr_read(p, img) == SL_OK;
+    return workdir_load(dir, name, img);
 }
-
-/* The same channels with the same bits, and the same attributes but the time. */
-static bool identical(const char *a_name, const char *b_name)
+static bool identical(const char *a, const char *b)
 {
-    exr_image a, b;
-    bool ok = load(a_name, &a) && load(b_name, &b);
-    ok = ok && a.width == b.width && a.height == b.height && a.nchannels == b.nchannels &&
-         a.nattrs == b.nattrs;
-    size_t n = ok ? (size_t)a.width * (size_t)a.height : 0;
-    for (int c = 0; ok && c < a.nchannels; c++) {
-        const float *o = exr_image_channel(&b, a.names[c]);
-        ok = o && memcmp(a.data[c], o, n * sizeof(float)) == 0;
-        if (!ok)
-            fprintf(stderr, "%s and %s: channel %s differs\n", a_name, b_name, a.names[c]);
-    }
-    for (int i = 0; ok && i < a.nattrs; i++) {
-        if (strcmp(a.attr_names[i], "shadowlayers.seconds") == 0)
-            continue;
-        const char *o = exr_image_attr(&b, a.attr_names[i]);
-        ok = o && strcmp(o, a.attr_values[i]) == 0;
-        if (!ok)
-            fprintf(stderr, "%s and %s: attribute %s differs\n", a_name, b_name, a.attr_names[i]);
-    }
-    exr_image_free(&a);
-    exr_image_free(&b);
-    return ok;
+    return workdir_identical(dir, a, b);
+}
+static bool exists(const char *name)
+{
+    return workdir_exists(dir, name);
 }
 
 #define COMMON "--seed 5 --width 40 --threads 2 --quiet --no-preview"
