@@ -19,6 +19,7 @@
 #include "io/exr.h"
 #include "io/image_cache.h"
 #include "io/pngio.h"
+#include "load/builder.h"
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -111,6 +112,17 @@ static inline void fuzz_reported(sl_status st, int errors_before)
         fputs("fuzz: failed without reporting an error\n", stderr);
         abort();
     }
+}
+
+/* The input loaded as a scene file in the scratch directory; a failure must
+ * have been reported. */
+static inline sl_status fuzz_load_scene(const uint8_t *data, size_t size, scene *s)
+{
+    const char *path = fuzz_input("scene.pbrt", data, size);
+    int errors = error_error_count();
+    sl_status st = builder_load_file(path, s);
+    fuzz_reported(st, errors);
+    return st;
 }
 
 /* The file as image textures read it: colour (sRGB decoded, repeat) and

@@ -3,7 +3,6 @@
  * path depth is capped at 8 here: a scene may ask for any depth, which is
  * slow by request, not a defect. */
 #include "fuzz.h"
-#include "load/builder.h"
 #include "render/render.h"
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
@@ -16,12 +15,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    const char *path = fuzz_input("scene.pbrt", data, size);
-    int errors = error_error_count();
     scene s;
-    sl_status st = builder_load_file(path, &s);
-    fuzz_reported(st, errors);
-    if (st != SL_OK)
+    if (fuzz_load_scene(data, size, &s) != SL_OK)
         return 0;
     if (s.integrator.maxdepth > 8)
         s.integrator.maxdepth = 8;
@@ -33,8 +28,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     o.quiet = true;
     o.previews = false;
     render_result r;
-    errors = error_error_count();
-    st = render_scene(&s, &o, &r);
+    int errors = error_error_count();
+    sl_status st = render_scene(&s, &o, &r);
     fuzz_reported(st, errors);
     if (st == SL_OK)
         render_result_free(&r);

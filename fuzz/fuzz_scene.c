@@ -2,7 +2,6 @@
  * (Include, PLY and texture names resolve in the scratch directory), then
  * the Embree scene build of what loads. */
 #include "fuzz.h"
-#include "load/builder.h"
 #include "trace/accel.h"
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
@@ -15,16 +14,12 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    const char *path = fuzz_input("scene.pbrt", data, size);
-    int errors = error_error_count();
     scene s;
-    sl_status st = builder_load_file(path, &s);
-    fuzz_reported(st, errors);
-    if (st != SL_OK)
+    if (fuzz_load_scene(data, size, &s) != SL_OK)
         return 0;
     accel *a = NULL;
-    errors = error_error_count();
-    st = accel_build(&s, &a);
+    int errors = error_error_count();
+    sl_status st = accel_build(&s, &a);
     fuzz_reported(st, errors);
     if (st == SL_OK)
         accel_free(a);
