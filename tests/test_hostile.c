@@ -219,14 +219,28 @@ static void test_not_regular(void)
     CHECK(pngio_read(dir, &w, &h, &nc, &px) == SL_ERROR && strstr(capture_end(), "directory"));
 
     write_text("plydir.pbrt", "WorldBegin\n\nShape \"plymesh\" \"string filename\" \".\"\n");
-    CHECK(scene_fails("plydir.pbrt", "is a directory", "is a directory"));
+    CHECK(scene_fails("plydir.pbrt", "plydir.pbrt:3:1:", "is a directory"));
     write_text("plyzero.pbrt", "WorldBegin\nShape \"plymesh\" \"string filename\" \"/dev/zero\"\n");
-    CHECK(scene_fails("plyzero.pbrt", "/dev/zero", "not a regular file"));
+    CHECK(scene_fails("plyzero.pbrt", "plyzero.pbrt:2:1:", "not a regular file"));
     write_text("inczero.pbrt", "WorldBegin\n  Include \"/dev/zero\"\n");
     CHECK(scene_fails("inczero.pbrt", "inczero.pbrt:2:3:", "not a regular file"));
     write_text("incdir.pbrt", "WorldBegin\nInclude \".\"\n");
     CHECK(scene_fails("incdir.pbrt", "incdir.pbrt:2:1:", "is a directory"));
-    (void)p;
+    /* An image texture that names a directory loads as a constant, with the
+     * reason at the directive's line. */
+    write_text("texdir.pbrt", "WorldBegin\nTexture \"t\" \"spectrum\" \"imagemap\" "
+                              "\"string filename\" \".\"\n");
+    path_of(p, sizeof p, "texdir.pbrt");
+    scene s;
+    error_set_quiet(false);
+    capture_begin();
+    sl_status st = builder_load_file(p, &s);
+    const char *msg = capture_end();
+    error_set_quiet(true);
+    CHECK(st == SL_OK && strstr(msg, "texdir.pbrt:2:1: warning") && strstr(msg, "is a directory") &&
+          !strstr(msg, "error"));
+    if (st == SL_OK)
+        scene_free(&s);
 }
 
 /* Counts in headers are checked against the file's real size first. */

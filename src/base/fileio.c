@@ -63,6 +63,16 @@ sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsig
     return SL_OK;
 }
 
+const char *fileio_why_not_regular(const char *path)
+{
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return strerror(errno);
+    if (!S_ISREG(st.st_mode))
+        return S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file";
+    return NULL;
+}
+
 char *fileio_temp_path(const char *path)
 {
     size_t len = strlen(path) + 32;

@@ -21,6 +21,10 @@ sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, s
 sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
                          size_t *size);
 
+/* NULL when `path` names a regular file, else why not ("is a directory",
+ * "not a regular file" or strerror's text), for readers that report the
+ * reason themselves at a better place. */
+const char *fileio_why_not_regular(const char *path);
 /* "<path>.tmp.<pid>" in a new allocation (free it), or NULL after an
  * out-of-memory report. */
 char *fileio_temp_path(const char *path);

@@ -1134,6 +1134,13 @@ static sl_status shape_plymesh(param_list *params, src_loc loc, ply_mesh *out)
     char *path = fileio_resolve(loc.file, file);
     if (!path)
         return SL_ERROR;
+    /* The common failures come with the directive's line in one message. */
+    const char *why = fileio_why_not_regular(path);
+    if (why) {
+        error_at(loc, "plymesh \"%s\": %s", path, why);
+        free(path);
+        return SL_ERROR;
+    }
     sl_status st = ply_read(path, out);
     if (st != SL_OK)
         error_at(loc, "could not read plymesh \"%s\"", path);

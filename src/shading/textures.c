@@ -654,13 +654,9 @@ static void create_imagemap(const char *name, bool is_float, param_list *params,
         why = "no \"string filename\"";
     else if (!(path = fileio_resolve(loc.file, file)))
         why = "out of memory";
-    if (!why) {
-        FILE *f = fopen(path, "rb");
-        if (!f)
-            why = strerror(errno);
-        else
-            fclose(f);
-    }
+    /* Checked here so that the reason comes with the directive's line. */
+    if (!why)
+        why = fileio_why_not_regular(path);
     if (!why && !(out->mip = image_cache_get(path, is_float, gamma, wrap)))
         why = "unreadable image";
     if (why) {
