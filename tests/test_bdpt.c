@@ -260,7 +260,9 @@ static void mis_sum(const char *path)
                 vec2 uf = sampler_2d(&smp), ul = sampler_2d(&smp);
                 ray r;
                 camera_ray(&cam, (float)x + uf.x, (float)y + uf.y, ul, &r);
-                paths += bdpt_check_mis(&c, r, &smp, &sc, &err);
+                rng skip;
+                rng_seed(&skip, rng_hash4(3, (uint64_t)x, (uint64_t)y, i), 0x5eedu);
+                paths += bdpt_check_mis(&c, r, &smp, &skip, &sc, &err);
             }
     printf("MIS weights on %-14s %d paths, largest |sum - 1| %.3g\n", strrchr(path, '/') + 1, paths,
            err);

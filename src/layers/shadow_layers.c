@@ -398,8 +398,17 @@ void shadow_path_medium_vertex(const shadow_config *c, shadow_path *p, int obj)
 
 static bool accept_not_passed(void *user, int shape_idx, int inst_idx, float t)
 {
-    const shadow_filter_data *d = user;
-    return shadow_caster_of_shape(d->c, d->c->s, shape_idx) != d->pass;
+    shadow_filter_data *d = user;
+    if (shadow_caster_of_shape(d->c, d->c->s, shape_idx) != d->pass)
+        return true;
+    if (t < d->passed_t)
+        d->passed_t = t;
+    return false;
+}
+
+bool shadow_catcher_of_shape(const shadow_config *c, const scene *s, int shape_idx)
+{
+    return shape_idx >= 0 && is_catcher(c, s->shapes[shape_idx].object);
 }
 
 /* The caster whose surfaces rays now pass through, -1 if none. */
@@ -419,7 +428,7 @@ const accel_filter *shadow_continuation_filter(const shadow_config *c, const sha
     int pass = c ? passed_caster(c, p) : -1;
     if (pass < 0)
         return NULL;
-    *data = (shadow_filter_data){c, pass, 0, 0};
+    *data = (shadow_filter_data){c, pass, 0, 0, INFINITY};
     storage->accept = accept_not_passed;
     storage->user = data;
     return storage;
@@ -480,18 +489,28 @@ static bool accept_blocker(void *user, int shape_idx, int inst_idx, float t)
 shadow_dest shadow_connection_dest(const shadow_config *c, const shadow_path *p, const accel *a,
                                    const ray *r)
 {
+    uint64_t crossed;
+    return shadow_connection_dest_crossed(c, p, a, r, &crossed);
+}
+
+shadow_dest shadow_connection_dest_crossed(const shadow_config *c, const shadow_path *p,
+                                           const accel *a, const ray *r, uint64_t *crossed)
+{
     const shadow_dest main = {SL_MAIN, false}, none = {SL_NONE, false};
+    *crossed = 0;
     if (!c || !p->altered || c->reference == REFERENCE_BLACKBODY)
         return accel_occluded(a, r, NULL) ? none : main;
-    shadow_filter_data d = {c, -1, p->encountered, 0};
+    shadow_filter_data d = {c, -1, p->encountered, 0, INFINITY};
     accel_filter f;
     int pass = passed_caster(c, p);
     if (pass >= 0 || c->reference != REFERENCE_NONE) {
         /* The invisible reference's light goes to the main layer; an assigned
-         * caster's is its indirect shadow. */
+         * caster's is its indirect shadow. An unoccluded query has offered
+         * every surface on the segment to the filter: passed_t is exact. */
         const accel_filter *pf = shadow_continuation_filter(c, p, &f, &d);
         if (accel_occluded(a, r, pf))
             return none;
+        *crossed = shadow_filter_crossed(pf, &d, INFINITY);
         return c->reference != REFERENCE_NONE ? main : (shadow_dest){pass, false};
     }
     f.accept = accept_blocker;
@@ -501,6 +520,7 @@ shadow_dest shadow_connection_dest(const shadow_config *c, const shadow_path *p,
     if (!d.crossed)
         return main;
     /* A blocker crossed by the connection itself: its direct shadow. */
+    *crossed = d.crossed;
     return (shadow_dest){__builtin_ctzll(d.crossed), true};
 }
 
@@ -511,29 +531,40 @@ shadow_dest shadow_emission_dest(const shadow_config *c, const shadow_path *p)
     return (shadow_dest){p->assigned >= 0 ? p->assigned : SL_MAIN, p->skipped_here};
 }
 
-void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
-                  int light_idx, vec3 L)
+int shadow_route_layers(const shadow_config *c, uint64_t scattered, shadow_dest d, int light_idx,
+                        int *out)
 {
     if (d.layer == SL_NONE)
-        return;
+        return 0;
+    int n = 0;
     if (d.layer == SL_MAIN) {
-        film_sample_add(fs, 0, L);
+        out[n++] = 0;
         if (c && c->scattered && c->reference == REFERENCE_NONE)
-            for (uint64_t m = p->scattered; m; m &= m - 1)
-                film_sample_add(fs, c->layer_scattered[__builtin_ctzll(m)], L);
-        return;
+            for (uint64_t m = scattered; m; m &= m - 1)
+                out[n++] = c->layer_scattered[__builtin_ctzll(m)];
+        return n;
     }
     int caster = d.layer;
-    film_sample_add(fs, c->layer_shadow[caster], L);
+    out[n++] = c->layer_shadow[caster];
     if (!c->split_lights && !c->split_direct)
-        return;
+        return n;
     int nl = c->split_lights ? (c->nlights ? c->nlights : 1) : 1;
     int li = c->split_lights ? light_idx : 0;
     if (li < 0 || li >= nl)
-        return;
+        return n;
     const int *sp = &c->layer_split[((size_t)caster * (size_t)nl + (size_t)li) * 3];
     if (sp[0] >= 0)
-        film_sample_add(fs, sp[0], L);
+        out[n++] = sp[0];
     if (c->split_direct)
-        film_sample_add(fs, sp[d.direct ? 1 : 2], L);
+        out[n++] = sp[d.direct ? 1 : 2];
+    return n;
+}
+
+void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
+                  int light_idx, vec3 L)
+{
+    int layers[SHADOW_MAX_TARGETS];
+    int n = shadow_route_layers(c, p->scattered, d, light_idx, layers);
+    for (int i = 0; i < n; i++)
+        film_sample_add(fs, layers[i], L);
 }

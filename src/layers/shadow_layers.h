@@ -172,10 +172,23 @@ typedef struct shadow_filter_data {
     int pass;             /* caster to pass through */
     uint64_t encountered; /* shadow rays: casters that block */
     uint64_t crossed;     /* shadow rays: caster passed, out */
+    float passed_t;       /* the nearest surface of `pass` passed, out; INFINITY: none */
 } shadow_filter_data;
 
 const accel_filter *shadow_continuation_filter(const shadow_config *c, const shadow_path *p,
                                                accel_filter *storage, shadow_filter_data *data);
+
+/* The casters a continuation ray traced with that filter passed before its
+ * closest hit at t_hit (INFINITY when it hit nothing): bdpt records which
+ * segments cross a caster. */
+static inline uint64_t shadow_filter_crossed(const accel_filter *f, const shadow_filter_data *d,
+                                             float t_hit)
+{
+    return f && d->pass >= 0 && d->passed_t < t_hit ? 1ull << d->pass : 0;
+}
+
+/* True when the shape's object catches shadows. */
+bool shadow_catcher_of_shape(const shadow_config *c, const scene *s, int shape_idx);
 
 /* What the continuation ray's hit on a caster means for the path. */
 typedef enum shadow_hit {
@@ -215,6 +228,10 @@ typedef struct shadow_dest {
  * with an assigned caster goes to that caster's layer as indirect shadow. */
 shadow_dest shadow_connection_dest(const shadow_config *c, const shadow_path *p, const accel *a,
                                    const ray *r);
+/* The same, and *crossed gets the casters the unoccluded shadow ray passed
+ * (bdpt's classifier, layers/path_layer, needs them). */
+shadow_dest shadow_connection_dest_crossed(const shadow_config *c, const shadow_path *p,
+                                           const accel *a, const ray *r, uint64_t *crossed);
 
 /* Routing of emission (an area light or the infinite light) that the
  * current continuation ray, or the camera ray, found: the assigned caster's
@@ -227,5 +244,13 @@ shadow_dest shadow_emission_dest(const shadow_config *c, const shadow_path *p);
  * main layer. */
 void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
                   int light_idx, vec3 L);
+
+/* The film layers a contribution at d goes to (shadow_route's), for a path
+ * that scattered on the casters in `scattered` after alteration began;
+ * writes at most SHADOW_MAX_TARGETS indices to out, returns their count.
+ * Light tracing (bdpt) splats to them. */
+#define SHADOW_MAX_TARGETS (SL_MAX_CASTERS + 1)
+int shadow_route_layers(const shadow_config *c, uint64_t scattered, shadow_dest d, int light_idx,
+                        int *out);
 
 #endif

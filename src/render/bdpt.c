@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "base/sampling.h"
+#include "layers/path_layer.h"
 #include "shading/lights.h"
 #include "shading/materials.h"
 #include "shading/surface.h"
@@ -25,6 +26,9 @@ typedef struct bdpt_vertex {
     vec3 wo;    /* surface: unit direction towards the previous vertex of its sub-path */
     vec3 beta;
     float pdf_fwd, pdf_rev;
+    int shape;         /* the surface's (an area light's), -1 */
+    uint64_t cross_in; /* camera sub-paths: casters the segment to this vertex passed */
+    shadow_path sl;    /* camera sub-paths: the shadow state after this vertex */
     surface sf;
     bsdf b;
 } vertex;
@@ -163,7 +167,40 @@ static void vertex_clear(vertex *v, vkind k)
     v->light = -1;
     v->p = v->ng = v->dir = v->wo = v->beta = v3s(0);
     v->pdf_fwd = v->pdf_rev = 0;
+    v->shape = -1;
+    v->cross_in = 0;
+    shadow_path_init(&v->sl);
     v->b.n = 0;
+}
+
+/* The shape of light l's surface, -1 for lights that are not surfaces. */
+static int light_shape(const scene *s, int l)
+{
+    return s->lights[l].kind == LIGHT_AREA ? s->lights[l].shape : -1;
+}
+
+/* The closest hit of a sub-path's ray. Camera sub-paths with shadow layers
+ * make the path tracer's skip decisions (their throughput takes the
+ * decision's weight) and record in *cross the casters the ray passed; light
+ * sub-paths (cfg NULL) trace the ordinary scene. */
+static bool closest_hit(const bdpt_ctx *c, const shadow_config *cfg, shadow_path *sl, const ray *r,
+                        hit *h, rng *skip_rng, vec3 *beta, uint64_t *cross, integrator_stats *st)
+{
+    accel_filter f;
+    shadow_filter_data fd;
+    shadow_path_segment(sl);
+    const accel_filter *pf = shadow_continuation_filter(cfg, sl, &f, &fd);
+    bool found = accel_intersect(c->it->a, r, h, pf);
+    *cross |= shadow_filter_crossed(pf, &fd, found ? h->t : INFINITY);
+    if (!found || shadow_path_hit(cfg, sl, h->shape, skip_rng, false, beta) != SHADOW_HIT_SKIP)
+        return found;
+    /* Skipped: the same ray again, passing the caster's surfaces. */
+    *cross |= 1ull << shadow_caster_of_shape(cfg, c->it->s, h->shape);
+    st->rays++;
+    pf = shadow_continuation_filter(cfg, sl, &f, &fd);
+    found = accel_intersect(c->it->a, r, h, pf);
+    *cross |= shadow_filter_crossed(pf, &fd, found ? h->t : INFINITY);
+    return found;
 }
 
 /* Extends a sub-path from path[n-1] along r: vertices until maxv, the end of
@@ -171,11 +208,14 @@ static void vertex_clear(vertex *v, vkind k)
  * r's direction (per unit area at the first vertex for distant and
  * infinite lights). Returns the new vertex count. Surfaces without material
  * are passed, as by the path tracer; emitting ones become vertices. */
-static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, vertex *path, int n,
-                int maxv, bool from_camera, integrator_stats *st)
+static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, rng *skip_rng,
+                vertex *path, int n, int maxv, bool from_camera, integrator_stats *st)
 {
     const integrator *it = c->it;
     const scene *s = it->s;
+    const shadow_config *cfg = from_camera ? it->shadow : NULL;
+    shadow_path sl = path[n - 1].sl;
+    uint64_t cross = 0;
     float pdf_fwd = pdf, cone = 0;
     float m0 = v3_max_comp(beta), rr_scale = m0 > 0 ? 1 / m0 : 0;
     int passes = 0;
@@ -183,10 +223,11 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, ve
         hit h;
         st->rays++;
         vertex *prev = &path[n - 1];
-        if (!accel_intersect(it->a, &r, &h, NULL)) {
+        if (!closest_hit(c, cfg, &sl, &r, &h, skip_rng, &beta, &cross, st)) {
             if (from_camera && s->infinite_light >= 0) {
                 vertex *v = &path[n++];
                 vertex_clear(v, VK_LIGHT);
+                v->cross_in = cross;
                 v->infinite = true;
                 v->light = s->infinite_light;
                 v->dir = r.d;
@@ -196,6 +237,8 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, ve
             }
             break;
         }
+        if (shadow_path_absorbed(&sl))
+            break; /* black-body reference: the caster takes the path */
         vertex *v = &path[n];
         vertex_clear(v, VK_SURFACE);
         surface_from_hit(s, &r, &h, &v->sf);
@@ -216,6 +259,12 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, ve
         v->wo = v3_neg(r.d);
         v->beta = beta;
         v->pdf_fwd = convert(pdf_fwd, prev, v);
+        v->shape = sf->shape;
+        v->cross_in = cross;
+        cross = 0;
+        if (v->has_bsdf)
+            shadow_path_vertex(cfg, &sl, sf->shape);
+        v->sl = sl;
         n++;
         if (n >= maxv || !v->has_bsdf)
             break;
@@ -259,8 +308,8 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, ve
 }
 
 /* The camera sub-path: vertex 0 on the lens, then the walk. */
-static int camera_subpath(const bdpt_ctx *c, ray r, float w, sampler *smp, vertex *path, int maxv,
-                          integrator_stats *st)
+static int camera_subpath(const bdpt_ctx *c, ray r, float w, sampler *smp, rng *skip_rng,
+                          vertex *path, int maxv, integrator_stats *st)
 {
     vertex *v = &path[0];
     vertex_clear(v, VK_CAMERA);
@@ -268,7 +317,7 @@ static int camera_subpath(const bdpt_ctx *c, ray r, float w, sampler *smp, verte
     v->beta = v3s(w);
     float pos, dir;
     camera_pdf(c->cam, r.d, &pos, &dir);
-    return walk(c, r, v->beta, dir, smp, path, 1, maxv, true, st);
+    return walk(c, r, v->beta, dir, smp, skip_rng, path, 1, maxv, true, st);
 }
 
 /* The light sub-path: a light chosen by power, a ray leaving it, the walk. */
@@ -290,6 +339,7 @@ static int light_subpath(const bdpt_ctx *c, sampler *smp, vertex *path, int maxv
     vertex *v = &path[0];
     vertex_clear(v, VK_LIGHT);
     v->light = l;
+    v->shape = light_shape(s, l);
     light_kind k = s->lights[l].kind;
     v->infinite = k == LIGHT_DISTANT || k == LIGHT_INFINITE;
     v->p = e.r.o;
@@ -305,7 +355,7 @@ static int light_subpath(const bdpt_ctx *c, sampler *smp, vertex *path, int maxv
     vec3 beta = v3_scale(v->beta, cos_l / e.pdf_dir);
     /* From a direction the first vertex's density is the disk's, per unit area. */
     float pdf = v->infinite ? e.pdf_pos : e.pdf_dir;
-    return walk(c, e.r, beta, pdf, smp, path, 1, maxv, false, st);
+    return walk(c, e.r, beta, pdf, smp, NULL, path, 1, maxv, false, st);
 }
 
 /* Emitted radiance of light vertex v towards the vertex `to`. */
@@ -325,9 +375,12 @@ static vec3 emitted(const scene *s, const vertex *v, const vertex *to)
 /* The power-heuristic weight of strategy (s, t), Veach's ratio recursion;
  * `sampled` replaces the light endpoint (s = 1) or the camera endpoint
  * (t = 1). The densities of the connection's end vertices and their
- * neighbours are those of the joined path. */
+ * neighbours are those of the joined path. With shadow layers, factor[t']
+ * multiplies the density of the strategy with t' camera vertices: its skip
+ * decisions' probabilities, 0 if it cannot make the path in its layer
+ * (path_layer); NULL: all 1. */
 static float mis_weight(const bdpt_ctx *c, const vertex *lv, const vertex *cv,
-                        const vertex *sampled, int s, int t)
+                        const vertex *sampled, int s, int t, const float *factor)
 {
     if (s + t == 2)
         return 1;
@@ -350,7 +403,7 @@ static float mis_weight(const bdpt_ctx *c, const vertex *lv, const vertex *cv,
         r *= sq(remap0(rev) / remap0(cv[i].pdf_fwd));
         bool di = i == t - 1 ? false : cv[i].delta;
         if (!di && !cv[i - 1].delta)
-            sum += r;
+            sum += factor ? r * sq(factor[i] / factor[t]) : r;
     }
     r = 1;
     for (int i = s - 1; i >= 0; i--) {
@@ -361,7 +414,7 @@ static float mis_weight(const bdpt_ctx *c, const vertex *lv, const vertex *cv,
         bool dprev = i > 0 ? (i - 1 == s - 1 ? false : lv[i - 1].delta)
                            : is_delta_light(sc, s == 1 ? sampled : &lv[0]);
         if (!di && !dprev)
-            sum += r;
+            sum += factor ? r * sq(factor[s + t - i] / factor[t]) : r;
     }
     return 1 / (1 + sum);
 }
@@ -401,7 +454,7 @@ static float filter_1d(const filter_desc *f, float d, float r)
 /* Light tracing's contribution L at raster (x, y) of the full image, spread
  * over the pixels whose filter covers it with the normalised filter, times
  * the pixel count (We is per unit area of the whole film). */
-static void splat(const bdpt_ctx *c, float x, float y, vec3 L)
+static void splat(const bdpt_ctx *c, float x, float y, vec3 L, const int *layers, int nlayers)
 {
     const filter_desc *f = &c->filter;
     float npix = (float)c->cam->xres * (float)c->cam->yres;
@@ -415,16 +468,33 @@ static void splat(const bdpt_ctx *c, float x, float y, vec3 L)
             float fx = filter_1d(f, x - ((float)px + 0.5f), f->xwidth);
             if (!(fx > 0))
                 continue;
-            film_splat(c->film, 0, px - c->x0, py - c->y0,
-                       v3_scale(L, fx * fy * c->filter_norm * npix));
+            vec3 v = v3_scale(L, fx * fy * c->filter_norm * npix);
+            for (int i = 0; i < nlayers; i++)
+                film_splat(c->film, layers[i], px - c->x0, py - c->y0, v);
         }
     }
 }
 
+/* A connection from camera vertex pt, tested like the path tracer's shadow
+ * rays from its shadow state: *cross gets the casters it passed. */
+static bool connection_visible(const bdpt_ctx *c, const vertex *pt, const ray *r, uint64_t *cross,
+                               integrator_stats *st)
+{
+    st->shadow_rays++;
+    shadow_dest d = shadow_connection_dest_crossed(c->it->shadow, &pt->sl, c->it->a, r, cross);
+    if (d.layer == SL_NONE) {
+        st->zero_connections++;
+        return false;
+    }
+    return true;
+}
+
 /* Strategy (s, t): its unweighted contribution, the sampled endpoint it
- * made (s = 1, t = 1) and, for t = 1, the raster position. */
+ * made (s = 1, t = 1), for t = 1 the raster position, and the casters its
+ * connection passed. */
 static vec3 connect(const bdpt_ctx *c, const vertex *lv, const vertex *cv, int s, int t,
-                    sampler *smp, vertex *sampled, float *rx, float *ry, integrator_stats *st)
+                    sampler *smp, vertex *sampled, float *rx, float *ry, uint64_t *cross,
+                    integrator_stats *st)
 {
     const scene *sc = c->it->s;
     if (s == 0) {
@@ -464,6 +534,7 @@ static vec3 connect(const bdpt_ctx *c, const vertex *lv, const vertex *cv, int s
             return v3s(0);
         vertex_clear(sampled, VK_LIGHT);
         sampled->light = l;
+        sampled->shape = light_shape(sc, l);
         light_kind k = sc->lights[l].kind;
         sampled->infinite = k == LIGHT_DISTANT || k == LIGHT_INFINITE;
         sampled->p = ls.p;
@@ -475,13 +546,8 @@ static vec3 connect(const bdpt_ctx *c, const vertex *lv, const vertex *cv, int s
         sampled->pdf_fwd = pdf_light_origin(sc, sampled, pt);
         vec3 f = vertex_f(pt, ls.wi, false);
         vec3 L = v3_scale(v3_mul(v3_mul(pt->beta, f), sampled->beta), v3_absdot(ls.wi, pt->sf.ns));
-        if (v3_is_black(L))
+        if (v3_is_black(L) || !connection_visible(c, pt, &ls.shadow, cross, st))
             return v3s(0);
-        st->shadow_rays++;
-        if (accel_occluded(c->it->a, &ls.shadow, NULL)) {
-            st->zero_connections++;
-            return v3s(0);
-        }
         return L;
     }
     const vertex *qs = &lv[s - 1], *pt = &cv[t - 1];
@@ -494,7 +560,10 @@ static vec3 connect(const bdpt_ctx *c, const vertex *lv, const vertex *cv, int s
     vec3 fq = vertex_f(qs, v3_neg(w), true), fp = vertex_f(pt, w, false);
     float g = v3_absdot(w, qs->sf.ns) * v3_absdot(w, pt->sf.ns) / d2;
     vec3 L = v3_scale(v3_mul(v3_mul(qs->beta, fq), v3_mul(fp, pt->beta)), g);
-    if (v3_is_black(L) || !unoccluded(c, pt, qs, st))
+    if (v3_is_black(L))
+        return v3s(0);
+    ray r = surface_spawn_to(&pt->sf, qs->p, qs->ng);
+    if (!connection_visible(c, pt, &r, cross, st))
         return v3s(0);
     return L;
 }
@@ -531,7 +600,12 @@ sl_status bdpt_scratch_init(bdpt_scratch *sc, int maxdepth)
     sc->nlight = maxdepth + 1;
     sc->camera = malloc((size_t)sc->ncam * sizeof *sc->camera);
     sc->light = malloc((size_t)sc->nlight * sizeof *sc->light);
-    if (!sc->camera || !sc->light) {
+    /* A joined path has at most maxdepth + 2 vertices. */
+    size_t nj = (size_t)sc->ncam + 1;
+    sc->shape = malloc(nj * sizeof *sc->shape);
+    sc->cross = malloc(nj * sizeof *sc->cross);
+    sc->factor = malloc(nj * sizeof *sc->factor);
+    if (!sc->camera || !sc->light || !sc->shape || !sc->cross || !sc->factor) {
         bdpt_scratch_free(sc);
         return error_msg("out of memory");
     }
@@ -542,15 +616,41 @@ void bdpt_scratch_free(bdpt_scratch *sc)
 {
     free(sc->camera);
     free(sc->light);
+    free(sc->shape);
+    free(sc->cross);
+    free(sc->factor);
     memset(sc, 0, sizeof *sc);
 }
 
-void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, film_sample *fs, bdpt_scratch *sc,
-                integrator_stats *st)
+/* The path that strategy (s, t) joined, as path_layer sees it (in sc's
+ * arrays), with conn the casters its connection passed; *light_idx gets its
+ * light's index (the split layers'). */
+static path_layer_path joined_path(const bdpt_ctx *c, bdpt_scratch *sc, const vertex *lv,
+                                   const vertex *cv, const vertex *sampled, int s, int t,
+                                   uint64_t conn, int *light_idx)
+{
+    int n = s + t;
+    for (int j = 0; j < t; j++) {
+        sc->shape[j] = j == 0 ? -1 : cv[j].shape;
+        sc->cross[j] = j + 1 < t ? cv[j + 1].cross_in : conn;
+    }
+    for (int i = 0; i < s; i++) {
+        sc->shape[t + i] = s == 1 ? sampled->shape : lv[s - 1 - i].shape;
+        sc->cross[t + i] = 0; /* light sub-paths trace the ordinary scene */
+    }
+    sc->cross[n - 1] = 0;
+    int l = s == 0 ? cv[t - 1].light : s == 1 ? sampled->light : lv[0].light;
+    *light_idx = l >= 0 ? c->it->s->lights[l].index : -1;
+    return (path_layer_path){n, sc->shape, sc->cross};
+}
+
+void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, rng *skip_rng, film_sample *fs,
+                bdpt_scratch *sc, integrator_stats *st)
 {
     int maxdepth = c->it->maxdepth;
+    const shadow_config *cfg = c->it->shadow;
     st->paths++;
-    int nc = camera_subpath(c, r, w, smp, sc->camera, sc->ncam, st);
+    int nc = camera_subpath(c, r, w, smp, skip_rng, sc->camera, sc->ncam, st);
     int nl = light_subpath(c, smp, sc->light, sc->nlight, st);
     st->length_hist[nc - 1 < 31 ? nc - 1 : 31]++;
     vertex sampled;
@@ -562,15 +662,37 @@ void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, film_sample *fs
             if (c->only_s >= 0 && (s != c->only_s || t != c->only_t))
                 continue;
             float rx = 0, ry = 0;
-            vec3 L = connect(c, sc->light, sc->camera, s, t, smp, &sampled, &rx, &ry, st);
+            uint64_t conn = 0;
+            vec3 L = connect(c, sc->light, sc->camera, s, t, smp, &sampled, &rx, &ry, &conn, st);
             if (v3_is_black(L))
                 continue;
-            float mw = c->only_s >= 0 ? 1 : mis_weight(c, sc->light, sc->camera, &sampled, s, t);
+            /* With shadow layers the joined path's layer and its strategies'
+             * decision factors (path_layer). */
+            path_layer_class cl = {{SL_MAIN, false}, 0};
+            const float *factor = NULL;
+            int light_idx = -1;
+            if (cfg) {
+                path_layer_path jp =
+                    joined_path(c, sc, sc->light, sc->camera, &sampled, s, t, conn, &light_idx);
+                cl = path_layer_classify(cfg, &jp);
+                if (cl.dest.layer == SL_NONE)
+                    continue;
+                path_layer_factors(cfg, &jp, sc->factor);
+                if (!(sc->factor[t] > 0))
+                    continue;
+                factor = sc->factor;
+            }
+            float mw =
+                c->only_s >= 0 ? 1 : mis_weight(c, sc->light, sc->camera, &sampled, s, t, factor);
             L = v3_scale(L, mw);
-            if (t == 1)
-                splat(c, rx, ry, L);
-            else
-                film_sample_add(fs, 0, L);
+            int layers[SHADOW_MAX_TARGETS];
+            int nlayers = shadow_route_layers(cfg, cl.scattered, cl.dest, light_idx, layers);
+            if (t == 1) {
+                splat(c, rx, ry, L, layers, nlayers);
+                continue;
+            }
+            for (int i = 0; i < nlayers; i++)
+                film_sample_add(fs, layers[i], L);
         }
 }
 
@@ -592,11 +714,13 @@ static void light_chain(const bdpt_ctx *c, vertex *y, int n, const vertex *after
     }
 }
 
-int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, bdpt_scratch *sc, double *max_err)
+int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, rng *skip_rng, bdpt_scratch *sc,
+                   double *max_err)
 {
     integrator_stats st;
     memset(&st, 0, sizeof st);
-    int nc = camera_subpath(c, r, 1, smp, sc->camera, sc->ncam, &st);
+    const shadow_config *cfg = c->it->shadow;
+    int nc = camera_subpath(c, r, 1, smp, skip_rng, sc->camera, sc->ncam, &st);
     int done = 0;
     const scene *s = c->it->s;
     /* Every prefix of the camera sub-path that ends on a light is a full path. */
@@ -604,6 +728,20 @@ int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, bdpt_scratch *sc, dou
         vertex *z = sc->camera;
         if (!is_light(&z[n - 1]) || v3_is_black(emitted(s, &z[n - 1], &z[n - 2])))
             continue;
+        const float *factor = NULL;
+        if (cfg) {
+            /* The camera traced all of it: its segments' crossings are known. */
+            for (int j = 0; j < n; j++) {
+                sc->shape[j] = z[j].shape;
+                sc->cross[j] = j + 1 < n ? z[j + 1].cross_in : 0;
+            }
+            path_layer_path jp = {n, sc->shape, sc->cross};
+            path_layer_class cl = path_layer_classify(cfg, &jp);
+            if (cl.dest.layer == SL_NONE)
+                continue;
+            path_layer_factors(cfg, &jp, sc->factor);
+            factor = sc->factor;
+        }
         double sum = 0;
         int k = 0;
         for (int sl = 0; sl < n; sl++) {
@@ -628,7 +766,10 @@ int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, bdpt_scratch *sc, dou
                 continue;
             if (t == 1 && (!connectible(qs) || qs->kind != VK_SURFACE))
                 continue;
-            sum += (double)mis_weight(c, sc->light, z, &sampled, sl, t);
+            /* Nor those that cannot make it in its layer. */
+            if (factor && !(factor[t] > 0))
+                continue;
+            sum += (double)mis_weight(c, sc->light, z, &sampled, sl, t, factor);
             k++;
         }
         if (k == 0)

@@ -27,6 +27,11 @@ typedef struct bdpt_ctx {
 typedef struct bdpt_scratch {
     struct bdpt_vertex *camera, *light;
     int ncam, nlight; /* capacity */
+    /* A joined path for the shadow layers' classifier (layers/path_layer):
+     * vertices' shapes, segments' crossed casters, strategies' factors. */
+    int *shape;
+    uint64_t *cross;
+    float *factor;
 } bdpt_scratch;
 
 sl_status bdpt_ctx_init(bdpt_ctx *c, const integrator *it, const camera *cam, film *f, int x0,
@@ -35,9 +40,12 @@ sl_status bdpt_scratch_init(bdpt_scratch *sc, int maxdepth);
 void bdpt_scratch_free(bdpt_scratch *sc);
 
 /* One pixel sample: camera ray r of weight w. Camera-side contributions go to
- * fs, light tracing to the film's splats. */
-void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, film_sample *fs, bdpt_scratch *sc,
-                integrator_stats *st);
+ * fs, light tracing to the film's splats. With the integrator's shadow
+ * configuration, every contribution goes to the layers of its joined path
+ * (layers/path_layer); skip_rng is the camera sub-path's stream for the skip
+ * decisions, as the path tracer's. */
+void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, rng *skip_rng, film_sample *fs,
+                bdpt_scratch *sc, integrator_stats *st);
 
 /* For tests: traces a camera sub-path from r; every prefix of it that ends
  * on an emitter is a full path. Each full path is split in every way a
@@ -45,6 +53,7 @@ void bdpt_trace(const bdpt_ctx *c, ray r, float w, sampler *smp, film_sample *fs
  * rebuilt as those strategies' sub-paths would hold them, and the MIS
  * weights of all of them are summed: *max_err gets the largest |sum - 1|
  * seen (it is not lowered). Returns the number of full paths checked. */
-int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, bdpt_scratch *sc, double *max_err);
+int bdpt_check_mis(const bdpt_ctx *c, ray r, sampler *smp, rng *skip_rng, bdpt_scratch *sc,
+                   double *max_err);
 
 #endif

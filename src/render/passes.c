@@ -38,7 +38,7 @@ static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample 
     ray r;
     float cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &r);
     if (fw > 0 && cw > 0 && jb->bidirectional)
-        bdpt_trace(&jb->bd, r, cw, &smp, fs, bs, st);
+        bdpt_trace(&jb->bd, r, cw, &smp, &skip, fs, bs, st);
     else if (fw > 0 && cw > 0)
         integrator_trace(&jb->it, r, cw, &smp, &skip, fs, st);
     film_commit(jb->film, x, y, fw, fs);

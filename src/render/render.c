@@ -130,9 +130,6 @@ static sl_status setup_film(const scene *s, const render_options *o, int w, int 
         st = film_allocate(&out->film);
     if (st == SL_OK && jb->bidirectional)
         st = film_enable_splats(&out->film);
-    if (st == SL_OK && jb->bidirectional && out->has_shadow && out->shadow.ncasters > 0)
-        st = error_msg("the bdpt integrator renders no shadow layers yet: use --integrator "
-                       "path, or --plain");
     if (st == SL_OK && jb->bidirectional && s->nmedia > 0)
         st = error_msg("the bdpt integrator does not render participating media: use "
                        "--integrator path");
