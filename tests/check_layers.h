@@ -182,6 +182,7 @@ typedef struct spec {
     float skip;
     const char *skip_mode;
     int split_lights, split_direct, scattered;
+    int integrator; /* 0: the scene's; RENDER_PATH, RENDER_BDPT */
 } spec;
 
 static inline spec spec_make(int spp, unsigned long long seed)
@@ -213,6 +214,7 @@ static inline sl_status render(const scene *s, spec sp, render_result *r)
     o.shadow.split_lights = sp.split_lights;
     o.shadow.split_direct = sp.split_direct;
     o.shadow.scattered = sp.scattered;
+    o.integrator = sp.integrator;
     sl_status st = render_scene(s, &o, r);
     if (st == SL_OK)
         render_seconds += r->seconds;

@@ -367,8 +367,8 @@ static void resume(const char *path)
     scene_free(&s);
 }
 
-/* The command line: --integrator takes path or bdpt; bdpt refuses casters
- * (no shadow layers yet) with a message instead of wrong layers. */
+/* The command line: --integrator takes path or bdpt; bdpt renders the casters'
+ * layers (test_bdpt_layers checks their values). */
 static void command_line(const char *scene_path)
 {
     const char *bin = getenv("SL_BINARY");
@@ -381,20 +381,15 @@ static void command_line(const char *scene_path)
              scene_path);
     int rc = system(cmd);
     CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 2);
-    char err[256];
-    snprintf(err, sizeof err, "/tmp/sl_test_bdpt_err_%d.txt", (int)getpid());
+    char out[256];
+    snprintf(out, sizeof out, "/tmp/sl_test_bdpt_cl_%d.exr", (int)getpid());
     snprintf(cmd, sizeof cmd,
-             "%s render %s --integrator bdpt --casters Chrome --spp 1 --quiet -o /dev/null "
-             "2>%s",
-             bin, scene_path, err);
+             "%s render %s --integrator bdpt --casters Chrome --spp 1 --quiet -o %s && %s info %s "
+             "| grep -q Shadow.Chrome",
+             bin, scene_path, out, bin, out);
     rc = system(cmd);
-    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 1);
-    FILE *f = fopen(err, "r");
-    char line[512] = "";
-    CHECK(f && fgets(line, sizeof line, f) && strstr(line, "no shadow layers yet"));
-    if (f)
-        fclose(f);
-    remove(err);
+    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 0);
+    remove(out);
 }
 
 int main(void)

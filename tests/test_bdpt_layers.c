@@ -1,0 +1,466 @@
+/* Shadow layers with bidirectional path tracing (METHOD.md, "Shadow layers
+ * in bidirectional path tracing").
+ *
+ * On the scenes of check_layers.h (a direct and diffuse indirect shadow, a
+ * mirrored one, one through tinted glass, no-self-shadow, a custom catcher,
+ * two casters), every layer of a bdpt render agrees in expectation with the
+ * path tracer's same layer, and Shadow.c with T_c - B_c of bdpt's own
+ * reference renders (which agree with the path tracer's); Scattered.c with
+ * I - B_c; per-light and direct/indirect splits with the path tracer's and
+ * with their totals exactly; other skip probabilities and skip mode "both"
+ * keep the means; each strategy alone (--bdpt-strategy) is unbiased for the
+ * paths it can make in its layer; the MIS weights, decision factors
+ * included, sum to 1 on random paths; the exact direct shadow of a point
+ * light holds to the closed form.
+ *
+ * Light tracing (t = 1) splats into the main and scattered layers, which the
+ * film's per-pixel variance does not see: those layers are compared by
+ * check_spread (the spread of the difference over a block's pixels, which
+ * all have expectation 0; the scenes' box filter keeps pixels independent).
+ * Shadow layers get no splats (t = 1 makes only main-layer paths) and use
+ * check_zero. Fixed seeds; SL_TEST_QUICK=1 divides the samples by 4. */
+#include "check_exact.h"
+#include "check_layers.h"
+#include "check_names.h"
+#include "render/bdpt.h"
+#include "trace/accel.h"
+
+/* e is 0 in expectation in every pixel. Per block and channel, the mean of
+ * e over the block's pixels against the standard error from their spread;
+ * the rules of check_zero (no block beyond 5 sigma, at most 2 + n/25 beyond
+ * 3, the image total within 4). */
+static void check_spread(const char *label, const expr *e)
+{
+    for (int i = 0; i < e->n; i++)
+        if (!e->t[i].f || e->t[i].layer < 0) {
+            fprintf(stderr, "%s: missing render or layer\n", label);
+            CHECK(!"expression complete");
+            return;
+        }
+    const film *f = e->t[0].f;
+    int W = f->width, H = f->height, nblocks = 0, beyond3 = 0, tn = 0;
+    double ts[3] = {0}, ts2[3] = {0}, max_z = 0, scale = 0;
+    bool block_fail = false;
+    for (int by = 0; by < H; by += BLOCK)
+        for (int bx = 0; bx < W; bx += BLOCK) {
+            double s[3] = {0}, s2[3] = {0};
+            int n = 0;
+            for (int y = by; y < by + BLOCK && y < H; y++)
+                for (int x = bx; x < bx + BLOCK && x < W; x++) {
+                    if (e->mask && !e->mask[y * W + x])
+                        continue;
+                    n++;
+                    for (int c = 0; c < 3; c++) {
+                        double v, var, sc;
+                        pixel_stats(e, x, y, c, &v, &var, &sc);
+                        s[c] += v, s2[c] += v * v;
+                        scale += sc;
+                    }
+                }
+            tn += n;
+            for (int c = 0; c < 3; c++)
+                ts[c] += s[c], ts2[c] += s2[c];
+            if (n < 8)
+                continue; /* too few pixels for a spread */
+            nblocks++;
+            double bz = 0;
+            for (int c = 0; c < 3; c++) {
+                double m = s[c] / n, var = (s2[c] - s[c] * s[c] / n) / (n - 1);
+                double se = sqrt(var > 0 ? var / n : 0);
+                double z = se > 0 ? fabs(m) / se : fabs(m) > 1e-9 ? (double)INFINITY : 0;
+                bz = z > bz ? z : bz;
+            }
+            block_fail |= bz > 5;
+            beyond3 += bz > 3;
+            max_z = bz > max_z ? bz : max_z;
+        }
+    double worst = 0, wm = 0, wse = 0;
+    for (int c = 0; c < 3 && tn > 1; c++) {
+        double m = ts[c] / tn, var = (ts2[c] - ts[c] * ts[c] / tn) / (tn - 1);
+        double se = sqrt(var > 0 ? var / tn : 0);
+        double z = se > 0 ? fabs(m) / se : fabs(m) > 1e-9 ? (double)INFINITY : 0;
+        if (z >= worst)
+            worst = z, wm = m, wse = se;
+    }
+    int allowed = 2 + nblocks / 25;
+    bool ok = worst < 4 && !block_fail && beyond3 <= allowed;
+    if (verbose || !ok)
+        fprintf(ok ? stdout : stderr,
+                "%-44s %s total diff %+.5f +- %.5f (%.2f sigma; |terms| %.4f) blocks: max %.2f "
+                "sigma, %d/%d beyond 3\n",
+                label, ok ? "ok  " : "FAIL", wm, wse, worst, tn ? scale / (3.0 * tn) : 0, max_z,
+                beyond3, nblocks);
+    CHECK(worst < 4);
+    CHECK(!block_fail);
+    CHECK(beyond3 <= allowed);
+}
+
+static spec bdpt_spec(int spp, unsigned long long seed)
+{
+    spec s = spec_make(spp, seed);
+    s.integrator = RENDER_BDPT;
+    return s;
+}
+
+typedef struct scene_test {
+    const char *name, *text;
+    const char *const *casters;
+    int ncasters;
+    bool scattered;
+} scene_test;
+
+/* Every layer of bdpt against the path tracer's and against bdpt's own
+ * T_c - B_c; the references against the path tracer's (its main layer). */
+static void test_scene(const scene_test *ts, int spp)
+{
+    scene s;
+    if (!load(ts->name, ts->text, &s))
+        return;
+    char label[160], name[128];
+    render_result LB, LP;
+    spec sb = bdpt_spec(spp, 11), sp = spec_make(2 * spp, 22);
+    sb.scattered = sp.scattered = ts->scattered;
+    bool okb = render_ok(&s, sb, &LB, ts->name), okp = render_ok(&s, sp, &LP, ts->name);
+    if (okb && okp) {
+        expr e = {{{&LB.film, 0, 1}, {&LP.film, 0, -1}}, 2, NULL, NULL};
+        snprintf(label, sizeof label, "%s: I bdpt - path", ts->name);
+        check_spread(label, &e);
+    }
+    for (int c = 0; c < ts->ncasters && okb && okp; c++) {
+        const char *cn = ts->casters[c];
+        snprintf(name, sizeof name, "Shadow.%s", cn);
+        int lb = layer_of(&LB, name), lp = layer_of(&LP, name);
+        expr e = {{{&LB.film, lb, 1}, {&LP.film, lp, -1}}, 2, NULL, NULL};
+        snprintf(label, sizeof label, "%s: %s bdpt - path", ts->name, name);
+        check_zero(label, &e);
+        check_signal(label, &LB.film, lb, NULL, quick ? 6 : 10);
+        render_result T, B, TP;
+        char ref[128];
+        snprintf(ref, sizeof ref, "invisible:%s", cn);
+        spec st = bdpt_spec(spp, 33 + 10 * (unsigned long long)c), stp = spec_make(spp, 35);
+        st.reference = stp.reference = ref;
+        bool okt = render_ok(&s, st, &T, ref);
+        bool oktp = c == 0 && render_ok(&s, stp, &TP, ref);
+        char refb[128];
+        snprintf(refb, sizeof refb, "blackbody:%s", cn);
+        spec sbb = bdpt_spec(spp, 34 + 10 * (unsigned long long)c);
+        sbb.reference = refb;
+        bool okbb = render_ok(&s, sbb, &B, refb);
+        if (okt && okbb) {
+            expr d = {{{&LB.film, lb, 1}, {&T.film, 0, -1}, {&B.film, 0, 1}}, 3, NULL, NULL};
+            snprintf(label, sizeof label, "%s: %s - (T - B), bdpt", ts->name, name);
+            check_spread(label, &d);
+        }
+        if (okt && oktp) {
+            expr d = {{{&T.film, 0, 1}, {&TP.film, 0, -1}}, 2, NULL, NULL};
+            snprintf(label, sizeof label, "%s: %s bdpt - path", ts->name, ref);
+            check_spread(label, &d);
+        }
+        if (okbb && ts->scattered) {
+            snprintf(name, sizeof name, "Scattered.%s", cn);
+            int ls = layer_of(&LB, name);
+            expr d = {{{&LB.film, ls, 1}, {&LP.film, 0, -1}, {&B.film, 0, 1}}, 3, NULL, NULL};
+            snprintf(label, sizeof label, "%s: %s - (I - B), bdpt", ts->name, name);
+            check_spread(label, &d);
+            check_signal(label, &LB.film, ls, NULL, quick ? 6 : 10);
+        }
+        render_result_free(&T);
+        render_result_free(&B);
+        if (oktp)
+            render_result_free(&TP);
+    }
+    render_result_free(&LB);
+    render_result_free(&LP);
+    scene_free(&s);
+}
+
+/* Per-light and direct/indirect splits: each against the path tracer's,
+ * and summing to their totals exactly. */
+static void test_splits(int spp)
+{
+    scene s;
+    if (!load("two lights", scene_two_lights, &s))
+        return;
+    render_result B, P;
+    spec sb = bdpt_spec(spp, 51), sp = spec_make(2 * spp, 52);
+    sb.split_lights = sb.split_direct = sp.split_lights = sp.split_direct = 1;
+    if (render_ok(&s, sb, &B, "splits bdpt") && render_ok(&s, sp, &P, "splits path")) {
+        const char *names[7];
+        char buf[7][96];
+        names[0] = "Shadow.Ball";
+        for (int i = 0; i < 2; i++)
+            for (int k = 0; k < 3; k++) {
+                layer_part part = k == 0   ? LAYER_PART_ALL
+                                  : k == 1 ? LAYER_PART_DIRECT
+                                           : LAYER_PART_INDIRECT;
+                snprintf(buf[1 + i * 3 + k], sizeof buf[0], "%s",
+                         check_layer(LAYER_SHADOW, "Ball", i, part));
+                names[1 + i * 3 + k] = buf[1 + i * 3 + k];
+            }
+        for (int i = 0; i < 7; i++) {
+            char label[160];
+            int lb = layer_of(&B, names[i]), lp = layer_of(&P, names[i]);
+            expr e = {{{&B.film, lb, 1}, {&P.film, lp, -1}}, 2, NULL, NULL};
+            snprintf(label, sizeof label, "splits: %s bdpt - path", names[i]);
+            check_zero(label, &e);
+        }
+        int total = layer_of(&B, names[0]);
+        int lights[2] = {layer_of(&B, names[1]), layer_of(&B, names[4])};
+        check_sum_exact("splits bdpt: Light0 + Light1 == Shadow", &B.film, total, lights, 2);
+        for (int i = 0; i < 2; i++) {
+            int parts[2] = {layer_of(&B, names[2 + 3 * i]), layer_of(&B, names[3 + 3 * i])};
+            check_sum_exact("splits bdpt: Direct + Indirect == Light", &B.film, lights[i], parts,
+                            2);
+        }
+        check_signal("splits bdpt: Light0 Indirect", &B.film, layer_of(&B, names[3]), NULL, 5);
+        check_signal("splits bdpt: Light1 Direct", &B.film, layer_of(&B, names[5]), NULL, 5);
+        render_result_free(&B);
+        render_result_free(&P);
+    }
+    scene_free(&s);
+}
+
+/* Another skip probability and skip mode "both" (bdpt decides at random
+ * then) move noise, not means. */
+static void test_skip(int spp)
+{
+    scene s;
+    if (!load("matte", scene_matte, &s))
+        return;
+    render_result P;
+    if (!render_ok(&s, spec_make(2 * spp, 61), &P, "matte path")) {
+        scene_free(&s);
+        return;
+    }
+    for (int k = 0; k < 2; k++) {
+        render_result B;
+        spec sb = bdpt_spec(spp, 62 + (unsigned long long)k);
+        if (k == 0)
+            sb.skip = 0.2f;
+        else
+            sb.skip_mode = "both";
+        const char *what = k == 0 ? "skipprob 0.2" : "skipmode both";
+        if (!render_ok(&s, sb, &B, what))
+            continue;
+        char label[160];
+        expr e = {{{&B.film, 0, 1}, {&P.film, 0, -1}}, 2, NULL, NULL};
+        snprintf(label, sizeof label, "matte bdpt %s: I - path", what);
+        check_spread(label, &e);
+        int lb = layer_of(&B, "Shadow.Ball"), lp = layer_of(&P, "Shadow.Ball");
+        expr e2 = {{{&B.film, lb, 1}, {&P.film, lp, -1}}, 2, NULL, NULL};
+        snprintf(label, sizeof label, "matte bdpt %s: Shadow.Ball - path", what);
+        check_zero(label, &e2);
+        render_result_free(&B);
+    }
+    render_result_free(&P);
+    scene_free(&s);
+}
+
+/* One strategy (s, t) alone, unweighted, with layers. Depth d paths
+ * (camera, d scattering vertices, light). In the main layer every strategy
+ * makes every path, so all agree with next-event estimation (1, d + 1).
+ * In Shadow.Ball a crossing on a segment traced from the light is out of
+ * reach: (0, d + 2) and (1, d + 1) make every path of the layer and agree. */
+static void test_strategies(int spp)
+{
+    scene s;
+    if (!load("matte", scene_matte, &s))
+        return;
+    for (int d = 1; d <= 2; d++) {
+        render_result R;
+        /* spec has no strategy: render_options by hand */
+        spec sr = spec_make(spp, 71 + (unsigned long long)d);
+        render_options o = render_options_default();
+        o.quiet = true;
+        o.threads = 2;
+        o.squares = true;
+        o.previews = false;
+        o.integrator = RENDER_BDPT;
+        o.spp = sr.spp;
+        o.seed = sr.seed;
+        o.bdpt_s = 1;
+        o.bdpt_t = d + 1;
+        if (render_scene(&s, &o, &R) != SL_OK) {
+            CHECK(!"render failed");
+            continue;
+        }
+        int lr = layer_of(&R, "Shadow.Ball");
+        for (int sl = 0; sl <= d + 1; sl++) {
+            int t = d + 2 - sl;
+            if (sl == 1)
+                continue;
+            render_result X;
+            o.bdpt_s = sl;
+            o.bdpt_t = t;
+            o.seed = sr.seed + 100 + (unsigned long long)sl;
+            o.spp = sl == 0 ? 4 * sr.spp : sr.spp;
+            if (render_scene(&s, &o, &X) != SL_OK) {
+                CHECK(!"render failed");
+                continue;
+            }
+            char label[160];
+            expr e = {{{&X.film, 0, 1}, {&R.film, 0, -1}}, 2, NULL, NULL};
+            snprintf(label, sizeof label, "matte: strategy (%d,%d) vs (1,%d): I", sl, t, d + 1);
+            check_spread(label, &e);
+            if (sl == 0) {
+                int lx = layer_of(&X, "Shadow.Ball");
+                expr e2 = {{{&X.film, lx, 1}, {&R.film, lr, -1}}, 2, NULL, NULL};
+                snprintf(label, sizeof label, "matte: strategy (%d,%d) vs (1,%d): Shadow.Ball", sl,
+                         t, d + 1);
+                check_zero(label, &e2);
+                check_signal(label, &R.film, lr, NULL, 5);
+            }
+            render_result_free(&X);
+        }
+        render_result_free(&R);
+    }
+    scene_free(&s);
+}
+
+/* The MIS weights of the strategies that can make a path in its layer,
+ * decision factors included, sum to 1 (camera paths with skip decisions). */
+static void test_mis(const char *label, const char *text)
+{
+    scene s;
+    if (!load(label, text, &s))
+        return;
+    accel *a = NULL;
+    shadow_config cfg;
+    shadow_options so = shadow_options_default();
+    bool ok = accel_build(&s, &a) == SL_OK && shadow_config_init(&cfg, &s, &so) == SL_OK;
+    CHECK(ok);
+    integrator it = {0};
+    it.s = &s;
+    it.a = a;
+    it.shadow = &cfg;
+    it.maxdepth = s.integrator.maxdepth;
+    it.rrthreshold = s.integrator.rrthreshold;
+    int W = RES, H = RES;
+    camera cam;
+    camera_init(&cam, &s.camera, W, H);
+    film f;
+    CHECK(film_init(&f, W, H, false) == SL_OK && film_allocate(&f) == SL_OK &&
+          film_enable_splats(&f) == SL_OK);
+    bdpt_ctx c;
+    bdpt_scratch sc;
+    CHECK(bdpt_ctx_init(&c, &it, &cam, &f, 0, 0, s.filter) == SL_OK);
+    CHECK(bdpt_scratch_init(&sc, it.maxdepth) == SL_OK);
+    double err = 0;
+    int paths = 0;
+    sampler_desc sd = s.sampler;
+    sampler_desc_set_spp(&sd, 16);
+    for (int y = 0; y < H && ok; y++)
+        for (int x = 0; x < W; x++)
+            for (uint32_t i = 0; i < 16; i++) {
+                sampler smp;
+                sampler_start(&smp, &sd, x, y, i);
+                vec2 uf = sampler_2d(&smp), ul = sampler_2d(&smp);
+                ray r;
+                camera_ray(&cam, (float)x + uf.x, (float)y + uf.y, ul, &r);
+                rng skip;
+                rng_seed(&skip, rng_hash4(5, (uint64_t)x, (uint64_t)y, i), 0x5eedu);
+                paths += bdpt_check_mis(&c, r, &smp, &skip, &sc, &err);
+            }
+    if (verbose || !(paths >= 100 && err < 1e-3))
+        printf("%-44s MIS weights with layers: %d paths, largest |sum - 1| %.3g\n", label, paths,
+               err);
+    CHECK(paths >= 100);
+    CHECK(err < 1e-3);
+    bdpt_scratch_free(&sc);
+    film_free(&f);
+    shadow_config_free(&cfg);
+    accel_free(a);
+    scene_free(&s);
+}
+
+/* The point light's direct shadow of a ball on a plane, with bdpt: I + S is
+ * the closed form wherever the plane is seen, I in the lit part, S in the
+ * umbra; S is exactly 0 where lit, I exactly 0 in the umbra, and every
+ * shadow is direct. */
+static void test_exact(int spp)
+{
+    enum { N = EX_RES * EX_RES };
+    static double expected[N * 3];
+    static bool visible[N], umbra[N], lit[N];
+    for (int y = 0; y < EX_RES; y++)
+        for (int x = 0; x < EX_RES; x++) {
+            int i = y * EX_RES + x;
+            bool sees = false, all_dark = true, any_dark = false;
+            for (int j = 0; j <= 8; j++)
+                for (int k = 0; k <= 8; k++) {
+                    double px, py;
+                    ex_plane_point(x + k / 8.0, y + j / 8.0, &px, &py);
+                    sees |= ex_sees_sphere(px, py, EX_SR + 0.02);
+                    all_dark &= ex_shadowed(px, py, EX_SR - 0.02);
+                    any_dark |= ex_shadowed(px, py, EX_SR + 0.02);
+                }
+            visible[i] = !sees;
+            umbra[i] = !sees && all_dark;
+            lit[i] = !sees && !any_dark;
+            ex_pixel_mean(x, y, &expected[i * 3]);
+        }
+    scene s;
+    if (!load("exact", scene_exact, &s))
+        return;
+    render_result R;
+    spec sp = bdpt_spec(spp, 81);
+    sp.split_direct = 1;
+    if (!render_ok(&s, sp, &R, "exact bdpt")) {
+        scene_free(&s);
+        return;
+    }
+    int ls = layer_of(&R, "Shadow.Sphere");
+    int ld = layer_of(&R, check_layer(LAYER_SHADOW, "Sphere", -1, LAYER_PART_DIRECT));
+    int li = layer_of(&R, check_layer(LAYER_SHADOW, "Sphere", -1, LAYER_PART_INDIRECT));
+    if (ls >= 0 && ld >= 0 && li >= 0) {
+        expr e = {{{&R.film, 0, 1}, {&R.film, ls, 1}}, 2, expected, visible};
+        check_spread("exact bdpt: I + Shadow == closed form", &e);
+        expr el = {{{&R.film, 0, 1}}, 1, expected, lit};
+        check_spread("exact bdpt: lit I == closed form", &el);
+        expr eu = {{{&R.film, ls, 1}}, 1, expected, umbra};
+        check_zero("exact bdpt: umbra Shadow == closed form", &eu);
+        check_signal("exact bdpt: umbra Shadow", &R.film, ls, umbra, 20);
+        int lit_s = 0, umbra_i = 0, off = 0;
+        for (int i = 0; i < N; i++) {
+            int x = i % EX_RES, y = i / EX_RES;
+            lit_s += lit[i] && !v3_is_black(film_value(&R.film, ls, x, y));
+            umbra_i += umbra[i] && !v3_is_black(film_value(&R.film, 0, x, y));
+            vec3 t = film_value(&R.film, ls, x, y), d = film_value(&R.film, ld, x, y);
+            off += memcmp(&t, &d, sizeof t) != 0 || !v3_is_black(film_value(&R.film, li, x, y));
+        }
+        if (verbose || lit_s || umbra_i || off)
+            printf("exact bdpt: %d lit pixels with S != 0, %d umbra pixels with I != 0, %d "
+                   "with Direct != Shadow or Indirect != 0\n",
+                   lit_s, umbra_i, off);
+        CHECK(lit_s == 0 && umbra_i == 0 && off == 0);
+    }
+    render_result_free(&R);
+    scene_free(&s);
+}
+
+int main(void)
+{
+    layers_test_begin();
+    static const char *const ball[] = {"Ball"};
+    static const char *const mirror[] = {"Ball", "Chrome"};
+    static const char *const glass[] = {"Glass"};
+    static const char *const two[] = {"Left", "Right"};
+    const scene_test tests[] = {
+        {"matte", scene_matte, ball, 1, true},        {"mirror", scene_mirror, mirror, 2, false},
+        {"glass", scene_glass, glass, 1, true},       {"noself", scene_noself, ball, 1, false},
+        {"catchers", scene_catchers, ball, 1, false}, {"two casters", scene_two, two, 2, false},
+    };
+    /* SL_BDPT_SPP: more samples, to see how small a bias the checks find. */
+    int spp = getenv("SL_BDPT_SPP") ? atoi(getenv("SL_BDPT_SPP")) : 128;
+    for (size_t i = 0; i < sizeof tests / sizeof tests[0]; i++)
+        test_scene(&tests[i], spp);
+    test_splits(spp);
+    test_skip(spp);
+    test_strategies(spp);
+    test_mis("matte", scene_matte);
+    test_mis("mirror", scene_mirror);
+    test_mis("glass", scene_glass);
+    test_mis("two casters", scene_two);
+    test_exact(64);
+    return layers_test_end("test_bdpt_layers");
+}
