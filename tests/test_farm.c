@@ -3,7 +3,8 @@
  * splits and adaptive sampling; a missing part, an overlap and a part of
  * another seed are refused, naming them, and nothing is written;
  * --sample-range parts merged agree with the full render within the float
- * rounding bound of docs/NOTES.md. */
+ * rounding bound of docs/NOTES.md; the same for bdpt, whose parts carry
+ * light-tracing splats over the whole frame. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -161,6 +162,68 @@ static void test_sample_ranges(void)
     CHECK(run("merge r0.exr r1.exr -o prefix.exr --no-preview --quiet", err, sizeof err) == 0);
 }
 
+/* bdpt: light-tracing splats land anywhere in the frame; every part carries
+ * the frame's splat sums (integers), which merge adds. Parts merged give the
+ * full render bit for bit; sample ranges agree within the camera side's
+ * bound plus the two roundings of the final camera + splat sum: (4n + 6) u,
+ * taken as (4n + 8) u for the second-order terms. */
+static void test_bdpt(void)
+{
+    char err[8192], args[4096];
+    const int spp = 8;
+    const char *bd = "--integrator bdpt --plain";
+    snprintf(args, sizeof args, "render %s --spp %d %s %s -o bfull.exr", scene, spp, bd, COMMON);
+    CHECK(run(args, err, sizeof err) == 0);
+    for (int i = 1; i <= 3; i++) {
+        snprintf(args, sizeof args, "render %s --spp %d %s %s --part %d/3 -o bp%d.exr", scene, spp,
+                 bd, COMMON, i, i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge bp2.exr bp3.exr bp1.exr -o bmerged.exr --no-preview --quiet", err,
+              sizeof err) == 0);
+    CHECK(identical("bfull.exr", "bmerged.exr"));
+    /* The splats are there: a part holds some outside its own pixels. */
+    exr_image p;
+    CHECK(load("bp1.exr", &p));
+    const float *held = exr_image_channel(&p, "farm.held");
+    const float *lo = exr_image_channel(&p, "farm.splat.0.lo.G");
+    long outside = 0;
+    for (size_t i = 0; held && lo && i < (size_t)p.width * (size_t)p.height; i++)
+        outside += held[i] == 0 && lo[i] != 0;
+    CHECK(outside > 0);
+    exr_image_free(&p);
+    /* A part without its splats (a path-traced part) is refused. */
+    snprintf(args, sizeof args, "render %s --spp %d --plain %s --part 3/3 -o pt3.exr", scene, spp,
+             COMMON);
+    CHECK(run(args, err, sizeof err) == 0);
+    CHECK(run("merge bp1.exr bp2.exr pt3.exr -o bad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "pt3.exr") && !exists("bad.exr"));
+
+    const char *ranges[] = {"0:3", "3:8"};
+    for (int i = 0; i < 2; i++) {
+        snprintf(args, sizeof args, "render %s --spp %d %s %s --sample-range %s -o br%d.exr", scene,
+                 spp, bd, COMMON, ranges[i], i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge br1.exr br0.exr -o brmerged.exr --no-preview --quiet", err, sizeof err) == 0);
+    exr_image a, b;
+    CHECK(load("bfull.exr", &a) && load("brmerged.exr", &b));
+    const double bound = (4.0 * spp + 8) * 0x1p-24;
+    double worst = 0;
+    size_t n = (size_t)a.width * (size_t)a.height;
+    for (int c = 0; c < a.nchannels; c++) {
+        const float *o = exr_image_channel(&b, a.names[c]);
+        CHECK(o != NULL);
+        for (size_t i = 0; o && i < n; i++)
+            worst = fmax(worst, fabs((double)o[i] - (double)a.data[c][i]) /
+                                    (bound * fabs((double)a.data[c][i]) + 1e-30));
+    }
+    printf("bdpt sample ranges: worst at %.3f of the bound\n", worst);
+    CHECK(worst <= 1);
+    exr_image_free(&a);
+    exr_image_free(&b);
+}
+
 int main(void)
 {
     binary = getenv("SL_BINARY");
@@ -177,6 +240,7 @@ int main(void)
     test_parts();
     test_adaptive_parts();
     test_sample_ranges();
+    test_bdpt();
     char cmd[600];
     snprintf(cmd, sizeof cmd, "ls %s | grep -q tmp", dir);
     CHECK(system(cmd) != 0);

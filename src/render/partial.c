@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <inttypes.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -89,17 +90,44 @@ static char *names_text(const film *f)
     return text;
 }
 
+/* The film's splat sums as float pieces (partial.h) into buf, layers named in
+ * names (9 floats per pixel and layer); the number of exr layers. */
+static int splat_layers(const film *f, float *buf, char (*names)[40], exr_layer *layers)
+{
+    size_t npix = (size_t)f->width * (size_t)f->height, nl = (size_t)f->nlayers;
+    static const char *const piece[3] = {"lo", "mid", "hi"};
+    int n = 0;
+    for (size_t l = 0; l < nl; l++)
+        for (int k = 0; k < 3; k++) {
+            float *dst = buf + (l * 3 + (size_t)k) * 3 * npix;
+            for (size_t i = 0; i < npix; i++)
+                for (size_t c = 0; c < 3; c++) {
+                    uint64_t v = (uint64_t)f->splat[(i * nl + l) * 3 + c];
+                    /* lo and mid: 22 bits each; hi: the top 20, with the sign. */
+                    int64_t part = (int64_t)(k == 2 ? v >> 44 : (v >> (22 * k)) & 0x3fffff);
+                    if (k == 2 && part >= 1 << 19)
+                        part -= 1 << 20;
+                    dst[3 * i + c] = (float)part;
+                }
+            snprintf(names[l * 3 + (size_t)k], sizeof names[0], "farm.splat.%zu.%s", l, piece[k]);
+            layers[n++] = (exr_layer){names[l * 3 + (size_t)k], 3, dst};
+        }
+    return n;
+}
+
 sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
                         const uint8_t *held, const float *main_rgb, const exr_attr *attrs,
                         int nattrs, const partial_info *info)
 {
     size_t npix = (size_t)f->width * (size_t)f->height;
     int nl = f->nlayers;
-    float *buf = malloc(npix * (3 * (size_t)nl + 3) * sizeof(float));
-    exr_layer *layers = calloc((size_t)nl + 4, sizeof *layers);
-    char(*lnames)[32] = calloc((size_t)nl, sizeof *lnames);
+    /* Per layer: its sums, and with splats their three pieces. */
+    size_t per_layer = f->splat ? 4 : 1;
+    float *buf = malloc(npix * (3 * (size_t)nl * per_layer + 3) * sizeof(float));
+    exr_layer *layers = calloc((size_t)nl * per_layer + 4, sizeof *layers);
+    char(*lnames)[40] = calloc((size_t)nl * per_layer, sizeof *lnames);
     char *atext = attrs_text(attrs, nattrs), *ntext = names_text(f);
-    exr_attr *all = calloc((size_t)nattrs + 10, sizeof *all);
+    exr_attr *all = calloc((size_t)nattrs + 12, sizeof *all);
     sl_status st = SL_OK;
     if (!buf || !layers || !lnames || !atext || !ntext || !all) {
         st = error_msg("out of memory");
@@ -124,6 +152,11 @@ sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
         snprintf(lnames[l], sizeof lnames[l], "farm.sum.%d", l);
         layers[n++] = (exr_layer){lnames[l], 3, sums};
     }
+    if (f->splat)
+        n += splat_layers(f, buf + 3 * npix + (size_t)nl * 3 * npix, lnames + nl, layers + n);
+    char paths[32], sdropped[32];
+    snprintf(paths, sizeof paths, "%llu", f->splat_paths);
+    snprintf(sdropped, sizeof sdropped, "%llu", f->splats_dropped);
     char fp[32], part[64], range[64];
     snprintf(fp, sizeof fp, "%016" PRIx64, info->fingerprint);
     snprintf(part, sizeof part, "%d/%d", info->part, info->nparts);
@@ -141,6 +174,10 @@ sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
     all[na++] = (exr_attr){"shadowlayers.farm.adaptive", EXR_ATTR_INT, NULL, info->adaptive, 0};
     all[na++] = (exr_attr){"shadowlayers.farm.layers", EXR_ATTR_STRING, ntext, 0, 0};
     all[na++] = (exr_attr){"shadowlayers.farm.attrs", EXR_ATTR_STRING, atext, 0, 0};
+    if (f->splat) {
+        all[na++] = (exr_attr){"shadowlayers.farm.splatPaths", EXR_ATTR_STRING, paths, 0, 0};
+        all[na++] = (exr_attr){"shadowlayers.farm.splatsDropped", EXR_ATTR_STRING, sdropped, 0, 0};
+    }
     st = exr_write(path, f->width, f->height, layers, n, all, na);
 done:
     free(buf);
@@ -238,6 +275,42 @@ static bool read_attrs(partial *p, const char *text)
     return true;
 }
 
+/* The splat channels of a bdpt part, if it has them; what is wrong, or NULL. */
+static const char *read_splats(partial *p)
+{
+    const char *paths = exr_image_attr(&p->img, "shadowlayers.farm.splatPaths");
+    const char *dropped = exr_image_attr(&p->img, "shadowlayers.farm.splatsDropped");
+    if (!paths)
+        return NULL;
+    char *e1, *e2;
+    errno = 0;
+    p->splat_paths = strtoull(paths, &e1, 10);
+    p->splats_dropped = dropped ? strtoull(dropped, &e2, 10) : 0;
+    if (!dropped || errno || *e1 || e1 == paths || *e2 || e2 == dropped)
+        return "a bad splat count";
+    p->splat = calloc((size_t)p->nlayers * 9, sizeof *p->splat);
+    if (!p->splat)
+        return "too little memory";
+    size_t npix = (size_t)p->width * (size_t)p->height;
+    static const char *const piece[3] = {"lo", "mid", "hi"};
+    for (int l = 0; l < p->nlayers; l++)
+        for (int c = 0; c < 3; c++)
+            for (int k = 0; k < 3; k++) {
+                char name[64];
+                snprintf(name, sizeof name, "farm.splat.%d.%s.%c", l, piece[k], "RGB"[c]);
+                const float *ch = exr_image_channel(&p->img, name);
+                if (!ch)
+                    return "a splat channel is missing";
+                /* Whole numbers in the pieces' ranges only, so that they convert exactly. */
+                float lo = k == 2 ? -(float)(1 << 19) : 0, hi = (float)(k == 2 ? 1 << 19 : 1 << 22);
+                for (size_t i = 0; i < npix; i++)
+                    if (!(ch[i] >= lo && ch[i] < hi && ch[i] == floorf(ch[i])))
+                        return "a bad splat value";
+                p->splat[((size_t)l * 3 + (size_t)c) * 3 + (size_t)k] = ch;
+            }
+    return NULL;
+}
+
 sl_status partial_read(const char *path, partial *out)
 {
     memset(out, 0, sizeof *out);
@@ -308,6 +381,8 @@ sl_status partial_read(const char *path, partial *out)
             }
         }
     }
+    if (!why)
+        why = read_splats(out);
     if (why) {
         partial_free(out);
         return error_msg("%s: a damaged partial render (%s)", path, why);
@@ -328,6 +403,7 @@ void partial_free(partial *p)
         free((char *)p->attrs[i].s);
     }
     free(p->attrs);
+    free((void *)p->splat);
     exr_image_free(&p->img);
     memset(p, 0, sizeof *p);
 }

@@ -9,7 +9,15 @@
  * B) is there too, for viewers. Header attributes: every attribute the full
  * render would write, plus shadowlayers.farm.* (format, fingerprint, part,
  * samples, patternSpp, interrupted, adaptive, layers, and the full render's
- * attributes with exact values in farm.attrs). */
+ * attributes with exact values in farm.attrs).
+ *
+ * Light tracing (bdpt) splats on any pixel of the frame, so a part of a bdpt
+ * render carries the splat sums of the whole frame: the attributes
+ * shadowlayers.farm.splatPaths (the light paths traced, decimal) and
+ * .splatsDropped, and per layer l and channel c the film's int64 fixed-point
+ * sum v split into three pieces that float holds exactly, v = hi 2^44 +
+ * mid 2^22 + lo with lo, mid in [0, 2^22): channels farm.splat.<l>.lo.<c>,
+ * .mid.<c> and .hi.<c>. */
 #ifndef SL_PARTIAL_H
 #define SL_PARTIAL_H
 
@@ -43,8 +51,20 @@ typedef struct partial {
     const float *weight, *samples, *held;
     exr_attr *attrs; /* the full render's attributes, exact */
     int nattrs;
+    /* Light-tracing splats (bdpt): NULL when the part has none. Pixel i's
+     * sum of layer l, channel c is partial_splat(p, l, c, i). */
+    const float **splat; /* nlayers x 3 channels x 3 pieces (lo, mid, hi) */
+    unsigned long long splat_paths, splats_dropped;
     exr_image img; /* owns the pixels */
 } partial;
+
+static inline int64_t partial_splat(const partial *p, int l, int c, size_t i)
+{
+    const float *const *pc = &p->splat[((size_t)l * 3 + (size_t)c) * 3];
+    uint64_t lo = (uint64_t)(int64_t)pc[0][i], mid = (uint64_t)(int64_t)pc[1][i];
+    uint64_t hi = (uint64_t)(int64_t)pc[2][i];
+    return (int64_t)(lo + (mid << 22) + (hi << 44));
+}
 
 /* Reads a partial EXR; a file that is not one is refused with its name. */
 sl_status partial_read(const char *path, partial *out);

@@ -258,10 +258,6 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     if (st == SL_OK && cluster_size() > 1 && jb->bidirectional)
         st = error_msg("MPI renders (mpirun) do not support the bdpt integrator yet: use "
                        "--integrator path");
-    /* Partial EXRs hold camera-side sums only; light tracing's splats are not in them. */
-    if (st == SL_OK && farm && jb->bidirectional)
-        st = error_msg("render farm parts (--part, --sample-range) do not support the bdpt "
-                       "integrator yet: use --integrator path");
     if (st == SL_OK && (o->checkpoint || o->resume || farm)) {
         settings = settings_text(s, o, out, jb);
         jb->scene_hash = scene_hash(s);

@@ -74,6 +74,9 @@ static sl_status check_same(const partial *a, const char *pa, const partial *b, 
     if (a->info.pattern_spp != b->info.pattern_spp && !why[0])
         snprintf(why, sizeof why, ": the sampler's spp is %u and %u", a->info.pattern_spp,
                  b->info.pattern_spp);
+    if (!a->splat != !b->splat && !why[0])
+        snprintf(why, sizeof why, ": %s has light-tracing splats (bdpt) and %s has not",
+                 a->splat ? pa : pb, a->splat ? pb : pa);
     if (why[0] || a->info.fingerprint != b->info.fingerprint)
         return error_msg("%s and %s come from different scenes or settings%s", pa, pb, why);
     return SL_OK;
@@ -264,6 +267,8 @@ sl_status merge_parts(const char *const *paths, int n, const char *out, bool pre
             st = SL_ERROR;
     if (st == SL_OK)
         st = film_allocate(&f);
+    if (st == SL_OK && p0->splat)
+        st = film_enable_splats(&f);
     size_t npix = p0 ? (size_t)p0->width * (size_t)p0->height : 0;
     if (st == SL_OK) {
         counts = calloc(npix ? npix : 1, sizeof *counts);
@@ -297,6 +302,18 @@ sl_status merge_parts(const char *const *paths, int n, const char *out, bool pre
                 dropped += at->i;
         }
         interrupted = interrupted || p->info.interrupted;
+        /* Splats cover the whole frame in every part; integer sums, exact in any order. */
+        if (p->splat) {
+            for (size_t i = 0; i < npix; i++)
+                for (int l = 0; l < f.nlayers; l++)
+                    for (int c = 0; c < 3; c++) {
+                        /* Wrapping (unsigned) sums: a hostile file cannot overflow. */
+                        int64_t *d = &f.splat[(i * (size_t)f.nlayers + (size_t)l) * 3 + (size_t)c];
+                        *d = (int64_t)((uint64_t)*d + (uint64_t)partial_splat(p, l, c, i));
+                    }
+            f.splat_paths += p->splat_paths;
+            f.splats_dropped += p->splats_dropped;
+        }
     }
     uint32_t spp = 0, spp_min = UINT32_MAX;
     unsigned long long samples = 0;
