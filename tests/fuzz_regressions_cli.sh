@@ -2,7 +2,7 @@
 # The commands on every fuzz regression input and seed: `render FILE`,
 # `info FILE`, `composite FILE -o ...`, `merge FILE -o ...` and `render tiny.pbrt --resume FILE`
 # must end within a time limit, never by a signal, and when they fail, say
-# which file. Usage: fuzz_regressions_cli.sh BINARY SOURCE_DIR
+# which file (and, for a scene rendered, the line: file:line:col). Usage: fuzz_regressions_cli.sh BINARY SOURCE_DIR
 set -u
 bin=$1
 src=$2
@@ -30,6 +30,11 @@ check() { # file, command...
         fail=1
     elif [ $rc -ne 0 ] && ! grep -qF "$f" "$tmp/err"; then
         echo "FAIL: shadowlayers $* failed (status $rc) without naming $f:"
+        head -5 "$tmp/err"
+        fail=1
+    elif [ $rc -ne 0 ] && [ "$1" = render ] && [ "$2" = "$f" ] && [ "${f%.pbrt}" != "$f" ] &&
+        ! grep -qE "^$(printf '%s' "$f" | sed 's/[].[*^$\/]/\\&/g'):[0-9]+:[0-9]+: " "$tmp/err"; then
+        echo "FAIL: shadowlayers $* failed (status $rc) without the line in $f:"
         head -5 "$tmp/err"
         fail=1
     fi
