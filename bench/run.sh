@@ -11,7 +11,8 @@
 #   BENCH_BUILD=DIR the build directory with shadowlayers and libslcore.a (default build)
 #   BENCH_OUT=FILE  the report (default docs/BENCHMARKS.md)
 #   BENCH_ONLY="1 3" run only these sections (1 overhead, 2 naive, 3 rays, 4 memory,
-#                   5 adaptive sampling, 6 bdpt against path, 7 MPI)
+#                   5 adaptive sampling, 6 bdpt against path, 7 MPI, 8 against Cycles:
+#                   bench/cycles.sh, which also runs on its own)
 set -u
 cd "$(dirname "$0")/.."
 QUICK=${BENCH_QUICK:-0}
@@ -19,7 +20,7 @@ if [ "$QUICK" = 1 ]; then REPEATS=${BENCH_REPEATS:-3}; else REPEATS=${BENCH_REPE
 BUILD=${BENCH_BUILD:-build}
 BIN=$BUILD/shadowlayers
 REPORT=${BENCH_OUT:-docs/BENCHMARKS.md}
-ONLY=${BENCH_ONLY:-1 2 3 4 5 6 7}
+ONLY=${BENCH_ONLY:-1 2 3 4 5 6 7 8}
 PLOTDIR=$(dirname "$REPORT")
 mkdir -p "$PLOTDIR"
 SCENES=../shared/scenes
@@ -793,6 +794,14 @@ EOF
 }
 want 6 && section_bdpt
 want 7 && section_mpi
+
+# ======================= 8. against Cycles =======================
+# bench/cycles.sh: the scenes rebuilt in Blender, equal-error efficiency.
+if want 8; then
+    say "bench 8: against Cycles"
+    BENCH_BUILD=$BUILD BENCH_QUICK=$QUICK bash bench/cycles.sh "$WORK/cycles.md" "$PLOTDIR"
+    cat "$WORK/cycles.md" >>"$MD" 2>/dev/null
+fi
 
 # ======================= the report =======================
 cpu=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)
