@@ -249,7 +249,7 @@ if [ -s "$TABLE" ]; then
         ed=$(awk -v s="$sc" '$1 == s && $2 == "edges" { print $3 }' "$WORK/summary")
         verdict=$(awk -v a="${ra:-0}" -v b="${rn:-0}" 'BEGIN {
             m = a < b ? a : b
-            if (m >= 2) print "met"; else printf "**missed**: %.2fx short of 2x (%.0f%% of the goal)", 2 / (m > 0 ? m : 1), 50 * m }')
+            if (m >= 2) print "met"; else printf "**missed**: the lower, %.2f, is %.0f%% of 2", m, 50 * m }')
         md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $verdict |"
     done
     md ""
@@ -258,15 +258,22 @@ if [ -s "$TABLE" ]; then
     md ""
     if command -v gnuplot >/dev/null; then
         gnuplot <<EOF 2>>"$WORK/gp.log" && md "![cycles](bench-cycles.png)" && md ""
-set terminal pngcairo size 760,420 font ',11'
+set terminal pngcairo size 1100,440 font ',10'
 set output '$PLOTDIR/bench-cycles.png'
-set title 'Error against render time: shadowlayers and Cycles 3.4 (${SIZE}x${SIZE}, 2 threads)'
+set multiplot layout 1,2 title 'Error against render time: shadowlayers and Cycles 3.4 (${SIZE}x${SIZE}, 2 threads)'
 set xlabel 'render seconds'; set ylabel 'MSE against own reference'
 set logscale xy; set grid; set key bottom left
+set title 'all pixels'
 plot '< grep cornell $WORK/plot.dat' u 3:5 w lp lc rgb '#3b6fb6' pt 7 t 'Cornell box, shadowlayers', \
      '' u 4:6 w lp lc rgb '#e07b39' pt 7 t 'Cornell box, Cycles', \
      '< grep glossy $WORK/plot.dat' u 3:5 w lp dt 2 lc rgb '#3b6fb6' pt 5 t 'glossy.pbrt, shadowlayers', \
      '' u 4:6 w lp dt 2 lc rgb '#e07b39' pt 5 t 'glossy.pbrt, Cycles'
+set title 'without the pixels next to light edges'
+plot '< grep cornell $WORK/plot.dat' u 3:7 w lp lc rgb '#3b6fb6' pt 7 t 'Cornell box, shadowlayers', \
+     '' u 4:8 w lp lc rgb '#e07b39' pt 7 t 'Cornell box, Cycles', \
+     '< grep glossy $WORK/plot.dat' u 3:7 w lp dt 2 lc rgb '#3b6fb6' pt 5 t 'glossy.pbrt, shadowlayers', \
+     '' u 4:8 w lp dt 2 lc rgb '#e07b39' pt 5 t 'glossy.pbrt, Cycles'
+unset multiplot
 EOF
     fi
 fi
