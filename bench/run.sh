@@ -722,27 +722,32 @@ want 5 && section_adaptive
 # Equal-time error of bdpt and path against a bdpt reference of many samples
 # (another seed), main layer only (bdpt renders no shadow layers yet).
 section_bdpt() {
-    md "## 6. Bidirectional path tracing against the path tracer"
+    md "## 6. Bidirectional path tracing against the path tracer, every layer"
     md ""
     absent "$SHADOW" "$WORK/exrerr" && return
-    local CAUSTIC=bench/scenes/caustic.pbrt
-    local times="1 2 4" RSPP_C=2048 RSPP_S=1024 W=96 H=54 i t sc
+    local CAUSTIC=bench/scenes/caustic_layers.pbrt
+    local times="1 2 4" RSPP_C=2048 RSPP_S=1024 W=96 H=54 i t sc L
     [ "$QUICK" = 1 ] && times="1 2" RSPP_C=512 RSPP_S=256
     local dir=$WORK/bdpt
     mkdir -p "$dir"
     : >"$dir/plot.dat"
-    md "Error of the main layer (\`--plain\`) against a bdpt render of many samples (another seed),"
-    md "equal time (\`--time\`, 2 threads). Efficiency = 1 / (MSE x time); the ratio is bdpt's over"
-    md "path's at the same time budget. p99: the 99th percentile over pixels of the squared error."
+    md "Error of every layer against a bdpt render of many samples (another seed), equal time"
+    md "(\`--time\`, 2 threads), both scenes with their casters. Efficiency = 1 / (MSE x time); the"
+    md "ratio is bdpt's over path's at the same time budget (goal: >= 4 for the main layer and"
+    md "Shadow.Glass). p99: the 99th percentile over pixels of the squared error; top1: the share of"
+    md "the squared error in the worst 1% of the pixels (fireflies). dim: the MSE without the 1%"
+    md "brightest pixels of the reference (the same pixels for both; lights seen directly or through"
+    md "glass and mirrors), and the efficiency there."
     md ""
-    md "| scene | seconds | path MSE | bdpt MSE | path p99 | bdpt p99 | efficiency bdpt / path |"
-    md "|---|---|---|---|---|---|---|"
+    md "| scene | layer | seconds | path MSE | bdpt MSE | path p99 | bdpt p99 | path top1 | bdpt top1 | efficiency bdpt / path | path dim | bdpt dim | efficiency dim |"
+    md "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     for sc in caustic shadow; do
-        local f opts rspp
+        local f opts rspp layers
         if [ "$sc" = caustic ]; then
-            f=$CAUSTIC opts="--width 64 --height 64" rspp=$RSPP_C
+            f=$CAUSTIC opts="--width 64 --height 64" rspp=$RSPP_C layers="main Shadow.Glass Shadow.Ball"
         else
-            f=$SHADOW opts="--width $W --height $H --plain" rspp=$RSPP_S
+            f=$SHADOW opts="--width $W --height $H" rspp=$RSPP_S
+            layers="main Shadow.Glass Shadow.Mirror Shadow.Plastic"
         fi
         local C="$opts --threads 2 --quiet --no-preview"
         say "bench 6: $sc reference (bdpt, $rspp spp)"
@@ -751,44 +756,63 @@ section_bdpt() {
             for i in path bdpt; do
                 "$BIN" render "$f" $C --integrator $i --time $t --seed 5 -o "$dir/${sc}_${i}_$t.exr"
             done
-            local ep eb mp mb pp pb
-            ep=$("$WORK/exrerr" "$dir/${sc}_path_$t.exr" "$dir/${sc}_ref.exr")
-            eb=$("$WORK/exrerr" "$dir/${sc}_bdpt_$t.exr" "$dir/${sc}_ref.exr")
-            mp=$(echo "$ep" | awk '{print $2}') pp=$(echo "$ep" | awk '{print $4}')
-            mb=$(echo "$eb" | awk '{print $2}') pb=$(echo "$eb" | awk '{print $4}')
-            md "| $sc | $t | $mp | $mb | $pp | $pb | $(awk -v a="$mp" -v b="$mb" 'BEGIN{printf "%.2f", (b > 0) ? a / b : 0}') |"
-            echo "$sc $t $mp $mb" >>"$dir/plot.dat"
+            for L in $layers; do
+                local la="" ep eb mp mb pp pb tp tb eff
+                [ "$L" = main ] || la=$L
+                ep=$("$WORK/exrerr" "$dir/${sc}_path_$t.exr" "$dir/${sc}_ref.exr" $la)
+                eb=$("$WORK/exrerr" "$dir/${sc}_bdpt_$t.exr" "$dir/${sc}_ref.exr" $la)
+                mp=$(echo "$ep" | awk '{print $2}') pp=$(echo "$ep" | awk '{print $4}')
+                mb=$(echo "$eb" | awk '{print $2}') pb=$(echo "$eb" | awk '{print $4}')
+                tp=$(echo "$ep" | awk '{print $8}') tb=$(echo "$eb" | awk '{print $8}')
+                local dp db effd
+                dp=$(echo "$ep" | awk '{print $10}') db=$(echo "$eb" | awk '{print $10}')
+                eff=$(awk -v a="$mp" -v b="$mb" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }')
+                effd=$(awk -v a="$dp" -v b="$db" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }')
+                md "| $sc | $L | $t | $mp | $mb | $pp | $pb | $tp | $tb | $eff | $dp | $db | $effd |"
+                echo "$sc $L $t $mp $mb" >>"$dir/plot.dat"
+            done
         done
     done
     md ""
-    md "Time for the same spp (16), 2 threads:"
+    # Equal spp, interleaved repeats: path, bdpt with the scene's casters, bdpt with none; the
+    # renders' own seconds (--stats), without the process's start-up.
+    md "Equal spp (64), 2 threads, render seconds (\`--stats\`), median of $REPEATS interleaved repeats:"
     md ""
-    md "| scene | path s | bdpt s | bdpt time / path time |"
-    md "|---|---|---|---|"
+    md "| scene | path s | bdpt s | bdpt, no casters s | bdpt samples/s over path's | casters' overhead in bdpt (spread) |"
+    md "|---|---|---|---|---|---|"
     for sc in caustic shadow; do
-        local f opts a b c
+        local f opts r
         if [ "$sc" = caustic ]; then f=$CAUSTIC opts="--width 64 --height 64"; else
-            f=$SHADOW opts="--width $W --height $H --plain"; fi
-        a=$(date +%s.%N)
-        "$BIN" render "$f" $opts --threads 2 --quiet --no-preview --spp 16 -o "$dir/sp_p.exr"
-        b=$(date +%s.%N)
-        "$BIN" render "$f" $opts --threads 2 --quiet --no-preview --spp 16 --integrator bdpt \
-            -o "$dir/sp_b.exr"
-        c=$(date +%s.%N)
-        md "| $sc | $(awk -v x="$a" -v y="$b" 'BEGIN{printf "%.2f", y - x}') | $(awk -v x="$b" -v y="$c" 'BEGIN{printf "%.2f", y - x}') | $(awk -v a="$a" -v b="$b" -v c="$c" 'BEGIN{printf "%.2f", (c - b) / (b - a)}') |"
+            f=$SHADOW opts="--width $W --height $H"; fi
+        local C="$f $opts --threads 2 --quiet --spp 64 -o $dir/sp.exr"
+        for r in $(seq "$REPEATS"); do
+            run_render "b6p_$sc" "$r" $C --integrator path
+            run_render "b6b_$sc" "$r" $C --integrator bdpt
+            run_render "b6n_$sc" "$r" $C --integrator bdpt --casters ""
+        done
+        md "| $sc | $(fmt "$(med "b6p_$sc" 3)" %.2f) | $(fmt "$(med "b6b_$sc" 3)" %.2f) | $(fmt "$(med "b6n_$sc" 3)" %.2f) | $(fmt "$(ratio_med "b6p_$sc" "b6b_$sc")" %.2f) | $(fmt "$(ratio_med "b6b_$sc" "b6n_$sc")" %.3f) ($(spread "b6b_$sc" "b6n_$sc")) |"
     done
+    md ""
+    md "Goal for the overhead of the casters (3 on shadow.pbrt, 2 on the caustic scene) in bdpt: < 1.10."
     md ""
     if command -v gnuplot >/dev/null && [ -s "$dir/plot.dat" ]; then
         gnuplot <<EOF 2>>"$WORK/gp.log" && md "![bdpt](bench-bdpt.png)" && md ""
-set terminal pngcairo size 720,400 font ',11'
+set terminal pngcairo size 900,420 font ',11'
 set output '$PLOTDIR/bench-bdpt.png'
-set title 'Equal-time error of the main layer: path vs bdpt'
+set multiplot layout 1,2
 set xlabel 'seconds'; set ylabel 'MSE against the reference'
-set logscale xy; set grid; set key top right
-plot '< grep caustic $dir/plot.dat' u 2:3 w lp lc rgb '#3b6fb6' t 'caustic, path', \
-     '' u 2:4 w lp lc rgb '#e07b39' t 'caustic, bdpt', \
-     '< grep shadow $dir/plot.dat' u 2:3 w lp dt 2 lc rgb '#3b6fb6' t 'shadow.pbrt, path', \
-     '' u 2:4 w lp dt 2 lc rgb '#e07b39' t 'shadow.pbrt, bdpt'
+set logscale xy; set grid; set key bottom left font ',9'
+set title 'main layer: path vs bdpt'
+plot '< grep "^caustic main" $dir/plot.dat' u 3:4 w lp lc rgb '#3b6fb6' t 'caustic, path', \
+     '' u 3:5 w lp lc rgb '#e07b39' t 'caustic, bdpt', \
+     '< grep "^shadow main" $dir/plot.dat' u 3:4 w lp dt 2 lc rgb '#3b6fb6' t 'shadow.pbrt, path', \
+     '' u 3:5 w lp dt 2 lc rgb '#e07b39' t 'shadow.pbrt, bdpt'
+set title 'Shadow.Glass: path vs bdpt'
+plot '< grep "^caustic Shadow.Glass" $dir/plot.dat' u 3:4 w lp lc rgb '#3b6fb6' t 'caustic, path', \
+     '' u 3:5 w lp lc rgb '#e07b39' t 'caustic, bdpt', \
+     '< grep "^shadow Shadow.Glass" $dir/plot.dat' u 3:4 w lp dt 2 lc rgb '#3b6fb6' t 'shadow.pbrt, path', \
+     '' u 3:5 w lp dt 2 lc rgb '#e07b39' t 'shadow.pbrt, bdpt'
+unset multiplot
 EOF
     fi
 }
