@@ -26,7 +26,10 @@ typedef struct bdpt_vertex {
     vec3 wo;    /* surface: unit direction towards the previous vertex of its sub-path */
     vec3 beta;
     float pdf_fwd, pdf_rev;
-    int shape;         /* the surface's (an area light's), -1 */
+    int shape;    /* the surface's (an area light's), -1 */
+    bool has_nee; /* camera vertex: nee_l, nee_u hold its light sample's numbers */
+    float nee_l;
+    vec2 nee_u;
     uint64_t cross_in; /* camera sub-paths: casters the segment to this vertex passed */
     shadow_path sl;    /* camera sub-paths: the shadow state after this vertex */
     surface sf;
@@ -169,6 +172,7 @@ static void vertex_clear(vertex *v, vkind k)
     v->pdf_fwd = v->pdf_rev = 0;
     v->shape = -1;
     v->cross_in = 0;
+    v->has_nee = false;
     shadow_path_init(&v->sl);
     v->b.n = 0;
 }
@@ -268,6 +272,16 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, rn
         n++;
         if (n >= maxv || !v->has_bsdf)
             break;
+        /* The light sample of strategy s = 1 here takes the sampler's numbers
+         * where the path tracer's next-event estimation takes them, before
+         * the BSDF's: low dimensions of a Halton or Sobol sampler are the
+         * well-stratified ones (later ones doubled the variance of direct
+         * shadows on shadow.pbrt). */
+        if (from_camera && bsdf_has_nonspecular(&v->b)) {
+            v->has_nee = true;
+            v->nee_l = sampler_1d(smp);
+            v->nee_u = sampler_2d(smp);
+        }
         float ul = sampler_1d(smp);
         vec2 u = sampler_2d(smp);
         bsdf_sample bs;
@@ -525,8 +539,8 @@ static vec3 connect(const bdpt_ctx *c, const vertex *lv, const vertex *cv, int s
         const vertex *pt = &cv[t - 1];
         if (!connectible(pt) || pt->kind != VK_SURFACE)
             return v3s(0);
-        float ul = sampler_1d(smp);
-        vec2 u = sampler_2d(smp);
+        float ul = pt->has_nee ? pt->nee_l : sampler_1d(smp);
+        vec2 u = pt->has_nee ? pt->nee_u : sampler_2d(smp);
         float sel;
         int l = lights_select(sc, ul, &sel);
         light_sample ls;
