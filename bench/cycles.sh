@@ -9,6 +9,8 @@
 #   BENCH_QUICK=1      64x64, fewer samples (a check that everything runs)
 #   CYCLES_REPEATS=N   repeats of the timed renders (default 3; 2 when quick)
 #   CYCLES_SIZE=W      width and height of every render (default 160)
+#   CYCLES_RSPP=N      spp of each reference (default 1024; 256 when quick)
+#   CYCLES_LEVELS="A B" spp of the timed renders (default "4 16 64"; "4 16" when quick)
 #   BENCH_BUILD=DIR    the build with shadowlayers and libslcore.a (default build)
 #   BENCH_KEEP=1       keep the renders in /tmp/slcycles.*
 #
@@ -36,6 +38,8 @@ if [ "$QUICK" = 1 ]; then
 else
     REP=${CYCLES_REPEATS:-3} SIZE=${CYCLES_SIZE:-160} RSPP=1024 LEVELS="4 16 64"
 fi
+RSPP=${CYCLES_RSPP:-$RSPP}
+LEVELS=${CYCLES_LEVELS:-$LEVELS}
 SCRIPT=bench/cycles/pbrt_to_blender.py
 WORK=$(mktemp -d /tmp/slcycles.XXXXXX)
 [ -n "${BENCH_KEEP:-}" ] && echo "bench 8: keeping $WORK" >&2 || trap 'rm -rf "$WORK"' EXIT
@@ -239,22 +243,40 @@ if [ -s "$TABLE" ]; then
     md "Efficiency goal (issue 17): at least 2x Cycles' on both scenes. Per scene, the median"
     md "over the spp levels:"
     md ""
-    md "| scene | light-edge pixels | efficiency ours / Cycles, all pixels | no edge | goal 2x |"
-    md "|---|---:|---:|---:|---|"
+    md "| scene | light-edge pixels | samples/s ours / Cycles | MSE at equal spp Cycles / ours, all / no edge | efficiency ours / Cycles, all pixels | no edge | goal 2x |"
+    md "|---|---:|---:|---:|---:|---:|---|"
     for sc in cornell glossy; do
         [ "$sc" = cornell ] && label="cornell-box/scene.pbrt" || label="bench/scenes/glossy.pbrt"
         grep -q "^$sc " "$WORK/plot.dat" || continue
         ra=$(awk -v s="$sc" '$1 == s && $3 > 0 && $4 > 0 && $5 > 0 { print ($6 * $4) / ($5 * $3) }' "$WORK/plot.dat" | median)
         rn=$(awk -v s="$sc" '$1 == s && $3 > 0 && $4 > 0 && $7 > 0 { print ($8 * $4) / ($7 * $3) }' "$WORK/plot.dat" | median)
         ed=$(awk -v s="$sc" '$1 == s && $2 == "edges" { print $3 }' "$WORK/summary")
+        sp=$(awk -v s="$sc" '$1 == s && $3 > 0 { print $4 / $3 }' "$WORK/plot.dat" | median)
+        qa=$(awk -v s="$sc" '$1 == s && $5 > 0 { print $6 / $5 }' "$WORK/plot.dat" | median)
+        qn=$(awk -v s="$sc" '$1 == s && $7 > 0 { print $8 / $7 }' "$WORK/plot.dat" | median)
         verdict=$(awk -v a="${ra:-0}" -v b="${rn:-0}" 'BEGIN {
             m = a < b ? a : b
             if (m >= 2) print "met"; else printf "**missed**: the lower, %.2f, is %.0f%% of 2", m, 50 * m }')
-        md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $verdict |"
+        md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${sp:-0}") | $(printf %.2f "${qa:-0}") / $(printf %.2f "${qn:-0}") | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $verdict |"
     done
     md ""
     md "Where the efficiency comes from: efficiency ours / Cycles = (samples/s ours / Cycles) x"
-    md "(MSE per sample Cycles / ours); the table gives both factors (MSE ratio at equal spp)."
+    md "(MSE at equal spp Cycles / ours); both factors are in the table (medians over the spp"
+    md "levels). The light-edge pixels weigh most at few spp: there a pixel's error is mostly"
+    md "where its samples land on the emitter's outline, which the scene's sobol sampler"
+    md "stratifies (Cycles' PMJ does as well, but its error there is higher at these spp)."
+    md "Cycles 3.4 picks an emitting triangle in proportion to its area (its light"
+    md "distribution, \`LightManager::device_update_distribution\`: no light tree before 3.5),"
+    md "shadowlayers a light in proportion to its power: on glossy.pbrt, whose large dim"
+    md "ceiling panel has 82% of the emitting area but about 45% of the power, Cycles spends most"
+    md "shadow rays on the dim panel; in the Cornell box (one light) the two choose alike."
+    md "Material mapping: matte is exact (Diffuse BSDF, Lambert); plastic is Lambert plus GGX"
+    md "with Ks times Cycles' Fresnel node at IOR 1/1.5 (pbrt-v3's FresnelDielectric(1.5, 1),"
+    md "total reflection past 41.8 degrees; Cycles takes the angle to the shading normal, pbrt"
+    md "the half vector's); metal is the Principled BSDF, metallic 1, GGX, base colour the"
+    md "normal-incidence reflectance from eta and k (Cycles 3.4 has no conductor Fresnel);"
+    md "roughness sqrt(alpha); spheres are 128 x 64 UV meshes with the exact normals. These"
+    md "approximations are why glossy.pbrt's means differ by more than the Cornell box's."
     md ""
     if command -v gnuplot >/dev/null; then
         gnuplot <<EOF 2>>"$WORK/gp.log" && md "![cycles](bench-cycles.png)" && md ""
@@ -262,7 +284,7 @@ set terminal pngcairo size 1100,440 font ',10'
 set output '$PLOTDIR/bench-cycles.png'
 set multiplot layout 1,2 title 'Error against render time: shadowlayers and Cycles 3.4 (${SIZE}x${SIZE}, 2 threads)'
 set xlabel 'render seconds'; set ylabel 'MSE against own reference'
-set logscale xy; set grid; set key bottom left
+set logscale xy; set grid; set key bottom left; set format y '10^{%L}'
 set title 'all pixels'
 plot '< grep cornell $WORK/plot.dat' u 3:5 w lp lc rgb '#3b6fb6' pt 7 t 'Cornell box, shadowlayers', \
      '' u 4:6 w lp lc rgb '#e07b39' pt 7 t 'Cornell box, Cycles', \
