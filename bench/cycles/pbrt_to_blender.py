@@ -846,9 +846,9 @@ def main():
         sys.stdout.flush()
         os._exit(1)
     ntri = sum(len(m[3]) for m in sc.meshes)
-    print("CYCLES_SCENE %s %dx%d maxdepth %d meshes %d triangles %d"
+    print("CYCLES_SCENE %s %dx%d maxdepth %d meshes %d triangles %d sampler %s"
           % (args.scene, scene.render.resolution_x, scene.render.resolution_y, sc.maxdepth,
-             len(sc.meshes), ntri))
+             len(sc.meshes), ntri, scene.cycles.sampling_pattern))
     if args.renders:
         warm = os.path.join(os.path.dirname(os.path.abspath(args.renders[0][2])), "cycles_warm.exr")
         render(scene, 1, 0, warm)
