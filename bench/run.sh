@@ -784,16 +784,39 @@ section_bdpt() {
         local f opts r
         if [ "$sc" = caustic ]; then f=$CAUSTIC opts="--width 64 --height 64"; else
             f=$SHADOW opts="--width $W --height $H"; fi
-        local C="$f $opts --threads 2 --quiet --spp 64 -o $dir/sp.exr"
+        local C="$f $opts --threads 2 --quiet --spp 64"
         for r in $(seq "$REPEATS"); do
-            run_render "b6p_$sc" "$r" $C --integrator path
-            run_render "b6b_$sc" "$r" $C --integrator bdpt
-            run_render "b6n_$sc" "$r" $C --integrator bdpt --casters ""
+            run_render "b6p_$sc" "$r" $C --integrator path -o "$dir/${sc}_p64_$r.exr"
+            run_render "b6b_$sc" "$r" $C --integrator bdpt -o "$dir/${sc}_b64_$r.exr"
+            run_render "b6n_$sc" "$r" $C --integrator bdpt --casters "" -o "$dir/sp.exr"
         done
         md "| $sc | $(fmt "$(med "b6p_$sc" 3)" %.2f) | $(fmt "$(med "b6b_$sc" 3)" %.2f) | $(fmt "$(med "b6n_$sc" 3)" %.2f) | $(fmt "$(ratio_med "b6p_$sc" "b6b_$sc")" %.2f) | $(fmt "$(ratio_med "b6b_$sc" "b6n_$sc")" %.3f) ($(spread "b6b_$sc" "b6n_$sc")) |"
     done
     md ""
     md "Goal for the overhead of the casters (3 on shadow.pbrt, 2 on the caustic scene) in bdpt: < 1.10."
+    md ""
+    # The same efficiency from equal-spp renders: the MSE of the first repeat's 64-spp images
+    # against the reference, times the median render seconds (less sensitive to the machine's
+    # load than equal-time renders, whose sample counts follow it).
+    md "Efficiency from the equal-spp renders (64 spp, MSE of repeat 1 x median render seconds):"
+    md ""
+    md "| scene | layer | path MSE | bdpt MSE | MSE path / bdpt | efficiency bdpt / path | dim: MSE path / bdpt |"
+    md "|---|---|---|---|---|---|---|"
+    for sc in caustic shadow; do
+        local layers tp tb
+        [ "$sc" = caustic ] && layers="main Shadow.Glass Shadow.Ball" ||
+            layers="main Shadow.Glass Shadow.Mirror Shadow.Plastic"
+        tp=$(med "b6p_$sc" 3) tb=$(med "b6b_$sc" 3)
+        for L in $layers; do
+            local la="" ep eb mp mb dp db
+            [ "$L" = main ] || la=$L
+            ep=$("$WORK/exrerr" "$dir/${sc}_p64_1.exr" "$dir/${sc}_ref.exr" $la)
+            eb=$("$WORK/exrerr" "$dir/${sc}_b64_1.exr" "$dir/${sc}_ref.exr" $la)
+            mp=$(echo "$ep" | awk '{print $2}') mb=$(echo "$eb" | awk '{print $2}')
+            dp=$(echo "$ep" | awk '{print $10}') db=$(echo "$eb" | awk '{print $10}')
+            md "| $sc | $L | $mp | $mb | $(awk -v a="$mp" -v b="$mb" 'BEGIN { if (b > 0) printf "%.2f", a / b }') | $(awk -v a="$mp" -v b="$mb" -v x="$tp" -v y="$tb" 'BEGIN { if (b > 0 && y > 0) printf "%.2f", a * x / (b * y) }') | $(awk -v a="$dp" -v b="$db" 'BEGIN { if (b > 0) printf "%.2f", a / b }') |"
+        done
+    done
     md ""
     if command -v gnuplot >/dev/null && [ -s "$dir/plot.dat" ]; then
         gnuplot <<EOF 2>>"$WORK/gp.log" && md "![bdpt](bench-bdpt.png)" && md ""
