@@ -111,15 +111,25 @@ cycles_run() {
     blender -b --factory-startup --python "$SCRIPT" -- "$scene" --width "$SIZE" --height "$SIZE" \
         --threads 2 --filter box "${jobs[@]}" >"$log" 2>&1 </dev/null
     local st=$?
-    grep '^CYCLES_RENDER' "$log" | awk '{ print $2, $3, $4 }' >>"$times"
+    grep '^CYCLES_RENDER' "$log" | awk '{ print $2, $3, $4, $5 }' >>"$times"
     [ "$st" = 0 ] && [ "$(grep -c '^CYCLES_RENDER' "$log")" = "$#" ]
 }
 
-# ours SCENE SPP SEED OUT: renders and prints its --stats seconds.
+# ours SCENE SPP SEED OUT: renders and prints its --stats seconds and the
+# process's CPU seconds (user + system; parsing and BVH build are included
+# but take milliseconds for these scenes).
 ours() {
-    "$BIN" render "$1" --plain --width "$SIZE" --height "$SIZE" --spp "$2" --seed "$3" \
-        --threads 2 --quiet --no-preview -o "$4" --stats "$4.json" 2>"$4.log" || return 1
-    sed -n 's/^ *"seconds": *\([-0-9.eE+]*\).*/\1/p' "$4.json"
+    local cpu=0
+    if [ -x /usr/bin/time ]; then
+        /usr/bin/time -f "%U %S" -o "$4.cpu" "$BIN" render "$1" --plain --width "$SIZE" \
+            --height "$SIZE" --spp "$2" --seed "$3" --threads 2 --quiet --no-preview -o "$4" \
+            --stats "$4.json" 2>"$4.log" || return 1
+        cpu=$(awk '{ print $1 + $2 }' "$4.cpu")
+    else
+        "$BIN" render "$1" --plain --width "$SIZE" --height "$SIZE" --spp "$2" --seed "$3" \
+            --threads 2 --quiet --no-preview -o "$4" --stats "$4.json" 2>"$4.log" || return 1
+    fi
+    echo "$(sed -n 's/^ *"seconds": *\([-0-9.eE+]*\).*/\1/p' "$4.json") $cpu"
 }
 
 : >"$WORK/plot.dat"
@@ -214,7 +224,7 @@ for sc in cornell glossy; do
             done
         done
     done
-    awk '{ print "c", $1, $2, $3 }' "$d/times_c" >>"$d/err.t"
+    awk '{ print "c", $1, $2, $3, $4 }' "$d/times_c" >>"$d/err.t"
     edges=$(awk 'NR == 1 { print $6 }' "$d/err")
     for n in $LEVELS; do
         to=$(awk -v n="$n" '$1 == "o" && $2 == n { print $4 }' "$d/err.t" | median)
@@ -223,28 +233,32 @@ for sc in cornell glossy; do
         ec=$(awk -v n="$n" '$1 == "c" && $2 == n { print $4 }' "$d/err" | mean)
         no=$(awk -v n="$n" '$1 == "o" && $2 == n { print $5 }' "$d/err" | mean)
         nc=$(awk -v n="$n" '$1 == "c" && $2 == n { print $5 }' "$d/err" | mean)
+        po=$(awk -v n="$n" '$1 == "o" && $2 == n { print $5 }' "$d/err.t" | median)
+        pc=$(awk -v n="$n" '$1 == "c" && $2 == n { print $5 }' "$d/err.t" | median)
         awk -v sc="$label" -v n="$n" -v to="${to:-0}" -v tc="${tc:-0}" -v eo="${eo:-0}" \
-            -v ec="${ec:-0}" -v no="${no:-0}" -v nc="${nc:-0}" -v px=$((SIZE * SIZE)) 'BEGIN {
+            -v ec="${ec:-0}" -v no="${no:-0}" -v nc="${nc:-0}" -v po="${po:-0}" -v pc="${pc:-0}" \
+            -v px=$((SIZE * SIZE)) 'BEGIN {
             ok = (to > 0 && tc > 0 && eo > 0 && ec > 0 && no > 0 && nc > 0)
             r = ok ? (ec * tc) / (eo * to) : 0; rn = ok ? (nc * tc) / (no * to) : 0
-            printf "| %s | %d | %.3f / %.3f | %.3g / %.3g | %.3g / %.3g | %.3g / %.3g | %.2f | %.2f | %.2f |\n",
-                sc, n, to, tc, px * n / to / 1e6, px * n / tc / 1e6, eo, ec, no, nc, ec / eo, r, rn
+            rp = (ok && po > 0 && pc > 0) ? (nc * pc) / (no * po) : 0
+            printf "| %s | %d | %.3f / %.3f | %.3f / %.3f | %.3g / %.3g | %.3g / %.3g | %.3g / %.3g | %.2f | %.2f | %.2f | %.2f |\n",
+                sc, n, to, tc, po, pc, px * n / to / 1e6, px * n / tc / 1e6, eo, ec, no, nc, ec / eo, r, rn, rp
         }' >>"$TABLE"
-        echo "$sc $n $to $tc $eo $ec $no $nc" >>"$WORK/plot.dat"
+        echo "$sc $n $to $tc $eo $ec $no $nc ${po:-0} ${pc:-0}" >>"$WORK/plot.dat"
     done
     echo "$sc edges $edges" >>"$WORK/summary"
 done
 
 if [ -s "$TABLE" ]; then
-    md "| scene | spp | seconds ours / Cycles | M samples/s ours / Cycles | MSE ours / Cycles | MSE no edge ours / Cycles | MSE Cycles / ours | efficiency ours / Cycles | same, no edge |"
-    md "|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    md "| scene | spp | seconds ours / Cycles | CPU seconds ours / Cycles | M samples/s ours / Cycles | MSE ours / Cycles | MSE no edge ours / Cycles | MSE Cycles / ours | efficiency ours / Cycles | same, no edge | same, no edge, by CPU time |"
+    md "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     cat "$TABLE" >>"$MD"
     md ""
     md "Efficiency goal (issue 17): at least 2x Cycles' on both scenes. Per scene, the median"
     md "over the spp levels:"
     md ""
-    md "| scene | light-edge pixels | samples/s ours / Cycles | MSE at equal spp Cycles / ours, all / no edge | efficiency ours / Cycles, all pixels | no edge | goal 2x |"
-    md "|---|---:|---:|---:|---:|---:|---|"
+    md "| scene | light-edge pixels | samples/s ours / Cycles | MSE at equal spp Cycles / ours, all / no edge | efficiency ours / Cycles, all pixels | no edge | no edge, by CPU time | goal 2x |"
+    md "|---|---:|---:|---:|---:|---:|---:|---|"
     for sc in cornell glossy; do
         [ "$sc" = cornell ] && label="cornell-box/scene.pbrt" || label="bench/scenes/glossy.pbrt"
         grep -q "^$sc " "$WORK/plot.dat" || continue
@@ -254,11 +268,16 @@ if [ -s "$TABLE" ]; then
         sp=$(awk -v s="$sc" '$1 == s && $3 > 0 { print $4 / $3 }' "$WORK/plot.dat" | median)
         qa=$(awk -v s="$sc" '$1 == s && $5 > 0 { print $6 / $5 }' "$WORK/plot.dat" | median)
         qn=$(awk -v s="$sc" '$1 == s && $7 > 0 { print $8 / $7 }' "$WORK/plot.dat" | median)
+        rc=$(awk -v s="$sc" '$1 == s && $9 > 0 && $10 > 0 && $7 > 0 { print ($8 * $10) / ($7 * $9) }' "$WORK/plot.dat" | median)
         verdict=$(awk -v a="${ra:-0}" -v b="${rn:-0}" 'BEGIN {
             m = a < b ? a : b
             if (m >= 2) print "met"; else printf "**missed**: the lower, %.2f, is %.0f%% of 2", m, 50 * m }')
-        md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${sp:-0}") | $(printf %.2f "${qa:-0}") / $(printf %.2f "${qn:-0}") | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $verdict |"
+        md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${sp:-0}") | $(printf %.2f "${qa:-0}") / $(printf %.2f "${qn:-0}") | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $(printf %.2f "${rc:-0}") | $verdict |"
     done
+    md ""
+    md "The verdict takes wall-clock render time. CPU time (ours: the process's user + system"
+    md "time; Cycles: Blender's process time over the render, all threads) is less disturbed by"
+    md "other load on the machine; its column is a cross-check."
     md ""
     md "Where the efficiency comes from: efficiency ours / Cycles = (samples/s ours / Cycles) x"
     md "(MSE at equal spp Cycles / ours); both factors are in the table (medians over the spp"

@@ -20,7 +20,8 @@
 # bpy.ops.render.render() alone; the first render of a session is a warm-up
 # at 1 spp (not timed) so that the scene sync and BVH build, which
 # shadowlayers' --stats seconds also leave out, are done before (persistent
-# data keeps them). Prints "CYCLES_RENDER spp seed seconds file" per render.
+# data keeps them). Prints "CYCLES_RENDER spp seed seconds cpu-seconds file"
+# per render (cpu: the whole process's CPU time over the render, all threads).
 import math
 import os
 import struct
@@ -793,14 +794,14 @@ def render(scene, spp, seed, outpath):
     scene.cycles.use_layer_samples = "USE"
     scene.view_layers[0].samples = spp
     scene.cycles.seed = seed
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     bpy.ops.render.render(write_still=False)
-    t = time.perf_counter() - t0
+    t, c = time.perf_counter() - t0, time.process_time() - c0
     img = bpy.data.images["Render Result"]
     tmp = outpath + ".tmp.exr"
     img.save_render(tmp, scene=scene)
     os.replace(tmp, outpath)
-    return t
+    return t, c
 
 
 class Args:
@@ -854,8 +855,8 @@ def main():
         render(scene, 1, 0, warm)
         os.remove(warm)
     for spp, seed, out in args.renders:
-        t = render(scene, spp, seed, out)
-        print("CYCLES_RENDER %d %d %.6f %s" % (spp, seed, t, out))
+        t, c = render(scene, spp, seed, out)
+        print("CYCLES_RENDER %d %d %.6f %.6f %s" % (spp, seed, t, c, out))
         sys.stdout.flush()
     sys.stdout.flush()
     os._exit(0)
