@@ -1,10 +1,12 @@
 /* One frame over MPI ranks (mpirun, loopback only): -n 1, 2 and 3 give the
  * single-process render's file bit for bit (every channel, every header
  * attribute but the time), with casters and split layers, with adaptive
- * sampling, and for a farm part; SIGINT to a 3-rank mpirun leaves a valid
- * image and a checkpoint whose resume with 2 ranks completes it bit for bit;
- * a rank killed mid-render fails the job (no hang) and the checkpoint stays
- * usable; a run without mpirun says nothing about MPI. */
+ * sampling, for a farm part and for bdpt; SIGINT to a 3-rank mpirun leaves a
+ * valid image and a checkpoint whose resume with 2 ranks completes it bit for
+ * bit; SIGTERM to every rank makes mpirun exit 143, and the bdpt resume is
+ * bit-identical with the rays of all ranks counted; a rank killed mid-render
+ * fails the job (no hang) with rank 0's message naming it, and the checkpoint
+ * stays usable; a run without mpirun says nothing about MPI. */
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -87,13 +89,9 @@ static void test_identical(void)
     render_both("--spp 8 " LAYERS, "layers", all, 3);
     render_both("--target-noise 0.1 --min-spp 4 --max-spp 32", "adaptive", three, 1);
     render_both("--spp 8 --part 2/3 " LAYERS, "part", three, 1);
-    /* Not supported yet: refused with a message, not a wrong image. */
-    char err[8192], line[4096];
-    snprintf(line, sizeof line,
-             MPIRUN "-n 2 %s render %s --spp 2 --integrator bdpt --plain %s -o bdpt.exr", binary,
-             scene, COMMON);
-    CHECK(sh(line, err, sizeof err) != 0);
-    CHECK(strstr(err, "bdpt") != NULL && !exists("bdpt.exr"));
+    /* bdpt: light-tracing splats land anywhere; every rank's are summed at rank 0. */
+    render_both("--spp 8 --integrator bdpt --plain", "bdpt", all, 3);
+    render_both("--spp 8 --integrator bdpt --plain --part 1/3", "bdpt_part", three, 1);
 }
 
 /* The pid of rank r among mpirun's children, or -1. */
@@ -201,6 +199,70 @@ static void test_interrupt_resume(void)
     CHECK(identical("full.exr", "resumed.exr"));
 }
 
+/* The "rays" count of a --stats file, or 0. */
+static unsigned long long stats_rays(const char *name)
+{
+    char p[512], text[65536];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "rb");
+    size_t len = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    text[len] = '\0';
+    if (f)
+        fclose(f);
+    const char *r = strstr(text, "\"rays\": ");
+    return r ? strtoull(r + 8, NULL, 10) : 0;
+}
+
+/* SIGTERM to every rank (what a batch system's cancel or a signal to the
+ * process group does; Open MPI's mpirun itself, signalled, always exits 1):
+ * the ranks stop together, rank 0 writes, and all exit 143, so mpirun does.
+ * With bdpt, whose splats come from every rank, and --stats: the resume
+ * completes the frame bit for bit and counts the rays of the uninterrupted
+ * render, so the interrupted run summed every rank's. */
+static void test_signal_ranks(void)
+{
+    char err[8192], line[4096], args[4096];
+    const char *opts = quick ? "--spp 256 --integrator bdpt --plain --seed 5 --width 32 --threads "
+                               "1 --quiet --no-preview"
+                             : "--spp 1024 --integrator bdpt --plain --seed 5 --width 32 --threads "
+                               "1 --quiet --no-preview";
+    snprintf(line, sizeof line, "%s render %s %s --stats sfull.json -o sfull.exr", binary, scene,
+             opts);
+    CHECK(sh(line, err, sizeof err) == 0);
+    snprintf(args, sizeof args,
+             "render %s %s -o scut.exr --stats scut.json --checkpoint sck.bin --checkpoint-every 0",
+             scene, opts);
+    pid_t pid = start_mpirun(3, args);
+    CHECK(pid > 0);
+    for (int i = 0; i < 60000 && !exists("sck.bin"); i++)
+        sleep_ms(1);
+    for (int r = 0; r < 3; r++) {
+        pid_t p = rank_pid(pid, r);
+        CHECK(p > 0);
+        if (p > 0)
+            kill(p, SIGTERM);
+    }
+    int rc = wait_exit(pid);
+    CHECK(rc == 143);
+    exr_image img;
+    memset(&img, 0, sizeof img);
+    CHECK(load("scut.exr", &img));
+    const char *intr = exr_image_attr(&img, "shadowlayers.interrupted");
+    CHECK(intr && strcmp(intr, "1") == 0);
+    exr_image_free(&img);
+    snprintf(line, sizeof line,
+             MPIRUN "-n 2 %s render %s %s -o sres.exr --stats sres.json --resume sck.bin", binary,
+             scene, opts);
+    rc = sh(line, err, sizeof err);
+    CHECK(rc == 0);
+    if (rc)
+        fprintf(stderr, "%s\n", err);
+    CHECK(identical("sfull.exr", "sres.exr"));
+    unsigned long long full = stats_rays("sfull.json"), resumed = stats_rays("sres.json");
+    printf("rays: %llu uninterrupted, %llu interrupted and resumed\n", full, resumed);
+    CHECK(full > 0 && full == resumed);
+}
+
 static void test_dead_rank(void)
 {
     char err[8192], line[4096], args[4096];
@@ -227,7 +289,10 @@ static void test_dead_rank(void)
     err[len] = '\0';
     if (f)
         fclose(f);
-    CHECK(strstr(err, "rank 2") != NULL);
+    /* From rank 0, naming the rank, its tile and the checkpoint. */
+    CHECK(strstr(err, "MPI rank 2 was lost") != NULL);
+    CHECK(strstr(err, "tile") != NULL && strstr(err, "ck2.bin is usable") != NULL);
+    CHECK(!exists("dead.exr"));
     /* The last checkpoint completes the frame, here without MPI. */
     snprintf(line, sizeof line, "%s render %s --spp %s %s -o dead_resumed.exr --resume ck2.bin",
              binary, scene, spp, LONG);
@@ -264,6 +329,7 @@ int main(void)
     test_no_mpi_message();
     test_identical();
     test_interrupt_resume();
+    test_signal_ranks();
     test_dead_rank();
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);

@@ -7,11 +7,17 @@
 #include <string.h>
 #include <time.h>
 
-/* Tags: a thread asks (its number), rank 0 answers the thread, the thread returns a tile. */
-enum { TAG_REQUEST = 1, TAG_RESULT = 2, TAG_WORK = 100 };
+/* Tags: a thread asks (its number), rank 0 answers the thread, the thread
+ * returns a tile or its rank's sums; rank 0 tells a rank's main thread to
+ * stop or that the frame is done. */
+enum { TAG_REQUEST = 1, TAG_RESULT = 2, TAG_SUMS = 3, TAG_CONTROL = 4, TAG_WORK = 100 };
+/* Header tiles that are not tiles: release the thread; send the rank's sums. */
+enum { TILE_RELEASE = -1, TILE_SUMS = -2 };
+enum { CTRL_STOP = 1, CTRL_DONE = 2 };
 
-/* Every message of tiles starts with this header. tile < 0 releases a
- * thread; then target says whether rank 0 sums the counters next. */
+/* Every message of tiles starts with this header. A release's target says
+ * whether rank 0 sums the counters next; a result's the signal that stopped
+ * that rank (0: none); a chunk of sums has its offset in samples. */
 typedef struct header {
     int32_t tile;
     uint32_t target;
@@ -19,6 +25,11 @@ typedef struct header {
 } header;
 
 #define HDR sizeof(header)
+/* Sums per message (int64), so that a large frame's are sent in pieces. */
+#define SUMS_CHUNK ((size_t)1 << 17)
+/* Once stopped, a rank that sends nothing for this long is lost (Open MPI
+ * kills the job 1 s after its SIGTERM: rank 0 must still write). */
+#define LOST_AFTER 0.5
 
 static bool active; /* MPI initialised */
 static int rank, size = 1;
@@ -28,6 +39,15 @@ static int (*waiting)[2];
 static int nwaiting, cap_waiting;
 static int released; /* threads of other ranks sent their release */
 static int threads_remote;
+static int *rank_threads, *rank_released; /* per rank */
+/* Rank 0: tiles out, as (rank, thread, tile). */
+static int (*outs)[3];
+static int nouts, cap_outs;
+static size_t *sums_got; /* per rank, during a sync */
+static int lost_rank = -1, lost_tile = -1;
+static bool lost_sending; /* lost while rank 0 sent it lost_tile */
+static bool stop_sent;
+static double heard, stop_seen; /* the last message; when the stop was seen */
 /* Rank 0: time spent copying tiles' states out and back in (the merge), and in MPI calls. */
 static double copy_seconds, mpi_seconds;
 static unsigned long long served_tiles;
@@ -51,17 +71,26 @@ sl_status cluster_start(int *argc, char ***argv)
     return SL_OK;
 }
 
-static void release_all(int reduce);
+static sl_status release_all(int reduce, int code, volatile sig_atomic_t *stop);
 
 void cluster_end(void)
 {
     if (!active)
         return;
-    /* A render stopped by a signal released nobody yet (it wrote first). */
-    if (rank == 0 && size > 1 && threads_remote > released)
-        release_all(0);
+    /* A render that ended without releasing the others (an error): release
+     * them now, giving up on ranks that do not answer. */
+    static volatile sig_atomic_t give_up = 1;
+    if (rank == 0 && size > 1 && threads_remote > released && lost_rank < 0)
+        release_all(0, 0, &give_up);
     free(waiting);
+    free(outs);
+    free(rank_threads);
+    free(rank_released);
+    free(sums_got);
     waiting = NULL;
+    outs = NULL;
+    rank_threads = rank_released = NULL;
+    sums_got = NULL;
     MPI_Finalize();
     active = false;
 }
@@ -99,10 +128,24 @@ bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total)
         all = 0;
     }
     MPI_Allreduce(&t, &sum, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+    if (rank == 0 && !rank_threads) {
+        rank_threads = calloc((size_t)size, sizeof *rank_threads);
+        rank_released = calloc((size_t)size, sizeof *rank_released);
+        sums_got = calloc((size_t)size, sizeof *sums_got);
+        if (!rank_threads || !rank_released || !sums_got) {
+            error_msg("out of memory");
+            cluster_abort(1);
+        }
+    }
+    MPI_Gather(&t, 1, MPI_INT, rank_threads, 1, MPI_INT, 0, MPI_COMM_WORLD);
     *threads_total = sum;
     threads_remote = sum;
     released = 0;
-    nwaiting = 0;
+    nwaiting = nouts = 0;
+    if (rank_released)
+        memset(rank_released, 0, (size_t)size * sizeof *rank_released);
+    lost_rank = lost_tile = -1;
+    stop_sent = false;
     return all == 1;
 }
 
@@ -129,9 +172,58 @@ static sl_status push_waiting(int src, int thread)
     return SL_OK;
 }
 
-/* Rank 0: one message of another rank, if any has come. *outstanding counts tiles out. */
-static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf, int *outstanding,
-                             bool *got)
+static sl_status push_out(int src, int thread, int tile)
+{
+    if (nouts == cap_outs) {
+        int n = cap_outs ? 2 * cap_outs : 64;
+        void *p = realloc(outs, (size_t)n * sizeof *outs);
+        if (!p)
+            return error_msg("out of memory");
+        outs = p;
+        cap_outs = n;
+    }
+    outs[nouts][0] = src;
+    outs[nouts][1] = thread;
+    outs[nouts][2] = tile;
+    nouts++;
+    return SL_OK;
+}
+
+static void drop_out(int src, int tile)
+{
+    for (int i = 0; i < nouts; i++)
+        if (outs[i][0] == src && outs[i][2] == tile) {
+            memcpy(outs[i], outs[nouts - 1], sizeof outs[i]);
+            nouts--;
+            return;
+        }
+}
+
+/* Bytes of the largest message: a tile's state or a chunk of sums. */
+static size_t message_bytes(const cluster_tiles *ct)
+{
+    size_t sums = ct->sums ? SUMS_CHUNK * sizeof(int64_t) : 0;
+    return HDR + (ct->max_bytes > sums ? ct->max_bytes : sums);
+}
+
+/* Once stopped: no rank has sent anything for LOST_AFTER seconds. */
+static bool silent(volatile sig_atomic_t *stop)
+{
+    if (!stop || !*stop)
+        return false;
+    double t = now();
+    if (stop_seen == 0)
+        stop_seen = t;
+    double since = heard > stop_seen ? heard : stop_seen;
+    return t - since > LOST_AFTER;
+}
+
+/* Rank 0: handles one message of another rank, if any has come (*got).
+ * Results go back into the film (through unpack); a result from a rank that
+ * was stopped by a signal stops the render (*stop); chunks of sums are added
+ * to ct->sums. */
+static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf,
+                             volatile sig_atomic_t *stop, bool *got)
 {
     int flag = 0;
     MPI_Status st;
@@ -139,6 +231,7 @@ static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf, int *o
     *got = flag != 0;
     if (!flag)
         return SL_OK;
+    heard = now();
     if (st.MPI_TAG == TAG_REQUEST) {
         int thread;
         MPI_Recv(&thread, 1, MPI_INT, st.MPI_SOURCE, TAG_REQUEST, MPI_COMM_WORLD,
@@ -147,19 +240,72 @@ static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf, int *o
     }
     int n = 0;
     MPI_Get_count(&st, MPI_BYTE, &n);
-    if (st.MPI_TAG != TAG_RESULT || n < (int)HDR || (size_t)n > ct->max_bytes + HDR)
+    if ((st.MPI_TAG != TAG_RESULT && st.MPI_TAG != TAG_SUMS) || n < (int)HDR ||
+        (size_t)n > message_bytes(ct))
         return error_msg("rank %d sent an unexpected message (tag %d, %d bytes)", st.MPI_SOURCE,
                          st.MPI_TAG, n);
-    MPI_Recv(buf, n, MPI_BYTE, st.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    MPI_Recv(buf, n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
     header h;
     memcpy(&h, buf, HDR);
+    if (st.MPI_TAG == TAG_SUMS) {
+        size_t k = ((size_t)n - HDR) / sizeof(int64_t);
+        if (!ct->sums || h.samples > ct->nsums || k > ct->nsums - h.samples)
+            return error_msg("rank %d sent sums out of range", st.MPI_SOURCE);
+        const unsigned char *p = buf + HDR;
+        for (size_t i = 0; i < k; i++) {
+            int64_t v;
+            memcpy(&v, p + i * sizeof v, sizeof v);
+            int64_t *d = &ct->sums[h.samples + i];
+            *d = (int64_t)((uint64_t)*d + (uint64_t)v);
+        }
+        sums_got[st.MPI_SOURCE] += k;
+        return SL_OK;
+    }
     served_tiles++;
+    drop_out(st.MPI_SOURCE, h.tile);
+    if (h.target && stop && !*stop)
+        *stop = (sig_atomic_t)h.target;
     double t = now();
-    if (ct && ct->unpack)
+    if (ct->unpack)
         ct->unpack(ct->ctx, h.tile, buf + HDR, (size_t)n - HDR, (unsigned long long)h.samples);
     copy_seconds += now() - t;
-    (*outstanding)--;
     return SL_OK;
+}
+
+/* Rank 0: every other rank stops its tiles (between samples) after a stop. */
+static void send_stop(int sig)
+{
+    stop_sent = true;
+    for (int r = 1; r < size; r++) {
+        int msg[2] = {CTRL_STOP, sig};
+        MPI_Send(msg, 2, MPI_INT, r, TAG_CONTROL, MPI_COMM_WORLD);
+    }
+}
+
+static void idle(void)
+{
+    struct timespec ts = {0, 200 * 1000};
+    nanosleep(&ts, NULL);
+}
+
+/* Rank 0: a tile's state to a waiting thread. Large messages wait for the
+ * receiver, and a dead one never takes them: once stopped (Open MPI sends
+ * SIGTERM when a rank dies), a send not done within LOST_AFTER loses that
+ * rank (false). */
+static bool send_tile(const unsigned char *buf, size_t n, int dest, int tag,
+                      volatile sig_atomic_t *stop)
+{
+    MPI_Request req;
+    MPI_Isend(buf, (int)n, MPI_BYTE, dest, tag, MPI_COMM_WORLD, &req);
+    for (;;) {
+        int done = 0;
+        MPI_Test(&req, &done, MPI_STATUS_IGNORE);
+        if (done)
+            return true;
+        if (silent(stop))
+            return false;
+        idle();
+    }
 }
 
 sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t target,
@@ -167,13 +313,14 @@ sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t
 {
     if (size == 1)
         return SL_OK;
-    unsigned char *buf = malloc(ct->max_bytes + HDR);
+    unsigned char *buf = malloc(message_bytes(ct));
     if (!buf)
         return error_msg("out of memory");
-    int outstanding = 0;
     double shown = now();
     sl_status status = SL_OK;
     while (status == SL_OK) {
+        if (*stop && !stop_sent)
+            send_stop((int)*stop);
         while (nwaiting > 0 && !*stop) {
             int k = atomic_fetch_add(next, 1);
             if (k >= ct->ntiles)
@@ -186,24 +333,35 @@ sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t
             size_t n = HDR + ct->pack(ct->ctx, t, buf + HDR);
             double t_mpi = now();
             copy_seconds += t_mpi - t_send;
-            MPI_Send(buf, (int)n, MPI_BYTE, waiting[nwaiting][0], TAG_WORK + waiting[nwaiting][1],
-                     MPI_COMM_WORLD);
+            status = push_out(waiting[nwaiting][0], waiting[nwaiting][1], t);
+            if (status == SL_OK &&
+                !send_tile(buf, n, waiting[nwaiting][0], TAG_WORK + waiting[nwaiting][1], stop)) {
+                lost_rank = waiting[nwaiting][0];
+                lost_tile = t;
+                lost_sending = true;
+                return SL_ERROR; /* buf stays allocated: the send may still hold it */
+            }
             atomic_fetch_add(&bytes_sent, n);
-            outstanding++;
             mpi_seconds += now() - t_mpi;
         }
-        /* Stopped: the tiles still out keep the state they had (the job is ending). */
-        if (*stop || (atomic_load(next) >= ct->ntiles && outstanding == 0))
+        /* Stopped: the tiles out come back with the samples they took (their
+         * ranks stop too), unless a rank is lost. */
+        if (nouts == 0 && (*stop || atomic_load(next) >= ct->ntiles))
             break;
+        if (silent(stop)) {
+            lost_rank = outs[0][0];
+            lost_tile = outs[0][2];
+            status = SL_ERROR;
+            break;
+        }
         bool got;
         double t = now(), c = copy_seconds;
-        status = receive_one(ct, buf, &outstanding, &got);
+        if (status == SL_OK)
+            status = receive_one(ct, buf, stop, &got);
         if (got)
             mpi_seconds += now() - t - (copy_seconds - c);
-        if (!got) {
-            struct timespec ts = {0, 200 * 1000};
-            nanosleep(&ts, NULL);
-        }
+        else
+            idle();
         if (tick && now() - shown >= 0.02) {
             tick(tick_ctx);
             shown = now();
@@ -213,24 +371,94 @@ sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t
     return status;
 }
 
-/* Rank 0: every thread of the other ranks gets its release; results that
- * still come (after a stop) are dropped. */
-static void release_all(int reduce)
+/* Index in waiting of a thread of rank r, or -1. */
+static int waiting_of(int r)
+{
+    for (int i = 0; i < nwaiting; i++)
+        if (waiting[i][0] == r)
+            return i;
+    return -1;
+}
+
+sl_status cluster_sync_sums(const cluster_tiles *ct, volatile sig_atomic_t *stop)
+{
+    if (size == 1 || !ct->sums)
+        return SL_OK;
+    unsigned char *buf = malloc(message_bytes(ct));
+    bool *asked = calloc((size_t)size, sizeof *asked);
+    if (!buf || !asked) {
+        free(buf);
+        free(asked);
+        return error_msg("out of memory");
+    }
+    memset(sums_got, 0, (size_t)size * sizeof *sums_got);
+    int left = size - 1;
+    sl_status status = SL_OK;
+    while (status == SL_OK && left > 0) {
+        /* One thread per rank sends its rank's sums, while no tile is out. */
+        for (int r = 1; r < size; r++) {
+            int i = asked[r] ? -1 : waiting_of(r);
+            if (i < 0)
+                continue;
+            header h = {TILE_SUMS, 0, 0};
+            MPI_Send(&h, (int)HDR, MPI_BYTE, r, TAG_WORK + waiting[i][1], MPI_COMM_WORLD);
+            memcpy(waiting[i], waiting[nwaiting - 1], sizeof waiting[i]);
+            nwaiting--;
+            asked[r] = true;
+        }
+        bool got;
+        status = receive_one(ct, buf, stop, &got);
+        left = 0;
+        for (int r = 1; r < size; r++)
+            left += sums_got[r] < ct->nsums;
+        if (!got && left > 0 && silent(stop)) {
+            for (int r = size - 1; r >= 1; r--)
+                if (sums_got[r] < ct->nsums)
+                    lost_rank = r;
+            status = SL_ERROR;
+        } else if (!got) {
+            idle();
+        }
+    }
+    free(buf);
+    free(asked);
+    return status;
+}
+
+/* Rank 0: every thread of the other ranks gets its release (results that
+ * still come are dropped), then every rank's main thread hears the end and
+ * code (the signal that interrupted the frame, or 0). With *stop set, a rank
+ * that stays silent is lost. */
+static sl_status release_all(int reduce, int code, volatile sig_atomic_t *stop)
 {
     unsigned char *buf = NULL;
-    size_t cap = 0;
+    int cap = 0;
     while (released < threads_remote) {
         while (nwaiting > 0) {
             nwaiting--;
-            header h = {-1, (uint32_t)reduce, 0};
+            header h = {TILE_RELEASE, (uint32_t)reduce, 0};
             MPI_Send(&h, (int)HDR, MPI_BYTE, waiting[nwaiting][0], TAG_WORK + waiting[nwaiting][1],
                      MPI_COMM_WORLD);
+            rank_released[waiting[nwaiting][0]]++;
             released++;
         }
         if (released == threads_remote)
             break;
+        int flag = 0;
         MPI_Status st;
-        MPI_Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &st);
+        MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
+        if (!flag) {
+            if (silent(stop)) {
+                for (int r = size - 1; r >= 1; r--)
+                    if (rank_released[r] < rank_threads[r])
+                        lost_rank = r;
+                free(buf);
+                return SL_ERROR;
+            }
+            idle();
+            continue;
+        }
+        heard = now();
         int n = 0;
         MPI_Get_count(&st, MPI_BYTE, &n);
         if (st.MPI_TAG == TAG_REQUEST) {
@@ -241,25 +469,38 @@ static void release_all(int reduce)
                 cluster_abort(1);
             continue;
         }
-        if ((size_t)n > cap) {
+        if (n > cap) {
             free(buf);
-            cap = (size_t)n;
-            buf = malloc(cap);
+            cap = n;
+            buf = malloc((size_t)cap);
             if (!buf)
                 cluster_abort(1);
         }
         MPI_Recv(buf, n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
     }
     free(buf);
+    for (int r = 1; r < size; r++) {
+        int msg[2] = {CTRL_DONE, code};
+        MPI_Send(msg, 2, MPI_INT, r, TAG_CONTROL, MPI_COMM_WORLD);
+    }
+    return SL_OK;
 }
 
-sl_status cluster_release(int threads_total)
+sl_status cluster_release(int threads_total, int code, volatile sig_atomic_t *stop)
 {
     if (size == 1)
         return SL_OK;
     threads_remote = threads_total;
-    release_all(1);
-    return SL_OK;
+    return release_all(1, code, stop);
+}
+
+int cluster_lost(int *tile, bool *sending)
+{
+    if (tile)
+        *tile = lost_tile;
+    if (sending)
+        *sending = lost_sending;
+    return lost_rank;
 }
 
 typedef struct worker {
@@ -269,11 +510,28 @@ typedef struct worker {
     sl_status status;
 } worker;
 
+/* Another rank's thread: its rank's sums to rank 0 in chunks, then zeros
+ * (rank 0 adds them to its own: integers, exact in any order). No tile is
+ * out while rank 0 asks, so no other thread adds to them meanwhile. */
+static void send_sums(const cluster_tiles *ct, unsigned char *buf)
+{
+    for (size_t off = 0; off < ct->nsums; off += SUMS_CHUNK) {
+        size_t k = ct->nsums - off < SUMS_CHUNK ? ct->nsums - off : SUMS_CHUNK;
+        header h = {TILE_SUMS, 0, off};
+        memcpy(buf, &h, HDR);
+        memcpy(buf + HDR, ct->sums + off, k * sizeof(int64_t));
+        MPI_Send(buf, (int)(HDR + k * sizeof(int64_t)), MPI_BYTE, 0, TAG_SUMS, MPI_COMM_WORLD);
+        atomic_fetch_add(&bytes_sent, (unsigned long long)(HDR + k * sizeof(int64_t)));
+    }
+    memset(ct->sums, 0, ct->nsums * sizeof(int64_t));
+}
+
 static void *work(void *arg)
 {
     worker *w = arg;
     const cluster_tiles *ct = w->ct;
-    unsigned char *buf = malloc(ct->max_bytes + HDR);
+    size_t cap = message_bytes(ct);
+    unsigned char *buf = malloc(cap);
     if (!buf || ct->thread_begin(ct->ctx, w->thread) != SL_OK) {
         error_msg("rank %d: out of memory", rank);
         cluster_abort(1);
@@ -282,17 +540,22 @@ static void *work(void *arg)
         int me = w->thread;
         MPI_Send(&me, 1, MPI_INT, 0, TAG_REQUEST, MPI_COMM_WORLD);
         MPI_Status st;
-        MPI_Recv(buf, (int)(ct->max_bytes + HDR), MPI_BYTE, 0, TAG_WORK + w->thread, MPI_COMM_WORLD,
-                 &st);
+        MPI_Recv(buf, (int)cap, MPI_BYTE, 0, TAG_WORK + w->thread, MPI_COMM_WORLD, &st);
         int n = 0;
         MPI_Get_count(&st, MPI_BYTE, &n);
         header h;
         memcpy(&h, buf, HDR);
-        if (h.tile < 0) {
+        if (h.tile == TILE_RELEASE) {
             w->reduce = h.target;
             break;
         }
+        if (h.tile == TILE_SUMS) {
+            send_sums(ct, buf);
+            continue;
+        }
         h.samples = ct->render(ct->ctx, w->thread, h.tile, h.target, buf + HDR, (size_t)n - HDR);
+        /* A signal to this rank stops the frame: rank 0 hears of it here. */
+        h.target = ct->stop ? (uint32_t)*ct->stop : 0;
         memcpy(buf, &h, HDR);
         MPI_Send(buf, n, MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD);
         atomic_fetch_add(&bytes_sent, (unsigned long long)n);
@@ -321,6 +584,17 @@ sl_status cluster_work(const cluster_tiles *ct, int nthreads)
     if (started < nthreads) {
         error_msg("rank %d: could not start its threads", rank);
         cluster_abort(1);
+    }
+    /* This thread hears rank 0's stop (the tiles end between samples) and,
+     * after every thread's release, the end with the code the frame ended
+     * with (the signal that interrupted it, or 0), which this rank takes. */
+    for (;;) {
+        int msg[2];
+        MPI_Recv(msg, 2, MPI_INT, 0, TAG_CONTROL, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        if (ct->stop && (msg[0] == CTRL_DONE || !*ct->stop))
+            *ct->stop = (sig_atomic_t)msg[1];
+        if (msg[0] == CTRL_DONE)
+            break;
     }
     for (int i = 0; i < started; i++)
         pthread_join(th[i], NULL);

@@ -52,6 +52,13 @@ typedef struct cluster_tiles {
      * and stores its new state in buf (the same size); the samples taken */
     unsigned long long (*render)(void *ctx, int thread, int t, uint32_t target, unsigned char *buf,
                                  size_t n);
+    /* Sums that any tile may add to anywhere (light-tracing splats), or
+     * NULL: each rank keeps its own, and cluster_sync_sums adds the other
+     * ranks' to rank 0's. */
+    int64_t *sums;
+    size_t nsums;
+    /* This rank's stop request (its signal number): set by a signal or by rank 0. */
+    volatile sig_atomic_t *stop;
 } cluster_tiles;
 
 /* All ranks, after setting up the frame: false on every rank if it failed on
@@ -62,13 +69,24 @@ bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total);
 
 /* Rank 0, during a pass whose local threads take tiles from *next: hands the
  * other ranks tiles from the same counter until every tile is taken and every
- * handed-out tile is back; with *stop set it hands out no more and stops
- * waiting (a tile not back keeps its state from before the pass). tick is
- * called about every 20 ms. The bytes sent and received are counted. */
+ * handed-out tile is back. With *stop set (by a signal to rank 0, or to
+ * another rank, which its next result reports) it hands out no more, tells
+ * the other ranks to stop and waits for the tiles out, which come back with
+ * the samples they took; a rank silent for 0.5 s then is lost
+ * (cluster_lost, SL_ERROR). tick is called about every 20 ms. The bytes sent
+ * and received are counted. */
 sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t target,
                              volatile sig_atomic_t *stop, void (*tick)(void *), void *tick_ctx);
-/* Rank 0 after the last pass: ends the other ranks' cluster_work. */
-sl_status cluster_release(int threads_total);
+/* Rank 0 between passes (no tile out): adds every other rank's ct->sums to
+ * its own, in chunks; theirs are zeroed. A rank lost after a stop: SL_ERROR. */
+sl_status cluster_sync_sums(const cluster_tiles *ct, volatile sig_atomic_t *stop);
+/* Rank 0 after the last pass: ends the other ranks' cluster_work; they take
+ * code as their stop (the signal that interrupted the frame, or 0), so that
+ * every rank exits with rank 0's status. SL_ERROR if a rank was lost. */
+sl_status cluster_release(int threads_total, int code, volatile sig_atomic_t *stop);
+/* The rank found lost (dead, or silent after a stop) and the tile it had
+ * (-1: none; *sending: it had not taken it yet), or -1. */
+int cluster_lost(int *tile, bool *sending);
 /* Other ranks: render what rank 0 hands out, with nthreads threads, until released. */
 sl_status cluster_work(const cluster_tiles *ct, int nthreads);
 

@@ -239,8 +239,11 @@ static unsigned long long remote_render(void *ctx, int thread, int t, uint32_t t
 
 static cluster_tiles cluster_tiles_of(passes_job *jb)
 {
+    const film *f = jb->film;
+    size_t nsplat = f->splat ? (size_t)f->width * (size_t)f->height * (size_t)f->nlayers * 3 : 0;
     return (cluster_tiles){jb,          jb->ntiles,   jb->tile_list, tile_bytes(jb), pack_tile,
-                           unpack_tile, remote_begin, remote_end,    remote_render};
+                           unpack_tile, remote_begin, remote_end,    remote_render,  f->splat,
+                           nsplat,      jb->stop};
 }
 
 /* A rank other than 0: renders what rank 0 hands out. True if rank 0 sums the
@@ -262,12 +265,15 @@ static bool remote_work(passes_job *jb, int nthreads)
 /* The counters of every rank into rank 0's, and what each rank sent. */
 static void sum_over_ranks(passes_job *jb, film *f, bool quiet)
 {
-    enum { N = 5 + INTEGRATOR_LENGTH_BINS };
-    unsigned long long v[N] = {atomic_load(&jb->rays), atomic_load(&jb->shadow_rays),
-                               atomic_load(&jb->zero_connections), atomic_load(&jb->paths),
-                               f->dropped};
+    enum { N = 6 + INTEGRATOR_LENGTH_BINS };
+    unsigned long long v[N] = {atomic_load(&jb->rays),
+                               atomic_load(&jb->shadow_rays),
+                               atomic_load(&jb->zero_connections),
+                               atomic_load(&jb->paths),
+                               f->dropped,
+                               f->splats_dropped};
     for (int i = 0; i < INTEGRATOR_LENGTH_BINS; i++)
-        v[5 + i] = atomic_load(&jb->length_hist[i]);
+        v[6 + i] = atomic_load(&jb->length_hist[i]);
     cluster_sum(v, N);
     unsigned long long *sent = calloc((size_t)cluster_size(), sizeof *sent);
     if (!sent) {
@@ -281,8 +287,9 @@ static void sum_over_ranks(passes_job *jb, film *f, bool quiet)
         atomic_store(&jb->zero_connections, v[2]);
         atomic_store(&jb->paths, v[3]);
         f->dropped = v[4];
+        f->splats_dropped = v[5];
         for (int i = 0; i < INTEGRATOR_LENGTH_BINS; i++)
-            atomic_store(&jb->length_hist[i], v[5 + i]);
+            atomic_store(&jb->length_hist[i], v[6 + i]);
         if (!quiet) {
             fprintf(stderr, "MPI: %d ranks; bytes of tiles sent:", cluster_size());
             for (int r = 0; r < cluster_size(); r++)
@@ -294,6 +301,40 @@ static void sum_over_ranks(passes_job *jb, film *f, bool quiet)
         }
     }
     free(sent);
+}
+
+/* Rank 0: the other ranks' light-tracing splats added to this film. */
+static sl_status sync_splats(passes_job *jb)
+{
+    if (cluster_size() == 1 || !jb->film->splat)
+        return SL_OK;
+    cluster_tiles ct = cluster_tiles_of(jb);
+    return cluster_sync_sums(&ct, jb->stop);
+}
+
+/* Rank 0: a rank died or stopped answering; nothing more is written. */
+static void report_lost(const passes_job *jb, const render_options *o, bool checkpointed)
+{
+    int tile;
+    bool sending;
+    int r = cluster_lost(&tile, &sending);
+    char where[160] = "between tiles";
+    if (tile >= 0) {
+        int x0, y0, x1, y1;
+        tiles_rect(jb->film->width, jb->film->height, tile, &x0, &y0, &x1, &y1);
+        snprintf(where, sizeof where, "%s tile %d (pixels %d..%d x %d..%d)",
+                 sending ? "before it took" : "while rendering", tile, x0, x1 - 1, y0, y1 - 1);
+    }
+    char ck[4200];
+    if (o->checkpoint && checkpointed)
+        snprintf(ck, sizeof ck, "the last checkpoint %s is usable: resume with --resume %s",
+                 o->checkpoint, o->checkpoint);
+    else
+        snprintf(ck, sizeof ck, "%s",
+                 o->checkpoint ? "no checkpoint was written yet" : "no --checkpoint was asked for");
+    error_msg("MPI rank %d was lost (it died or stopped answering) %s; the image is not "
+              "written; %s",
+              r, where, ck);
 }
 
 static void format_time(double s, char *buf, size_t n)
@@ -509,6 +550,7 @@ sl_status passes_run(passes_job *jb, const render_options *o, const checkpoint_c
                         (unsigned long long)(npix - atomic_load(&jb->pixels_done)) *
                             jb->policy.cap};
     double last_checkpoint = pi.t0, per_spp = 0;
+    bool checkpointed = o->resume != NULL;
     /* MPI: every rank has set the frame up; rank 0 runs the passes, the others
      * render the tiles it hands out until it releases them. */
     int remote_threads = 0;
@@ -545,23 +587,33 @@ sl_status passes_run(passes_job *jb, const render_options *o, const checkpoint_c
         out->seconds = prev->seconds + (t - pi.t0);
         if (o->checkpoint && atomic_load(&jb->pixels_done) < npix &&
             t - last_checkpoint >= o->checkpoint_every) {
-            if (write_checkpoint(jb, o, out) != SL_OK) {
+            if (sync_splats(jb) != SL_OK || write_checkpoint(jb, o, out) != SL_OK) {
                 atomic_store(&jb->status, SL_ERROR);
                 break;
             }
             last_checkpoint = now_seconds();
+            checkpointed = true;
         }
     }
     double session = now_seconds() - pi.t0;
-    if (cluster_size() > 1 && cluster_rank() == 0 && atomic_load(&jb->status) == SL_OK &&
-        !*jb->stop) {
-        cluster_release(remote_threads);
-        reduce = true;
+    bool interrupted = *jb->stop != 0 && atomic_load(&jb->pixels_done) < npix;
+    if (cluster_size() > 1 && cluster_rank() == 0 && cluster_lost(NULL, NULL) < 0 &&
+        atomic_load(&jb->status) == SL_OK) {
+        /* Every tile is back: the other ranks' splats, then their release;
+         * they exit with this rank's status. */
+        interrupted = *jb->stop != 0 && atomic_load(&jb->pixels_done) < npix;
+        if (sync_splats(jb) != SL_OK ||
+            cluster_release(remote_threads, interrupted ? (int)*jb->stop : 0, jb->stop) != SL_OK)
+            atomic_store(&jb->status, SL_ERROR);
+        else
+            reduce = true;
     }
+    if (cluster_rank() == 0 && cluster_lost(NULL, NULL) >= 0)
+        report_lost(jb, o, checkpointed);
     if (reduce)
         sum_over_ranks(jb, jb->film, o->quiet);
     out->seconds = prev->seconds + session;
-    out->interrupted = *jb->stop != 0 && atomic_load(&jb->pixels_done) < npix;
+    out->interrupted = interrupted;
     if (o->time_budget > 0 && session > o->time_budget)
         out->over_budget = session - o->time_budget;
     if (pi.tty) {

@@ -10,7 +10,6 @@
 
 #include "render/adaptive.h"
 #include "render/checkpoint.h"
-#include "render/cluster.h"
 #include "render/output.h"
 #include "render/passes.h"
 #include "render/tiles.h"
@@ -254,10 +253,6 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     checkpoint_counters prev;
     memset(&prev, 0, sizeof prev);
     bool farm = o->nparts > 0 || o->sample_end > 0;
-    /* Light tracing's splats land anywhere in the frame; MPI moves tiles only. */
-    if (st == SL_OK && cluster_size() > 1 && jb->bidirectional)
-        st = error_msg("MPI renders (mpirun) do not support the bdpt integrator yet: use "
-                       "--integrator path");
     if (st == SL_OK && (o->checkpoint || o->resume || farm)) {
         settings = settings_text(s, o, out, jb);
         jb->scene_hash = scene_hash(s);
