@@ -182,6 +182,18 @@ static void test_bdpt(void)
     CHECK(run("merge bp2.exr bp3.exr bp1.exr -o bmerged.exr --no-preview --quiet", err,
               sizeof err) == 0);
     CHECK(identical("bfull.exr", "bmerged.exr"));
+    /* With casters and split layers: splats reach every layer. */
+    const char *bl = "--integrator bdpt --split-lights --split-direct";
+    snprintf(args, sizeof args, "render %s --spp %d %s %s -o blfull.exr", scene, spp, bl, COMMON);
+    CHECK(run(args, err, sizeof err) == 0);
+    for (int i = 1; i <= 3; i++) {
+        snprintf(args, sizeof args, "render %s --spp %d %s %s --part %d/3 -o blp%d.exr", scene, spp,
+                 bl, COMMON, i, i);
+        CHECK(run(args, err, sizeof err) == 0);
+    }
+    CHECK(run("merge blp1.exr blp2.exr blp3.exr -o blmerged.exr --no-preview --quiet", err,
+              sizeof err) == 0);
+    CHECK(identical("blfull.exr", "blmerged.exr"));
     /* The splats are there: a part holds some outside its own pixels. */
     exr_image p;
     CHECK(load("bp1.exr", &p));
