@@ -652,6 +652,25 @@ section_mpi() {
     md "|---|---:|---:|"
     md "| ratio | $(fmt "$ratio" %.3f) | $(fmt "$wratio" %.3f) |"
     md ""
+    # bdpt: light-tracing splats land anywhere; each rank's are sent to rank 0 at the end.
+    local BSPP=8
+    local B="$scene --width $W --spp $BSPP --seed 1 --integrator bdpt --split-lights --no-preview"
+    : >"$out/btimes"
+    for r in $(seq "$REPEATS"); do
+        "$BIN" render $B --threads 2 -o "$out/bone.exr" --stats "$out/bone.json" 2>"$out/bone.log"
+        $M -n 2 "$BIN" render $B --threads 1 -o "$out/btwo.exr" --stats "$out/btwo.json" \
+            2>"$out/btwo.log" >/dev/null
+        echo "$r $(jnum seconds "$out/bone.json") $(jnum seconds "$out/btwo.json")" >>"$out/btimes"
+    done
+    local bsent bratio same
+    bsent=$(sed -n 's/.*bytes of tiles sent: \(.*\); rank 0 served.*/\1/p' "$out/btwo.log")
+    bratio=$(awk '{ if ($2 > 0) print $3 / $2 }' "$out/btimes" | median)
+    same=$(cmp -s "$out/bone.exr" "$out/btwo.exr" && echo "identical files" || echo "files DIFFER")
+    md "bdpt (\`--integrator bdpt --split-lights\`, $BSPP spp, same size): render-time ratio"
+    md "$(fmt "$bratio" %.3f) (2 ranks x 1 thread / 1 rank x 2 threads, median of $REPEATS); bytes each"
+    md "rank sent: ${bsent:-n/a}; rank 1's include its splat sums (24 bytes per layer and pixel,"
+    md "sent once at the end here, and before every checkpoint); $same."
+    md ""
     md "Bytes of tiles each rank sent for the frame (with sums of squares, for --stats): ${sent:-n/a} (rank 0 hands tiles out"
     md "with their state, the other rank sends them back rendered; every pass moves every tile"
     md "it renders twice). Rank 0's main thread took ${tiles:-n/a} tiles back: ${serve:-n/a} s copying"
@@ -709,6 +728,12 @@ section_mpi() {
     md "  Per-host leaders (a two-level hand-out) would divide it by the host count."
     md "- **Memory.** Every rank holds a whole film (0.26 GB here, 0.51 GB with sums of squares);"
     md "  ranks other than 0 need only the tiles in flight."
+    md "- **bdpt's splats.** Every rank holds the frame's splat sums (24 bytes per layer and pixel:"
+    md "  0.50 GB at 1920x1080 with 10 layers) and sends them to rank 0 at the end and before each"
+    md "  checkpoint: 32 GB into rank 0 from 64 ranks (26 s over 10 GbE), 510 GB from 1024 (7 min),"
+    md "  each time. A tree reduction (MPI_Reduce with MPI_SUM over int64: exact in any order,"
+    md "  log2 K steps of 0.5 GB, about 1 GB per link) or sending only the non-zero chunks would"
+    md "  be needed at 1024 ranks; rank 0 also adds them serially (one int64 addition per value)."
     md ""
 }
 
