@@ -217,9 +217,9 @@ int cli_render(int argc, char **argv)
         return args_usage_error("render", "%s", "--min-spp is above --max-spp");
     if (o.resume && !o.checkpoint)
         o.checkpoint = o.resume;
-    /* The statistics report per-pixel errors. */
+    /* The statistics report per-pixel errors of the layers adaptive sampling judges. */
     if (stats_path)
-        o.squares = true;
+        o.judged_squares = true;
     /* MPI: only rank 0 reads and writes files and talks (the film is the same on every rank). */
     bool rank0 = cluster_rank() == 0;
     if (!rank0) {

@@ -57,8 +57,8 @@ static exr_context_initializer_t exr_init_ctx(void)
 
 typedef struct wchan {
     char *name;
-    const float *src; /* first value of this channel at pixel (0, 0) */
-    int stride;       /* floats per pixel */
+    int layer;  /* index into the caller's layers */
+    int offset; /* this channel's place among the layer's interleaved values */
 } wchan;
 
 static void free_wchans(wchan *ch, int n)
@@ -88,15 +88,16 @@ static char *join_name(const char *layer, const char *suffix)
     return s;
 }
 
-/* Builds the channel list from the layers; reports invalid layers. */
-static sl_status build_wchans(const char *path, const exr_layer *layers, int nlayers, wchan **out,
-                              int *nout)
+/* Builds the channel list from the layers; reports invalid layers. A layer
+ * without pixels is filled chunk by chunk, so it needs a fill function. */
+static sl_status build_wchans(const char *path, const exr_layer *layers, int nlayers, bool fill,
+                              wchan **out, int *nout)
 {
     static const char *const rgb[3] = {"R", "G", "B"};
     int total = 0;
     for (int l = 0; l < nlayers; l++) {
         const exr_layer *ly = &layers[l];
-        if (!ly->name || !ly->pixels || (ly->nchannels != 1 && ly->nchannels != 3))
+        if (!ly->name || (!ly->pixels && !fill) || (ly->nchannels != 1 && ly->nchannels != 3))
             return error_msg("cannot write '%s': layer %d needs a name, pixels and 1 or 3 channels",
                              path, l);
         if (ly->nchannels == 1 && ly->name[0] == '\0')
@@ -111,8 +112,8 @@ static sl_status build_wchans(const char *path, const exr_layer *layers, int nla
         const exr_layer *ly = &layers[l];
         for (int c = 0; c < ly->nchannels; c++) {
             ch[n].name = join_name(ly->name, ly->nchannels == 3 ? rgb[c] : "");
-            ch[n].src = ly->pixels + c;
-            ch[n].stride = ly->nchannels;
+            ch[n].layer = l;
+            ch[n].offset = c;
             if (!ch[n].name) {
                 free_wchans(ch, n);
                 return error_msg("cannot write '%s': out of memory", path);
@@ -227,8 +228,41 @@ done:
     return rv;
 }
 
+/* Where the pixels come from: the layers' arrays, or for a layer without
+ * one, fill into this chunk's part of buf (first[l] floats in). */
+typedef struct wsource {
+    const exr_layer *layers;
+    int nlayers;
+    exr_fill_fn fill;
+    void *user;
+    float *buf;
+    size_t *first;
+} wsource;
+
+/* The first value of channel w in the chunk starting at row y0 (of nrows),
+ * after filling the layers that have no array. */
+static const float *chunk_source(const wsource *src, const wchan *w, int width, int y0)
+{
+    const exr_layer *ly = &src->layers[w->layer];
+    if (ly->pixels)
+        return ly->pixels + (size_t)y0 * (size_t)width * (size_t)ly->nchannels + (size_t)w->offset;
+    return src->buf + src->first[w->layer] + (size_t)w->offset;
+}
+
+static exr_result_t fill_chunk(const wsource *src, int y0, int nrows, const char **what)
+{
+    for (int l = 0; l < src->nlayers; l++)
+        if (!src->layers[l].pixels &&
+            src->fill(src->user, l, y0, nrows, src->buf + src->first[l]) != SL_OK) {
+            *what = "computing the pixels";
+            return EXR_ERR_INVALID_ARGUMENT;
+        }
+    return EXR_ERR_SUCCESS;
+}
+
 static exr_result_t write_contents(exr_context_t ctxt, int width, int height, const wchan *ch,
-                                   int nch, const exr_attr *attrs, int nattrs, const char **what)
+                                   int nch, const exr_attr *attrs, int nattrs, wsource *src,
+                                   const char **what)
 {
     exr_result_t rv;
     int part = 0;
@@ -239,6 +273,21 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
         write_header(ctxt, width, height, ch, nch, attrs, nattrs, &part, what));
     int32_t spc;
     TRY("querying chunks", exr_get_scanlines_per_chunk(ctxt, part, &spc));
+    /* One chunk of the filled layers at a time: spc rows of each. */
+    size_t per_row = 0;
+    for (int l = 0; l < src->nlayers; l++) {
+        src->first[l] = per_row * (size_t)spc;
+        if (!src->layers[l].pixels)
+            per_row += (size_t)width * (size_t)src->layers[l].nchannels;
+    }
+    if (per_row) {
+        src->buf = malloc(per_row * (size_t)spc * sizeof(float));
+        if (!src->buf) {
+            *what = "allocating a chunk";
+            rv = EXR_ERR_OUT_OF_MEMORY;
+            goto done;
+        }
+    }
     for (int y = 0; y < height; y += spc) {
         exr_chunk_info_t ci;
         TRY("writing pixels", exr_write_scanline_chunk_info(ctxt, part, y, &ci));
@@ -248,19 +297,26 @@ static exr_result_t write_contents(exr_context_t ctxt, int width, int height, co
         } else {
             TRY("writing pixels", exr_encoding_update(ctxt, part, &ci, &enc));
         }
+        if (ci.start_y < 0 || ci.height <= 0 || ci.height > spc ||
+            ci.start_y + ci.height > height) {
+            *what = "matching chunks";
+            rv = EXR_ERR_INVALID_ARGUMENT;
+            goto done;
+        }
+        TRY("computing the pixels", fill_chunk(src, ci.start_y, ci.height, what));
         /* The library sorts channels by name: match by name, not by order. */
         for (int c = 0; c < enc.channel_count; c++) {
             exr_coding_channel_info_t *cc = &enc.channels[c];
             const wchan *w = find_wchan(ch, nch, cc->channel_name);
-            if (!w || ci.start_y < 0 || ci.start_y + cc->height > height) {
+            if (!w || cc->height > ci.height) {
                 *what = "matching channels";
                 rv = EXR_ERR_INVALID_ARGUMENT;
                 goto done;
             }
-            cc->encode_from_ptr =
-                (const uint8_t *)(w->src + (size_t)ci.start_y * (size_t)width * (size_t)w->stride);
-            cc->user_pixel_stride = w->stride * (int32_t)sizeof(float);
-            cc->user_line_stride = width * w->stride * (int32_t)sizeof(float);
+            int stride = src->layers[w->layer].nchannels;
+            cc->encode_from_ptr = (const uint8_t *)chunk_source(src, w, width, ci.start_y);
+            cc->user_pixel_stride = stride * (int32_t)sizeof(float);
+            cc->user_line_stride = width * stride * (int32_t)sizeof(float);
             cc->user_data_type = EXR_PIXEL_FLOAT;
             cc->user_bytes_per_element = sizeof(float);
         }
@@ -283,6 +339,8 @@ done:
             rv = drv;
         }
     }
+    free(src->buf);
+    src->buf = NULL;
     return rv;
 #undef TRY
 }
@@ -292,8 +350,9 @@ static bool file_exists(const char *p)
     return access(p, F_OK) == 0;
 }
 
-sl_status exr_write(const char *path, int width, int height, const exr_layer *layers, int nlayers,
-                    const exr_attr *attrs, int nattrs)
+sl_status exr_write_rows(const char *path, int width, int height, const exr_layer *layers,
+                         int nlayers, exr_fill_fn fill, void *user, const exr_attr *attrs,
+                         int nattrs)
 {
     if (!path || !path[0])
         return error_msg("exr_write: no output path");
@@ -303,11 +362,14 @@ sl_status exr_write(const char *path, int width, int height, const exr_layer *la
 
     wchan *ch = NULL;
     int nch = 0;
-    if (build_wchans(path, layers, nlayers, &ch, &nch) != SL_OK)
+    if (build_wchans(path, layers, nlayers, fill != NULL, &ch, &nch) != SL_OK)
         return SL_ERROR;
-
-    char *tmp = fileio_temp_path(path);
+    wsource src = {layers, nlayers, fill, user, NULL, calloc((size_t)nlayers, sizeof(size_t))};
+    char *tmp = src.first ? fileio_temp_path(path) : NULL;
     if (!tmp) {
+        if (!src.first)
+            error_msg("cannot write '%s': out of memory", path);
+        free(src.first);
         free_wchans(ch, nch);
         return SL_ERROR;
     }
@@ -319,7 +381,7 @@ sl_status exr_write(const char *path, int width, int height, const exr_layer *la
     sl_status st = SL_OK;
     exr_result_t rv = exr_start_write(&ctxt, tmp, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rv == EXR_ERR_SUCCESS)
-        rv = write_contents(ctxt, width, height, ch, nch, attrs, nattrs, &what);
+        rv = write_contents(ctxt, width, height, ch, nch, attrs, nattrs, &src, &what);
     if (ctxt) {
         exr_result_t frv = exr_finish(&ctxt);
         if (rv == EXR_ERR_SUCCESS && frv != EXR_ERR_SUCCESS) {
@@ -338,8 +400,15 @@ sl_status exr_write(const char *path, int width, int height, const exr_layer *la
     if (st != SL_OK)
         fileio_discard(tmp);
     free(tmp);
+    free(src.first);
     free_wchans(ch, nch);
     return st;
+}
+
+sl_status exr_write(const char *path, int width, int height, const exr_layer *layers, int nlayers,
+                    const exr_attr *attrs, int nattrs)
+{
+    return exr_write_rows(path, width, height, layers, nlayers, NULL, NULL, attrs, nattrs);
 }
 
 /* ---------------------------------------------------------------- reading */

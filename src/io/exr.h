@@ -41,6 +41,18 @@ typedef struct exr_attr {
 sl_status exr_write(const char *path, int width, int height, const exr_layer *layers, int nlayers,
                     const exr_attr *attrs, int nattrs);
 
+/* Fills rows [y0, y0 + nrows) of layers[layer] as interleaved floats
+ * (nrows * width * nchannels, row y0 first). A failure (reported by the
+ * function) stops the write. */
+typedef sl_status (*exr_fill_fn)(void *user, int layer, int y0, int nrows, float *dst);
+/* exr_write where a layer whose `pixels` is NULL is asked from fill one chunk
+ * of scanlines at a time (16 rows with ZIP), so that nothing holds the whole
+ * image: a film is written from its sums without a full copy. The file is
+ * the same bytes as exr_write's of the same values. */
+sl_status exr_write_rows(const char *path, int width, int height, const exr_layer *layers,
+                         int nlayers, exr_fill_fn fill, void *user, const exr_attr *attrs,
+                         int nattrs);
+
 /* A decoded image: every channel of one part, planar float. */
 typedef struct exr_image {
     int width, height; /* of the data window */

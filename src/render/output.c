@@ -56,40 +56,56 @@ static void shadow_lists(const scene *s, const render_result *r, char *casters, 
                                         s->objects[i]);
 }
 
-/* The resolved pixels of every layer, and the Samples channel when pixels
- * have different counts. */
+/* What the EXR holds: every layer of the film, resolved chunk by chunk as
+ * it is written (no copy of the whole film), and the Samples channel when
+ * pixels have different counts. */
 typedef struct resolved {
-    float *pixels;
+    const film *f;
+    const uint32_t *counts;
     exr_layer *layers;
-    int nlayers; /* f->nlayers, plus one with Samples */
+    int *film_layer; /* per EXR layer: the film's layer, or -1 for Samples */
+    int nlayers;     /* f->nlayers, plus one with Samples */
     bool with_samples;
     const char *samples_channel; /* layers/layer_names: "Samples.Y" or the paper's "Samples" */
 } resolved;
+
+static sl_status fill_rows(void *user, int layer, int y0, int nrows, float *dst)
+{
+    const resolved *rs = user;
+    const film *f = rs->f;
+    int l = rs->film_layer[layer];
+    if (l >= 0) {
+        film_resolve_rows(f, l, y0, nrows, dst);
+    } else {
+        const uint32_t *c = rs->counts + (size_t)y0 * (size_t)f->width;
+        for (size_t i = 0; i < (size_t)nrows * (size_t)f->width; i++)
+            dst[i] = (float)c[i];
+    }
+    return SL_OK;
+}
 
 static sl_status resolve(const render_options *o, const render_result *r, resolved *out)
 {
     out->samples_channel = layer_names_samples_channel(o->shadow.channel_names);
     const film *f = &r->film;
-    size_t npix = (size_t)f->width * (size_t)f->height;
+    out->f = f;
+    out->counts = r->counts;
     out->with_samples = r->counts && (r->adaptive || r->interrupted || r->spp_min != r->spp);
-    out->pixels = malloc(npix * (3 * (size_t)f->nlayers + 1) * sizeof(float));
     out->layers = calloc((size_t)f->nlayers + 1, sizeof *out->layers);
-    if (!out->pixels || !out->layers) {
-        free(out->pixels);
+    out->film_layer = calloc((size_t)f->nlayers + 1, sizeof *out->film_layer);
+    if (!out->layers || !out->film_layer) {
         free(out->layers);
+        free(out->film_layer);
         return error_msg("out of memory");
     }
     for (int l = 0; l < f->nlayers; l++) {
-        float *px = out->pixels + (size_t)l * npix * 3;
-        film_resolve(f, l, px);
-        out->layers[l] = (exr_layer){f->names[l], 3, px};
+        out->layers[l] = (exr_layer){f->names[l], 3, NULL};
+        out->film_layer[l] = l;
     }
     out->nlayers = f->nlayers;
     if (out->with_samples) {
-        float *px = out->pixels + (size_t)f->nlayers * npix * 3;
-        for (size_t i = 0; i < npix; i++)
-            px[i] = (float)r->counts[i];
-        out->layers[out->nlayers++] = (exr_layer){out->samples_channel, 1, px};
+        out->film_layer[out->nlayers] = -1;
+        out->layers[out->nlayers++] = (exr_layer){out->samples_channel, 1, NULL};
     }
     return SL_OK;
 }
@@ -103,41 +119,54 @@ static sl_status write_separate(const char *path, const film *f, const resolved 
         char p[8192], suffix[600];
         snprintf(suffix, sizeof suffix, "%s%s.exr", l ? "." : "", f->names[l]);
         sibling(path, suffix, p, sizeof p);
-        exr_layer one[2] = {{"", 3, rs->layers[l].pixels}, {rs->samples_channel, 1, NULL}};
-        if (rs->with_samples)
-            one[1].pixels = rs->layers[f->nlayers].pixels;
-        st = exr_write(p, f->width, f->height, one, rs->with_samples ? 2 : 1, attrs, nattrs);
+        exr_layer one[2] = {{"", 3, NULL}, {rs->samples_channel, 1, NULL}};
+        int map[2] = {l, -1};
+        resolved sub = *rs;
+        sub.film_layer = map;
+        st = exr_write_rows(p, f->width, f->height, one, rs->with_samples ? 2 : 1, fill_rows, &sub,
+                            attrs, nattrs);
     }
     return st;
 }
 
-static sl_status write_previews(const char *path, const film *f, const resolved *rs)
+/* One layer at a time, into one buffer: a preview needs the whole layer. */
+static sl_status write_previews(const char *path, const film *f)
 {
+    float *rgb = malloc((size_t)f->width * (size_t)f->height * 3 * sizeof *rgb);
+    if (!rgb)
+        return error_msg("out of memory for the previews of %s", path);
     sl_status st = SL_OK;
     for (int l = 0; l < f->nlayers && st == SL_OK; l++) {
         char p[8192], suffix[600];
         snprintf(suffix, sizeof suffix, "%s%s.png", l ? "." : "", f->names[l]);
         sibling(path, suffix, p, sizeof p);
-        st = pngio_write_preview(p, f->width, f->height, rs->layers[l].pixels, 0.0f);
+        film_resolve(f, l, rgb);
+        st = pngio_write_preview(p, f->width, f->height, rgb, 0.0f);
     }
+    free(rgb);
     return st;
 }
 
 /* A farm part's partial EXR (render/partial): the sums of the pixels it holds. */
 static sl_status write_partial(const render_options *o, const render_result *r,
-                               const float *main_rgb, const exr_attr *attrs, int nattrs,
-                               const char *path)
+                               const exr_attr *attrs, int nattrs, const char *path)
 {
     const film *f = &r->film;
     size_t npix = (size_t)f->width * (size_t)f->height;
     uint8_t *held = malloc(npix);
+    float *main_rgb = malloc(npix * 3 * sizeof *main_rgb);
     int *tiles = NULL, n = 0;
-    if (!held)
+    if (!held || !main_rgb) {
+        free(held);
+        free(main_rgb);
         return error_msg("out of memory");
+    }
+    film_resolve(f, 0, main_rgb);
     memset(held, o->nparts > 0 ? 0 : 1, npix);
     if (o->nparts > 0 &&
         tiles_of_part(tiles_count(f->width, f->height), o->part, o->nparts, &tiles, &n) != SL_OK) {
         free(held);
+        free(main_rgb);
         return SL_ERROR;
     }
     for (int i = 0; i < n; i++) {
@@ -151,6 +180,7 @@ static sl_status write_partial(const render_options *o, const render_result *r,
     sl_status st = partial_write(path, f, r->counts, held, main_rgb, attrs, nattrs, &pi);
     free(tiles);
     free(held);
+    free(main_rgb);
     return st;
 }
 
@@ -189,15 +219,16 @@ sl_status output_write(const scene *s, const render_options *o, const render_res
     int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
     sl_status st;
     if (o->nparts > 0 || o->sample_end > 0)
-        st = write_partial(o, r, rs.layers[0].pixels, attrs, nattrs, path);
+        st = write_partial(o, r, attrs, nattrs, path);
     else if (!r->has_shadow || r->shadow.single_file)
-        st = exr_write(path, f->width, f->height, rs.layers, rs.nlayers, attrs, nattrs);
+        st = exr_write_rows(path, f->width, f->height, rs.layers, rs.nlayers, fill_rows, &rs, attrs,
+                            nattrs);
     else
         st = write_separate(path, f, &rs, attrs, nattrs);
     if (st == SL_OK && o->previews && !(o->nparts > 0 || o->sample_end > 0))
-        st = write_previews(path, f, &rs);
-    free(rs.pixels);
+        st = write_previews(path, f);
     free(rs.layers);
+    free(rs.film_layer);
     return st;
 }
 

@@ -119,13 +119,18 @@ static sl_status image_window(const scene *s, const render_options *o, render_re
 static sl_status setup_film(const scene *s, const render_options *o, int w, int h,
                             render_result *out, passes_job *jb)
 {
-    sl_status st = film_init(&out->film, w, h, o->squares || jb->policy.on);
+    sl_status st = film_init(&out->film, w, h, o->squares || o->judged_squares || jb->policy.on);
     if (st == SL_OK && !o->plain) {
         st = shadow_config_init(&out->shadow, s, &o->shadow);
         out->has_shadow = true;
         if (st == SL_OK)
             st = shadow_config_add_layers(&out->shadow, &out->film);
     }
+    if (st == SL_OK && out->has_shadow)
+        adaptive_add_layers(&jb->policy, &out->shadow);
+    /* The stopping rule reads the squares of its layers only; split layers keep none. */
+    if (st == SL_OK && !o->squares)
+        film_squares_only(&out->film, jb->policy.layers, jb->policy.nlayers);
     if (st == SL_OK)
         st = film_allocate(&out->film);
     if (st == SL_OK && jb->bidirectional)
@@ -145,8 +150,6 @@ static sl_status setup_film(const scene *s, const render_options *o, int w, int 
         return error_msg("out of memory");
     jb->counts = out->counts;
     jb->film = &out->film;
-    if (out->has_shadow)
-        adaptive_add_layers(&jb->policy, &out->shadow);
     return SL_OK;
 }
 

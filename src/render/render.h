@@ -34,8 +34,11 @@ typedef struct render_options {
     int width, height;  /* 0: the scene's */
     unsigned long long seed;
     bool quiet;
-    bool plain;    /* no shadow-layer bookkeeping at all */
-    bool squares;  /* keep sums of squares (error estimates) */
+    bool plain;   /* no shadow-layer bookkeeping at all */
+    bool squares; /* keep sums of squares (error estimates) of every layer */
+    /* Keep sums of squares only of the layers adaptive sampling judges (the image and each
+     * Shadow.c): what --stats reports errors of, at a fraction of the memory. */
+    bool judged_squares;
     bool previews; /* write PNG previews beside the EXR */
     shadow_options shadow;
     int integrator; /* 0: the scene's; RENDER_PATH or RENDER_BDPT override it */

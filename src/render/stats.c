@@ -21,11 +21,12 @@ static void layer_stats(FILE *f, const render_result *r, int l, double *errs)
     size_t n = 0;
     layer_id id;
     bool shadow = layer_names_parse(fm->names[l], LAYER_NAMES_ANY, &id) == LAYER_SHADOW;
+    bool sq = film_has_squares(fm, l);
     for (int y = 0; y < fm->height; y++)
         for (int x = 0; x < fm->width; x++) {
             vec3 v = film_value(fm, l, x, y);
             sum[0] += (double)v.x, sum[1] += (double)v.y, sum[2] += (double)v.z;
-            if (fm->squares) {
+            if (sq) {
                 unsigned c = r->counts[(size_t)y * (size_t)fm->width + (size_t)x];
                 double mean, main_mean = 0;
                 double se = film_standard_error(fm, l, x, y, c, &mean);
@@ -43,7 +44,7 @@ static void layer_stats(FILE *f, const render_result *r, int l, double *errs)
         json_number(f, sum[c] / npix);
         fputs(c < 2 ? ", " : "]", f);
     }
-    if (fm->squares) {
+    if (sq) {
         qsort(errs, n, sizeof *errs, cmp_double);
         fprintf(f, ", \"pixels_contributing\": %zu, \"worst_relative_error\": ", n);
         json_number(f, n ? errs[n - 1] : 0);
@@ -124,8 +125,11 @@ sl_status stats_write_json(const char *path, const scene *s, const render_option
                 r->pixels_at_max, (unsigned long long)npix * r->spp);
     }
     fputs(",\n  \"layers\": [\n", f);
-    double *errs = fm->squares ? malloc((npix ? npix : 1) * sizeof *errs) : NULL;
-    bool ok = !fm->squares || errs;
+    bool any_sq = false;
+    for (int l = 0; l < fm->nlayers; l++)
+        any_sq = any_sq || film_has_squares(fm, l);
+    double *errs = any_sq ? malloc((npix ? npix : 1) * sizeof *errs) : NULL;
+    bool ok = !any_sq || errs;
     for (int l = 0; ok && l < fm->nlayers; l++) {
         layer_stats(f, r, l, errs);
         fputs(l + 1 < fm->nlayers ? ",\n" : "\n", f);

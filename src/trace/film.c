@@ -11,8 +11,13 @@ sl_status film_init(film *f, int width, int height, bool squares)
     f->height = height;
     f->squares = squares;
     f->names = calloc(FILM_MAX_LAYERS, sizeof *f->names);
-    if (!f->names)
+    f->sq_slot = calloc(FILM_MAX_LAYERS, sizeof *f->sq_slot);
+    if (!f->names || !f->sq_slot) {
+        free(f->names);
+        free(f->sq_slot);
+        f->names = NULL, f->sq_slot = NULL;
         return error_msg("out of memory");
+    }
     return film_add_layer(f, "") == 0 ? SL_OK : SL_ERROR;
 }
 
@@ -27,12 +32,28 @@ int film_add_layer(film *f, const char *name)
         error_msg("out of memory");
         return -1;
     }
+    f->sq_slot[f->nlayers] = f->sq_restricted ? -1 : 0;
     return f->nlayers++;
+}
+
+void film_squares_only(film *f, const int *layers, int n)
+{
+    f->sq_restricted = true;
+    for (int l = 0; l < f->nlayers; l++)
+        f->sq_slot[l] = -1;
+    for (int i = 0; i < n; i++)
+        if (layers[i] >= 0 && layers[i] < f->nlayers)
+            f->sq_slot[layers[i]] = 0;
 }
 
 sl_status film_allocate(film *f)
 {
-    f->stride = 1 + (size_t)f->nlayers * 3 * (f->squares ? 2 : 1);
+    /* Slots in layer order: with every layer squared, the layout of old. */
+    f->nsquares = 0;
+    for (int l = 0; l < f->nlayers; l++)
+        f->sq_slot[l] =
+            f->squares && (!f->sq_restricted || f->sq_slot[l] >= 0) ? f->nsquares++ : -1;
+    f->stride = 1 + (size_t)f->nlayers * 3 + (size_t)f->nsquares * 3;
     size_t n = (size_t)f->width * (size_t)f->height * f->stride;
     free(f->data);
     f->data = calloc(n ? n : 1, sizeof(float));
@@ -56,6 +77,7 @@ void film_free(film *f)
         for (int i = 0; i < f->nlayers; i++)
             free(f->names[i]);
     free(f->names);
+    free(f->sq_slot);
     free(f->data);
     free(f->splat);
     memset(f, 0, sizeof *f);
@@ -89,14 +111,15 @@ bool film_commit(film *f, int x, int y, float w, film_sample *s)
     float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
     if (finite) {
         px[0] += w;
-        size_t sq = (size_t)f->nlayers * 3;
+        size_t sq = 1 + (size_t)f->nlayers * 3;
         for (int i = 0; i < s->ntouched; i++) {
             int l = s->touched[i];
             vec3 v = v3_scale(s->L[l], w);
             float *sum = &px[1 + 3 * (size_t)l];
             sum[0] += v.x, sum[1] += v.y, sum[2] += v.z;
-            if (f->squares) {
-                sum[sq] += v.x * v.x, sum[sq + 1] += v.y * v.y, sum[sq + 2] += v.z * v.z;
+            if (f->squares && f->sq_slot[l] >= 0) {
+                float *q = &px[sq + 3 * (size_t)f->sq_slot[l]];
+                q[0] += v.x * v.x, q[1] += v.y * v.y, q[2] += v.z * v.z;
             }
         }
     } else {
@@ -160,14 +183,20 @@ vec3 film_value(const film *f, int layer, int x, int y)
     return v;
 }
 
+/* The sums of squares of a layer that has them, at pixel px. */
+static const float *squares_of(const film *f, const float *px, int layer)
+{
+    return &px[1 + 3 * (size_t)f->nlayers + 3 * (size_t)f->sq_slot[layer]];
+}
+
 vec3 film_variance(const film *f, int layer, int x, int y)
 {
     const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
     double n = (double)px[0];
-    if (!f->squares || !(n > 1))
+    if (!film_has_squares(f, layer) || !(n > 1))
         return v3s(0);
     const float *sum = &px[1 + 3 * (size_t)layer];
-    const float *sq = sum + (size_t)f->nlayers * 3;
+    const float *sq = squares_of(f, px, layer);
     vec3 r;
     float *rv = &r.x;
     for (int c = 0; c < 3; c++) {
@@ -182,18 +211,19 @@ double film_standard_error(const film *f, int layer, int x, int y, unsigned n, d
 {
     const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
     const float *sum = &px[1 + 3 * (size_t)layer];
-    const float *sq = sum + (size_t)f->nlayers * 3;
+    bool has_sq = film_has_squares(f, layer);
+    const float *sq = has_sq ? squares_of(f, px, layer) : NULL;
     double dn = (double)n, se2 = 0, mean_abs = 0;
     for (int c = 0; c < 3; c++) {
         double m = n ? (double)sum[c] / dn : 0;
         mean_abs += fabs(m);
-        if (n > 1 && f->squares) {
+        if (n > 1 && has_sq) {
             double var = ((double)sq[c] / dn - m * m) * dn / (dn - 1.0);
             se2 += var > 0 ? var / dn : 0;
         }
     }
     *mean = mean_abs / 3;
-    if (n < 2 || !f->squares)
+    if (n < 2 || !has_sq)
         return INFINITY;
     return sqrt(se2 / 3);
 }
@@ -202,19 +232,25 @@ float film_sums(const film *f, int layer, int x, int y, float sum[3], float sum_
 {
     const float *px = &f->data[((size_t)y * (size_t)f->width + (size_t)x) * f->stride];
     const float *s = &px[1 + 3 * (size_t)layer];
+    const float *q = film_has_squares(f, layer) ? squares_of(f, px, layer) : NULL;
     for (int c = 0; c < 3; c++) {
         sum[c] = s[c];
-        sum_sq[c] = f->squares ? s[c + 3 * (size_t)f->nlayers] : 0;
+        sum_sq[c] = q ? q[c] : 0;
     }
     return px[0];
 }
 
-void film_resolve(const film *f, int layer, float *rgb)
+void film_resolve_rows(const film *f, int layer, int y0, int n, float *rgb)
 {
-    for (int y = 0; y < f->height; y++)
+    for (int y = y0; y < y0 + n; y++)
         for (int x = 0; x < f->width; x++) {
             vec3 v = film_value(f, layer, x, y);
-            float *o = &rgb[3 * ((size_t)y * (size_t)f->width + (size_t)x)];
+            float *o = &rgb[3 * ((size_t)(y - y0) * (size_t)f->width + (size_t)x)];
             o[0] = v.x, o[1] = v.y, o[2] = v.z;
         }
+}
+
+void film_resolve(const film *f, int layer, float *rgb)
+{
+    film_resolve_rows(f, layer, 0, f->height, rgb);
 }

@@ -19,8 +19,14 @@ typedef struct film {
     int width, height;
     int nlayers;
     char **names;
-    bool squares;  /* keep sums of squares */
-    size_t stride; /* floats per pixel */
+    bool squares; /* keep sums of squares (of every layer, unless film_squares_only) */
+    /* Per layer: its slot among the sums of squares, or -1 (none kept); set by
+     * film_allocate. The squares of slot k follow the RGB sums of every layer,
+     * so with squares of all layers slot k is layer k. */
+    int *sq_slot;
+    int nsquares;
+    bool sq_restricted; /* film_squares_only was called */
+    size_t stride;      /* floats per pixel: 1 + 3 * nlayers + 3 * nsquares */
     float *data;
     unsigned long long dropped; /* samples with a NaN or infinite value */
     /* Light tracing (bdpt): splats land on any pixel from any thread, so they
@@ -47,6 +53,15 @@ typedef struct film_sample {
 sl_status film_init(film *f, int width, int height, bool squares);
 /* Adds a layer and returns its index, or -1 (error reported) if the table is full. */
 int film_add_layer(film *f, const char *name);
+/* Keeps sums of squares for these n layers only (film_init with squares; call
+ * before film_allocate): what an error estimate reads, so that split layers
+ * cost no squares. Out-of-range indices are ignored. */
+void film_squares_only(film *f, const int *layers, int n);
+/* Layer l keeps sums of squares. */
+static inline bool film_has_squares(const film *f, int l)
+{
+    return f->squares && f->sq_slot && f->sq_slot[l] >= 0;
+}
 /* Allocates the sums; call after every film_add_layer. */
 sl_status film_allocate(film *f);
 int film_find_layer(const film *f, const char *name);
@@ -85,18 +100,21 @@ bool film_commit(film *f, int x, int y, float w, film_sample *s);
 /* The layer's value at (x, y): its sum over the weight sum (0 where no weight). */
 vec3 film_value(const film *f, int layer, int x, int y);
 /* Estimated variance of that value, from the sums of squares (box filter:
- * unit weights); requires squares. */
+ * unit weights); zeros for a layer without squares. */
 vec3 film_variance(const film *f, int layer, int x, int y);
 /* Standard error of the layer's value at (x, y) after n samples (box
  * filter: unit weights), as the RMS over channels; *mean gets the mean
  * absolute value of its channels. Infinite with fewer than 2 samples or
- * without squares. */
+ * for a layer without squares. */
 double film_standard_error(const film *f, int layer, int x, int y, unsigned n, double *mean);
 /* The raw sums of the layer at (x, y): the weighted sum of its values in
- * sum and of their squares in sum_sq (zeros without squares); returns the
+ * sum and of their squares in sum_sq (zeros for a layer without squares); returns the
  * pixel's weight sum. */
 float film_sums(const film *f, int layer, int x, int y, float sum[3], float sum_sq[3]);
 /* Resolves a layer to interleaved RGB floats, width*height*3. */
 void film_resolve(const film *f, int layer, float *rgb);
+/* Resolves rows [y0, y0 + n) of a layer to interleaved RGB floats, n*width*3
+ * (the same values as film_resolve: writers stream a film chunk by chunk). */
+void film_resolve_rows(const film *f, int layer, int y0, int n, float *rgb);
 
 #endif
