@@ -13,11 +13,10 @@ sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, s
     return fileio_read_at((src_loc){0}, path, max_size, data, size);
 }
 
-sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
-                         size_t *size)
+/* Opens `path` for reading if it is a regular file of at most max_size bytes. */
+static sl_status open_regular(src_loc where, const char *path, size_t max_size, int *fd_out,
+                              size_t *size)
 {
-    *data = NULL;
-    *size = 0;
     int fd = open(path, O_RDONLY);
     if (fd < 0)
         return error_at(where, "cannot read '%s': %s", path, strerror(errno));
@@ -37,7 +36,36 @@ sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsig
         return error_at(where, "cannot read '%s': %lld bytes, more than the limit of %zu", path,
                         (long long)st.st_size, max_size);
     }
-    size_t n = (size_t)st.st_size;
+    *fd_out = fd;
+    *size = (size_t)st.st_size;
+    return SL_OK;
+}
+
+sl_status fileio_open_read(const char *path, size_t max_size, FILE **fp, size_t *size)
+{
+    *fp = NULL;
+    *size = 0;
+    int fd = -1;
+    if (open_regular((src_loc){0}, path, max_size, &fd, size) != SL_OK)
+        return SL_ERROR;
+    *fp = fdopen(fd, "rb");
+    if (!*fp) {
+        int e = errno;
+        close(fd);
+        return error_msg("cannot read '%s': %s", path, strerror(e));
+    }
+    return SL_OK;
+}
+
+sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
+                         size_t *size)
+{
+    *data = NULL;
+    *size = 0;
+    int fd = -1;
+    size_t n = 0;
+    if (open_regular(where, path, max_size, &fd, &n) != SL_OK)
+        return SL_ERROR;
     unsigned char *b = malloc(n + 1);
     if (!b) {
         close(fd);

@@ -9,6 +9,7 @@
 #define SL_FILEIO_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include "base/error.h"
 
@@ -20,6 +21,11 @@ sl_status fileio_read(const char *path, size_t max_size, unsigned char **data, s
  * the file, say); a zero src_loc reports without a location. */
 sl_status fileio_read_at(src_loc where, const char *path, size_t max_size, unsigned char **data,
                          size_t *size);
+
+/* Opens `path` for streamed reading under fileio_read's checks (a regular
+ * file of at most max_size bytes, *size), for files too large to hold twice;
+ * close *fp with fclose. On error *fp is NULL. */
+sl_status fileio_open_read(const char *path, size_t max_size, FILE **fp, size_t *size);
 
 /* NULL when `path` names a regular file, else why not ("is a directory",
  * "not a regular file" or strerror's text), for readers that report the

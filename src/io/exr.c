@@ -255,6 +255,8 @@ static exr_result_t fill_chunk(const wsource *src, int y0, int nrows, const char
         if (!src->layers[l].pixels &&
             src->fill(src->user, l, y0, nrows, src->buf + src->first[l]) != SL_OK) {
             *what = "computing the pixels";
+            snprintf(exr_errbuf, sizeof exr_errbuf, "layer '%s' at row %d failed",
+                     src->layers[l].name, y0);
             return EXR_ERR_INVALID_ARGUMENT;
         }
     return EXR_ERR_SUCCESS;

@@ -87,47 +87,64 @@ static size_t splat_bytes(const film *f)
     return f->splat ? 8 * 3 * (size_t)f->width * (size_t)f->height * (size_t)f->nlayers : 0;
 }
 
+/* A checkpoint on its way to the file: written as it is hashed, so that the
+ * film's sums go from the film to the file without a copy. */
+typedef struct ckpt_out {
+    FILE *fp;
+    uint64_t h;
+    bool ok;
+} ckpt_out;
+
+static void out_put(ckpt_out *w, const void *src, size_t n)
+{
+    w->h = checkpoint_hash(src, n, w->h);
+    if (w->ok && n && fwrite(src, 1, n, w->fp) != n)
+        w->ok = false;
+}
+
+static void out_counters(ckpt_out *w, const checkpoint_counters *c)
+{
+    unsigned char buf[8 + 6 * 8 + INTEGRATOR_LENGTH_BINS * 8 + 4 + 4], *p = buf;
+    put_counters(&p, c);
+    out_put(w, buf, (size_t)(p - buf));
+}
+
 sl_status checkpoint_write(const char *path, const char *settings, uint64_t scene_hash,
                            const film *f, const uint32_t *counts, const uint8_t *done,
                            const checkpoint_counters *c)
 {
     size_t npix = (size_t)f->width * (size_t)f->height;
     uint32_t slen = (uint32_t)strlen(settings);
-    size_t n = body_size(slen, npix, f->stride) + splat_bytes(f);
-    unsigned char *buf = malloc(n + 8);
-    if (!buf)
-        return error_msg("out of memory for the checkpoint %s", path);
-    unsigned char *p = buf;
-    put(&p, magic, sizeof magic);
-    put(&p, &slen, 4);
-    put(&p, settings, slen);
-    put(&p, &scene_hash, 8);
+    char *tmp = fileio_temp_path(path);
+    ckpt_out w = {tmp ? fopen(tmp, "wb") : NULL, CHECKPOINT_HASH_INIT, true};
+    w.ok = w.fp != NULL;
+    out_put(&w, magic, sizeof magic);
+    out_put(&w, &slen, 4);
+    out_put(&w, settings, slen);
+    out_put(&w, &scene_hash, 8);
     int32_t dims[3] = {f->width, f->height, f->nlayers};
     uint32_t squares = f->squares;
     uint64_t stride = f->stride;
-    put(&p, dims, sizeof dims);
-    put(&p, &squares, 4);
-    put(&p, &stride, 8);
-    put_counters(&p, c);
-    put(&p, counts, 4 * npix);
-    put(&p, done, npix);
-    put(&p, f->data, 4 * npix * f->stride);
+    out_put(&w, dims, sizeof dims);
+    out_put(&w, &squares, 4);
+    out_put(&w, &stride, 8);
+    out_counters(&w, c);
+    out_put(&w, counts, 4 * npix);
+    out_put(&w, done, npix);
+    out_put(&w, f->data, 4 * npix * f->stride);
     if (f->splat)
-        put(&p, f->splat, splat_bytes(f));
-    uint64_t h = checkpoint_hash(buf, n, CHECKPOINT_HASH_INIT);
-    put(&p, &h, 8);
-
-    char *tmp = fileio_temp_path(path);
-    FILE *fp = tmp ? fopen(tmp, "wb") : NULL;
-    bool ok = fp && fwrite(buf, 1, n + 8, fp) == n + 8;
-    if (fp && fclose(fp) != 0)
+        out_put(&w, f->splat, splat_bytes(f));
+    uint64_t h = w.h;
+    out_put(&w, &h, 8);
+    bool ok = w.ok;
+    if (w.fp && fclose(w.fp) != 0)
         ok = false;
-    free(buf);
     sl_status st;
     if (ok) {
         st = fileio_commit(tmp, path);
     } else {
-        fileio_discard(tmp);
+        if (tmp)
+            fileio_discard(tmp);
         st = error_msg("cannot write the checkpoint %s", path);
     }
     free(tmp);
@@ -150,41 +167,83 @@ static void first_difference(const char *a, const char *b, char *buf, size_t n)
     snprintf(buf, n, "(no line differs)");
 }
 
+/* The checksum over the first len - 8 bytes of fp against its last 8. */
+static bool checksum_matches(FILE *fp, size_t len)
+{
+    unsigned char buf[65536];
+    uint64_t h = CHECKPOINT_HASH_INIT, stored;
+    size_t left = len - 8;
+    while (left > 0) {
+        size_t k = left < sizeof buf ? left : sizeof buf;
+        if (fread(buf, 1, k, fp) != k)
+            return false;
+        h = checkpoint_hash(buf, k, h);
+        left -= k;
+    }
+    return fread(&stored, 1, 8, fp) == 8 && stored == h;
+}
+
+static bool read_at(FILE *fp, size_t offset, void *dst, size_t n)
+{
+    return fseeko(fp, (off_t)offset, SEEK_SET) == 0 && (n == 0 || fread(dst, 1, n, fp) == n);
+}
+
+/* Everything before the film's sums: the header, settings, counters, counts
+ * and decisions (small beside the sums, which are read into the film later). */
+static size_t head_size(size_t settings_len, size_t npix)
+{
+    return body_size(settings_len, npix, 0);
+}
+
+/* Two passes over one open stream: the checksum over the whole file first
+ * (the stream keeps the file that was opened even if another is renamed over
+ * it), then the fields, the sums straight into the film. Every length is
+ * checked against the file's before it is used, as a difference of sizes that
+ * cannot wrap. Long because it is the one list of the checks, in order. */
 sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene_hash, film *f,
                           uint32_t *counts, uint8_t *done, checkpoint_counters *c)
 {
     /* The file is the expected body plus a settings text of another length
      * at most: a larger one cannot be this render's, and is refused before
-     * anything is allocated for it. */
+     * anything is read. */
     size_t npix = (size_t)f->width * (size_t)f->height;
-    size_t expect = body_size(strlen(settings), npix, f->stride) + 8;
-    unsigned char *buf = NULL;
+    size_t expect = body_size(strlen(settings), npix, f->stride) + splat_bytes(f) + 8;
+    FILE *fp = NULL;
     size_t len = 0;
-    if (fileio_read(path, expect + CHECKPOINT_MAX_SETTINGS, &buf, &len) != SL_OK)
+    unsigned char *buf = NULL;
+    if (fileio_open_read(path, expect + CHECKPOINT_MAX_SETTINGS, &fp, &len) != SL_OK)
         return SL_ERROR;
     sl_status st = SL_ERROR;
-    /* Every length below is checked against what is left before it is used,
-     * as a difference of sizes that cannot wrap. */
-    if (len < sizeof magic + 4 + 8 + 8 || memcmp(buf, magic, sizeof magic) != 0) {
+    unsigned char start[sizeof magic + 4];
+    if (len < sizeof magic + 4 + 8 + 8 || !read_at(fp, 0, start, sizeof start) ||
+        memcmp(start, magic, sizeof magic) != 0) {
         error_msg("%s is not a shadowlayers checkpoint", path);
         goto done;
     }
-    uint64_t stored;
-    memcpy(&stored, buf + len - 8, 8);
-    if (checkpoint_hash(buf, len - 8, CHECKPOINT_HASH_INIT) != stored) {
+    if (!read_at(fp, 0, NULL, 0) || !checksum_matches(fp, len)) {
         error_msg("the checkpoint %s is corrupt or truncated (its checksum does not match); "
                   "refusing to resume from it",
                   path);
         goto done;
     }
-    const unsigned char *p = buf + sizeof magic;
     uint32_t slen;
-    get(&p, &slen, 4);
+    memcpy(&slen, start + sizeof magic, 4);
     /* len >= header + scene hash + checksum, checked above. */
-    if ((size_t)slen > len - (size_t)(p - buf) - 8 - 8) {
+    if ((size_t)slen > len - sizeof start - 8 - 8) {
         error_msg("the checkpoint %s is corrupt (bad settings length)", path);
         goto done;
     }
+    /* The head, or as much of it as the file holds before its checksum. */
+    size_t nhead = head_size(slen, npix);
+    if (nhead > len - 8)
+        nhead = len - 8;
+    buf = malloc(nhead);
+    if (!buf || !read_at(fp, 0, buf, nhead)) {
+        error_msg(buf ? "cannot read the checkpoint %s" : "out of memory for the checkpoint %s",
+                  path);
+        goto done;
+    }
+    const unsigned char *p = buf + sizeof start;
     char *their = malloc((size_t)slen + 1);
     if (!their) {
         error_msg("out of memory");
@@ -213,7 +272,7 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     int32_t dims[3];
     uint32_t squares;
     uint64_t stride;
-    if (len - (size_t)(p - buf) < sizeof dims + 12 + 8) {
+    if (nhead - (size_t)(p - buf) < sizeof dims + 12) {
         error_msg("the checkpoint %s is truncated", path);
         goto done;
     }
@@ -221,8 +280,8 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
     get(&p, &squares, 4);
     get(&p, &stride, 8);
     if (dims[0] != f->width || dims[1] != f->height || dims[2] != f->nlayers ||
-        squares != (uint32_t)f->squares || stride != f->stride ||
-        len != body_size(slen, npix, f->stride) + splat_bytes(f) + 8) {
+        squares != (uint32_t)f->squares || stride != f->stride || len != expect ||
+        nhead != head_size(slen, npix)) {
         error_msg("the checkpoint %s does not match this render's film (%dx%d, %d layers)", path,
                   f->width, f->height, f->nlayers);
         goto done;
@@ -235,15 +294,23 @@ sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene
             error_msg("the checkpoint %s is corrupt (bad pixel state)", path);
             goto done;
         }
+    /* The sums straight into the film: a failure here (the file changed under
+     * us) leaves them cleared. */
+    if (!read_at(fp, nhead, f->data, 4 * npix * f->stride) ||
+        (f->splat && !read_at(fp, nhead + 4 * npix * f->stride, f->splat, splat_bytes(f)))) {
+        memset(f->data, 0, 4 * npix * f->stride);
+        if (f->splat)
+            memset(f->splat, 0, splat_bytes(f));
+        error_msg("cannot read the checkpoint %s", path);
+        goto done;
+    }
     get(&pc, counts, 4 * npix);
     get(&pd, done, npix);
-    memcpy(f->data, pd, 4 * npix * f->stride);
-    if (f->splat)
-        memcpy(f->splat, pd + 4 * npix * f->stride, splat_bytes(f));
     f->dropped = cc.dropped;
     *c = cc;
     st = SL_OK;
 done:
     free(buf);
+    fclose(fp);
     return st;
 }

@@ -38,7 +38,8 @@ uint64_t checkpoint_hash(const void *data, size_t n, uint64_t h);
 bool checkpoint_hash_file(const char *path, uint64_t *out);
 
 /* Writes the checkpoint to "<path>.tmp.<pid>", syncs it, and renames it over
- * path, so path always holds a whole checkpoint. */
+ * path, so path always holds a whole checkpoint. The film's sums are
+ * streamed to the file (and hashed) in place, not copied. */
 sl_status checkpoint_write(const char *path, const char *settings, uint64_t scene_hash,
                            const film *f, const uint32_t *counts, const uint8_t *done,
                            const checkpoint_counters *c);
@@ -47,7 +48,9 @@ sl_status checkpoint_write(const char *path, const char *settings, uint64_t scen
  * counts, done and *c. Refuses, with a message naming the reason, a file that
  * is not a checkpoint, is truncated or corrupt, comes from another scene
  * (scene_hash differs) or other settings (the first differing line is named).
- * Nothing is changed when it refuses. */
+ * Nothing is changed when it refuses, except when the file fails to read
+ * after its checks (it changed meanwhile): the film's sums are then cleared.
+ * The sums are read straight into the film, never held twice. */
 sl_status checkpoint_read(const char *path, const char *settings, uint64_t scene_hash, film *f,
                           uint32_t *counts, uint8_t *done, checkpoint_counters *c);
 
