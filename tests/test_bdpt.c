@@ -260,7 +260,9 @@ static void mis_sum(const char *path)
                 vec2 uf = sampler_2d(&smp), ul = sampler_2d(&smp);
                 ray r;
                 camera_ray(&cam, (float)x + uf.x, (float)y + uf.y, ul, &r);
-                paths += bdpt_check_mis(&c, r, &smp, &sc, &err);
+                rng skip;
+                rng_seed(&skip, rng_hash4(3, (uint64_t)x, (uint64_t)y, i), 0x5eedu);
+                paths += bdpt_check_mis(&c, r, &smp, &skip, &sc, &err);
             }
     printf("MIS weights on %-14s %d paths, largest |sum - 1| %.3g\n", strrchr(path, '/') + 1, paths,
            err);
@@ -365,8 +367,8 @@ static void resume(const char *path)
     scene_free(&s);
 }
 
-/* The command line: --integrator takes path or bdpt; bdpt refuses casters
- * (no shadow layers yet) with a message instead of wrong layers. */
+/* The command line: --integrator takes path or bdpt; bdpt renders the casters'
+ * layers (test_bdpt_layers checks their values). */
 static void command_line(const char *scene_path)
 {
     const char *bin = getenv("SL_BINARY");
@@ -379,20 +381,15 @@ static void command_line(const char *scene_path)
              scene_path);
     int rc = system(cmd);
     CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 2);
-    char err[256];
-    snprintf(err, sizeof err, "/tmp/sl_test_bdpt_err_%d.txt", (int)getpid());
+    char out[256];
+    snprintf(out, sizeof out, "/tmp/sl_test_bdpt_cl_%d.exr", (int)getpid());
     snprintf(cmd, sizeof cmd,
-             "%s render %s --integrator bdpt --casters Chrome --spp 1 --quiet -o /dev/null "
-             "2>%s",
-             bin, scene_path, err);
+             "%s render %s --integrator bdpt --casters Chrome --spp 1 --quiet -o %s && %s info %s "
+             "| grep -q Shadow.Chrome",
+             bin, scene_path, out, bin, out);
     rc = system(cmd);
-    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 1);
-    FILE *f = fopen(err, "r");
-    char line[512] = "";
-    CHECK(f && fgets(line, sizeof line, f) && strstr(line, "no shadow layers yet"));
-    if (f)
-        fclose(f);
-    remove(err);
+    CHECK(WIFEXITED(rc) && WEXITSTATUS(rc) == 0);
+    remove(out);
 }
 
 int main(void)
