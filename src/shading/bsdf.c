@@ -700,7 +700,9 @@ static vec3 lobe_sample(const bxdf *x, vec3 wo, vec2 u, vec3 *wi, float *pdf)
 
 void bsdf_init(bsdf *b, vec3 ns, vec3 dpdu, vec3 ng)
 {
-    memset(b, 0, sizeof *b);
+    /* Only the header: lobes past n are never read, and add_lobe clears each
+     * lobe it adds (clearing all 16 was 4% of a render's instructions). */
+    b->n = 0;
     b->shading = frame_from_normal_tangent(ns, dpdu);
     b->ng = ng;
 }
