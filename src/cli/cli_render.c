@@ -19,6 +19,16 @@ typedef struct render_args {
     const char *scene, *stats;
 } render_args;
 
+static int set_light_sampler(void *ctx, const char *flag, const char *v)
+{
+    (void)flag;
+    if (strcmp(v, "spatial") != 0 && strcmp(v, "power") != 0)
+        return args_usage_error("render", "--light-sampler takes spatial or power, not \"%s\"", v);
+    ((render_args *)ctx)->o.light_sampler =
+        strcmp(v, "power") == 0 ? RENDER_LIGHTS_POWER : RENDER_LIGHTS_SPATIAL;
+    return 0;
+}
+
 static int set_reference(void *ctx, const char *flag, const char *v)
 {
     if (strncmp(v, "invisible:", 10) != 0 && strncmp(v, "blackbody:", 10) != 0)
@@ -98,6 +108,10 @@ static const cli_opt render_opts[] = {
     CLI_CALL("--integrator", "path|bdpt", set_integrator,
              "the path tracer, or bidirectional path tracing (caustics,\n"
              "light through glass and mirrors); default: the scene's"),
+    CLI_CALL("--light-sampler", "spatial|power", set_light_sampler,
+             "the path tracer's light for next-event estimation: chosen\n"
+             "for the shading point (default, pbrt-v3's \"spatial\") or\n"
+             "by power alone"),
     CLI_CALL("--bdpt-strategy", "S,T", set_bdpt_strategy,
              "debug: bdpt keeps only the strategy with S light and T\n"
              "camera vertices, without MIS weight"),

@@ -99,7 +99,8 @@ static void shade_background(const integrator *it, const path *pa, const ray *r,
         return;
     float w = 1;
     if (pa->depth > 0 && !pa->specular) {
-        float lp = lights_select_pdf(s, s->infinite_light) * lights_infinite_pdf(s, r->d);
+        float lp = light_grid_pdf(it->lights, s, pa->prev_p, s->infinite_light) *
+                   lights_infinite_pdf(s, r->d);
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
     shadow_route(it->shadow, &pa->sl, fs, shadow_emission_dest(it->shadow, &pa->sl),
@@ -119,7 +120,8 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
         return;
     float w = 1;
     if (pa->depth > 0 && !pa->specular) {
-        float lp = lights_select_pdf(s, sf->light) *
+        /* The selection pdf next-event estimation had at the last vertex. */
+        float lp = light_grid_pdf(it->lights, s, pa->prev_p, sf->light) *
                    lights_area_pdf(s, sf->light, pa->prev_p, sf->p, sf->ng);
         w = sampling_power_heuristic(1, pa->bsdf_pdf, 1, lp);
     }
@@ -128,7 +130,8 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
                  found_emission(it, pa, v3_scale(v3_mul(pa->beta, L), w)));
 }
 
-/* Stage: next-event estimation, one light chosen by power, with MIS. */
+/* Stage: next-event estimation, one light chosen for the shading point
+ * (light_grid), with MIS. */
 static void shade_direct(const integrator *it, const path *pa, const surface *sf, const bsdf *b,
                          vec3 wo, sampler *smp, film_sample *fs, integrator_stats *st)
 {
@@ -136,7 +139,7 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
     float ul = sampler_1d(smp);
     vec2 u = sampler_2d(smp);
     float sel;
-    int l = lights_select(s, ul, &sel);
+    int l = light_grid_select(it->lights, s, sf->p, ul, &sel);
     if (l < 0 || !(sel > 0))
         return;
     light_sample ls;
@@ -265,7 +268,7 @@ static void shade_medium_direct(const integrator *it, const path *pa, vec3 p, ve
     float ul = sampler_1d(smp);
     vec2 u = sampler_2d(smp);
     float sel;
-    int l = lights_select(s, ul, &sel);
+    int l = light_grid_select(it->lights, s, p, ul, &sel);
     if (l < 0 || !(sel > 0))
         return;
     surface at = {.p = p, .shape = -1, .material = -1, .object = -1, .light = -1};

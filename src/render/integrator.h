@@ -10,6 +10,7 @@
 #include "base/sampler.h"
 #include "scene/scene.h"
 #include "layers/shadow_layers.h"
+#include "shading/light_grid.h"
 
 typedef struct integrator {
     const scene *s;
@@ -19,6 +20,7 @@ typedef struct integrator {
     float rrthreshold;
     bool direct_only;
     float pixel_spread; /* angle a pixel subtends at the camera: ray-cone texture footprints */
+    light_grid *lights; /* next-event light selection by position; NULL: by power */
 } integrator;
 
 /* Bins of the path length histogram; the last holds every longer path. */

@@ -53,6 +53,8 @@ static char *settings_text(const scene *s, const render_options *o, const render
     fprintf(m, "mode %s\n", mode);
     if (jb->bidirectional)
         fprintf(m, "bdpt strategy %d %d\n", jb->bd.only_s, jb->bd.only_t);
+    else if (o->light_sampler == RENDER_LIGHTS_POWER)
+        fprintf(m, "light-sampler power\n");
     if (r->has_shadow) {
         const shadow_config *c = &r->shadow;
         fprintf(m, "skip %a %s max-skips %d noselfshadow %llx\n", (double)c->skip_prob,
@@ -204,8 +206,8 @@ static sl_status farm_setup(passes_job *jb, const render_options *o, render_resu
 }
 
 /* The integrator over accelerator a. */
-static sl_status setup_integrator(const scene *s, render_result *out, const accel *a, int H,
-                                  passes_job *jb)
+static sl_status setup_integrator(const scene *s, const render_options *o, render_result *out,
+                                  const accel *a, int H, passes_job *jb)
 {
     jb->it.s = s;
     jb->it.a = a;
@@ -216,7 +218,8 @@ static sl_status setup_integrator(const scene *s, render_result *out, const acce
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
     if (!jb->bidirectional)
-        return SL_OK;
+        return o->light_sampler == RENDER_LIGHTS_POWER ? SL_OK
+                                                       : light_grid_create(s, &jb->it.lights);
     int only_s = jb->bd.only_s, only_t = jb->bd.only_t;
     if (bdpt_ctx_init(&jb->bd, &jb->it, &jb->cam, &out->film, jb->x0, jb->y0, s->filter) != SL_OK)
         return SL_ERROR;
@@ -279,11 +282,12 @@ sl_status render_scene(const scene *s, const render_options *o, render_result *o
     if (st == SL_OK)
         st = accel_build(s, &a);
     if (st == SL_OK)
-        st = setup_integrator(s, out, a, out->full_h, jb);
+        st = setup_integrator(s, o, out, a, out->full_h, jb);
     if (st == SL_OK) {
         st = passes_run(jb, o, &prev, out);
         output_summary(o, out);
     }
+    light_grid_free(jb->it.lights);
     accel_free(a);
     free(settings);
     free(part_tiles);
