@@ -56,7 +56,7 @@ HAVE_TIME=0
 # ---- the helper programs in bench/, against the built core library ----
 CFLAGS="-std=c17 -O2 -march=x86-64-v2 -Isrc"
 LIBS="$BUILD/libslcore.a -lembree3 -lOpenEXRCore-3_1 -lpng -lz -lmpi -lpthread -lm"
-for t in embree_raw exrmse pixelnoise exrerr; do
+for t in embree_raw exrmse pixelnoise exrerr medianerr; do
     gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
         say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
 done
@@ -464,6 +464,45 @@ section_rays() {
     md "3 casters: $(fmt "$(ratio_med r31 r32)" %.2f); raw secondary closest-hit: $(fmt "$sc_raw" %.2f)."
     md "Goal: at least 60% of the raw rate: \`--plain\` at 2 threads $(fmt "${FR_rp2:-}" %.2f),"
     md "$(goal "${FR_rp2:-}" 0.6 ">="); 3 casters $(fmt "${FR_r32:-}" %.2f), $(goal "${FR_r32:-}" 0.6 ">=")."
+    md ""
+    section_noise
+}
+
+# Per-sample noise on the paper's scene (issue 17): the median pixel error at
+# 64 spp against a long reference of our own, light selection by power against
+# the spatial grid (the same binary, --light-sampler).
+section_noise() {
+    md "### 3b. Per-sample noise on the paper's scene"
+    md ""
+    absent "$WORK/medianerr" "$SHADOW" && return
+    local W=80 H=45 RSPP=4096 seeds="1 2 3 4 5 6 7 8" ls i
+    [ "$QUICK" = 1 ] && RSPP=1024 seeds="1 2 3 4"
+    local dir=$WORK/noise C="--plain --width $W --height $H --threads 2 --quiet --no-preview"
+    mkdir -p "$dir"
+    say "bench 3b: reference ($RSPP spp)"
+    "$BIN" render "$SHADOW" $C --spp $RSPP --seed 1000 --light-sampler power -o "$dir/ref.exr"
+    for i in $seeds; do
+        for ls in power spatial; do
+            "$BIN" render "$SHADOW" $C --spp 64 --seed "$i" --light-sampler $ls -o "$dir/${ls}_$i.exr"
+        done
+    done
+    md "shadow.pbrt \`--plain\`, ${W}x${H}: renders at 64 spp with $(echo $seeds | wc -w) seeds against a"
+    md "reference of $RSPP spp (another seed, light selection by power). A pixel's error: the root"
+    md "of its squared error over R, G, B and the seeds; relative: over the reference's value."
+    md ""
+    md "| light selection | median pixel error | median relative error | MSE |"
+    md "|---|---:|---:|---:|"
+    local e p_med="" s_med=""
+    for ls in power spatial; do
+        e=$("$WORK/medianerr" "$dir/ref.exr" "$dir/${ls}"_*.exr)
+        [ $ls = power ] && p_med=$(echo "$e" | awk '{print $2}')
+        [ $ls = spatial ] && s_med=$(echo "$e" | awk '{print $2}')
+        md "| \`--light-sampler $ls\` | $(echo "$e" | awk '{print $2}') | $(echo "$e" | awk '{print $4}') | $(echo "$e" | awk '{print $6}') |"
+    done
+    md ""
+    md "Median error, power over spatial: $(awk -v a="$p_med" -v b="$s_med" 'BEGIN { if (b > 0) printf "%.3f", a / b; else print "n/a" }')."
+    md "(The issue measured the power-selection path tracer 1.17x noisier per sample than pbrt-v3"
+    md "here; pbrt-v3 itself is not run by this section.)"
     md ""
 }
 

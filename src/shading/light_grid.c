@@ -19,6 +19,9 @@ struct light_grid {
     int res[3];
     vec3 lo, size; /* the grid's corner and a voxel's extent */
     vec3 inv_size;
+    /* The fixed points (offsets in a voxel, in [0,1)^3) and light samples. */
+    vec3 off[GRID_POINTS];
+    vec2 u[GRID_POINTS];
     _Atomic(distrib1d *) *cells;
 };
 
@@ -28,6 +31,18 @@ static int axis_res(float extent, float longest, int maxres)
         return 1;
     int r = (int)lroundf(extent / longest * (float)maxres);
     return r < 1 ? 1 : r > maxres ? maxres : r;
+}
+
+/* Radical inverse of i in base b (the points inside a voxel). */
+static float radical_inverse(uint32_t i, uint32_t b)
+{
+    double inv = 1.0 / b, f = inv, r = 0;
+    while (i) {
+        r += (double)(i % b) * f;
+        i /= b;
+        f *= inv;
+    }
+    return (float)r;
 }
 
 sl_status light_grid_create(const scene *s, light_grid **out)
@@ -67,6 +82,10 @@ sl_status light_grid_create(const scene *s, light_grid **out)
     }
     for (size_t i = 0; i < n; i++)
         atomic_init(&g->cells[i], NULL);
+    for (uint32_t i = 0; i < GRID_POINTS; i++) {
+        g->off[i] = v3(radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
+        g->u[i] = v2(radical_inverse(i, 7), radical_inverse(i, 11));
+    }
     *out = g;
     return SL_OK;
 }
@@ -98,18 +117,6 @@ static int axis_index(float x, float lo, float inv, int res)
     return (int)f;
 }
 
-/* Radical inverse of i in base b (the points inside a voxel). */
-static float radical_inverse(uint32_t i, uint32_t b)
-{
-    double inv = 1.0 / b, f = inv, r = 0;
-    while (i) {
-        r += (double)(i % b) * f;
-        i /= b;
-        f *= inv;
-    }
-    return (float)r;
-}
-
 /* Each light's mean unoccluded incident radiance over its pdf in voxel
  * (x, y, z), as the voxel's distribution; NULL when out of memory. */
 static distrib1d *build_voxel(const light_grid *g, const scene *s, int x, int y, int z)
@@ -127,15 +134,13 @@ static distrib1d *build_voxel(const light_grid *g, const scene *s, int x, int y,
     for (int l = 0; l < s->nlights; l++) {
         double sum = 0;
         for (uint32_t i = 0; i < GRID_POINTS; i++) {
-            vec3 off = v3(radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
-            surface at = {.p = v3_add(corner, v3_mul(off, g->size)),
+            surface at = {.p = v3_add(corner, v3_mul(g->off[i], g->size)),
                           .shape = -1,
                           .material = -1,
                           .object = -1,
                           .light = -1};
-            vec2 u = v2(radical_inverse(i, 7), radical_inverse(i, 11));
             light_sample ls;
-            if (!lights_sample(s, l, &at, u, &ls))
+            if (!lights_sample(s, l, &at, g->u[i], &ls))
                 continue;
             double v = (double)v3_avg(ls.L) / (double)ls.pdf;
             if (isfinite(v) && v > 0)
