@@ -77,12 +77,22 @@ void sampler_desc_set_spp(sampler_desc *d, uint32_t spp)
     d->ysamples = y > 65535u ? 65535 : (int)y;
 }
 
+static inline uint32_t reverse_bits32(uint32_t v)
+{
+    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
+    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
+    return (v >> 16) | (v << 16);
+}
+
 void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
 {
     s->desc = desc;
     s->px = px;
     s->py = py;
     s->index = index;
+    s->index_rev = reverse_bits32(index);
     s->dim = 0;
     s->pixel_hash = rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull);
     if (desc->kind == SAMPLER_RANDOM) {
@@ -174,15 +184,6 @@ static uint32_t permute(uint32_t i, uint32_t n, uint64_t h)
     return i;
 }
 
-static inline uint32_t reverse_bits32(uint32_t v)
-{
-    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
-    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
-    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
-    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
-    return (v >> 16) | (v << 16);
-}
-
 /* Seeded hash of a bit-reversed value in which every output bit k is input
  * bit k flipped by a function of the bits below k and the seed only (xor with
  * an even multiple, add, odd multiply). On the reversed digits of a binary
@@ -196,12 +197,6 @@ static inline uint32_t owen_hash(uint32_t x, uint32_t seed)
     x ^= x * 0x05526c56u;
     x ^= x * 0x53a22864u;
     return x;
-}
-
-/* Owen scramble of a 32-bit binary fraction (most significant bit first). */
-static inline uint32_t owen_scramble(uint32_t v, uint32_t seed)
-{
-    return reverse_bits32(owen_hash(reverse_bits32(v), seed));
 }
 
 static inline float u32_to_unit(uint32_t v)
@@ -282,8 +277,10 @@ static float halton_dim(const sampler *s, uint32_t dim)
     uint64_t h = dim_hash(s, dim);
     if (dim >= SAMPLER_HALTON_MAX_DIM)
         return rng_hash_to_float(rng_hash64(h ^ s->index));
-    if (dim == 0) /* base 2: the bit-reversal and a hash-based Owen scramble */
-        return u32_to_unit(owen_scramble(reverse_bits32(s->index), (uint32_t)h));
+    /* Base 2: the bit-reversal and a hash-based Owen scramble of it; the
+     * scramble works on reversed bits, so the two reversals cancel. */
+    if (dim == 0)
+        return u32_to_unit(reverse_bits32(owen_hash(s->index, (uint32_t)h)));
     uint32_t spp = s->desc->spp ? s->desc->spp : 1u;
     return halton_owen(s->index, &halton_bases[dim], spp, h);
 }
@@ -310,7 +307,9 @@ float sampler_1d(sampler *s)
         return halton_dim(s, dim);
     case SAMPLER_SOBOL: {
         uint64_t h = dim_hash(s, dim);
-        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        /* The Owen scramble of the index (on its reversed bits, reversed once
+         * per sample in sampler_start). */
+        uint32_t idx = reverse_bits32(owen_hash(s->index_rev, (uint32_t)h));
         /* x = owen(reverse(idx)) = reverse(owen_hash(idx)) */
         return u32_to_unit(reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32))));
     }
@@ -347,7 +346,7 @@ vec2 sampler_2d(sampler *s)
         /* The index shuffle (a nested scramble from the top bit down, Burley
          * 2020) maps every aligned block of 2^k indices onto such a block,
          * and each block of a (0,2)-sequence is a (0,k,2)-net. */
-        uint32_t idx = owen_scramble(s->index, (uint32_t)h);
+        uint32_t idx = reverse_bits32(owen_hash(s->index_rev, (uint32_t)h));
         uint32_t x = reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32)));
         uint32_t y = reverse_bits32(owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2));
         return v2(u32_to_unit(x), u32_to_unit(y));

@@ -51,8 +51,9 @@ typedef struct sampler {
     const sampler_desc *desc;
     int px, py;
     uint32_t index;
-    uint32_t dim; /* the next dimension to draw */
-    rng r;        /* RANDOM only */
+    uint32_t index_rev; /* index with its bits reversed (sobol, halton's base 2) */
+    uint32_t dim;       /* the next dimension to draw */
+    rng r;              /* RANDOM only */
     uint64_t pixel_hash;
 } sampler;
 
