@@ -8,9 +8,12 @@
 #include "base/sampling.h"
 #include "shading/lights.h"
 
-/* pbrt-v3's choices: voxels along the longest side, points per voxel. */
+/* Voxels along the longest side (pbrt-v3's 64) and points per voxel: pbrt-v3
+ * takes 128; 32 gave the same median pixel error on shadow.pbrt (0.000667 against
+ * 0.000666, 64 spp, 8 seeds) at a quarter of the build cost (6% of a 192x108
+ * 16-spp render's instructions with 128). */
 #define GRID_MAX_RES 64
-#define GRID_POINTS 128
+#define GRID_POINTS 32
 /* Memory bound: voxels times lights at most this (each voxel holds two
  * floats per light once built); past it the grid gets coarser. */
 #define GRID_MAX_ENTRIES (1u << 26)

@@ -3,7 +3,7 @@
  * voxel grid over the scene's bounds (at most 64 voxels along its longest
  * side) holds one distribution over the lights per voxel, proportional to
  * each light's unoccluded incident radiance over its sampling pdf, averaged
- * over 128 fixed points and light samples in the voxel (at least 1/1000 of
+ * over 32 fixed points and light samples in the voxel (at least 1/1000 of
  * the mean, so no light is starved). Voxels are built when first asked for;
  * a voxel's distribution depends only on the scene and the voxel, so
  * whichever thread builds it, images come out the same. Bidirectional path
