@@ -662,14 +662,14 @@ section_mpi() {
             2>"$out/btwo.log" >/dev/null
         echo "$r $(jnum seconds "$out/bone.json") $(jnum seconds "$out/btwo.json")" >>"$out/btimes"
     done
-    local bsent bratio same
+    local bsent bratio
     bsent=$(sed -n 's/.*bytes of tiles sent: \(.*\); rank 0 served.*/\1/p' "$out/btwo.log")
     bratio=$(awk '{ if ($2 > 0) print $3 / $2 }' "$out/btimes" | median)
-    same=$(cmp -s "$out/bone.exr" "$out/btwo.exr" && echo "identical files" || echo "files DIFFER")
     md "bdpt (\`--integrator bdpt --split-lights\`, $BSPP spp, same size): render-time ratio"
     md "$(fmt "$bratio" %.3f) (2 ranks x 1 thread / 1 rank x 2 threads, median of $REPEATS); bytes each"
     md "rank sent: ${bsent:-n/a}; rank 1's include its splat sums (24 bytes per layer and pixel,"
-    md "sent once at the end here, and before every checkpoint); $same."
+    md "sent once at the end here, and before every checkpoint). (test_mpi checks that bdpt"
+    md "images over 1, 2 and 3 ranks are bit-identical to the single-process render.)"
     md ""
     md "Bytes of tiles each rank sent for the frame (with sums of squares, for --stats): ${sent:-n/a} (rank 0 hands tiles out"
     md "with their state, the other rank sends them back rendered; every pass moves every tile"
