@@ -579,8 +579,8 @@ section_memory() {
     md "written 16 scanlines at a time from the film (\`exr_write_rows\`), checkpoints stream the"
     md "sums, and squares are kept only for the layers the stopping rule judges (the image and each"
     md "\`Shadow.<caster>\`). bdpt adds the light-tracing splat sums, 3 x int64 per pixel and layer"
-    md "(24 B: atomic fixed point, so that images do not depend on the thread count). n/a: the"
-    md "render was refused (bdpt with casters, before issue 12 lands)."
+    md "(24 B: atomic fixed point, so that images do not depend on the thread count): 36 B per"
+    md "layer and pixel, over the goal. n/a: the render failed (its message is on the bench's stderr)."
     md ""
     if command -v gnuplot >/dev/null; then
         : >"$WORK/plot_m.dat"
