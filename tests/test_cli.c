@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "io/exr.h"
 
 static char dir[256];
 static const char *binary;
@@ -45,6 +46,24 @@ static bool exists(const char *name)
     struct stat sb;
     snprintf(path, sizeof path, "%s/%s", dir, name);
     return stat(path, &sb) == 0;
+}
+
+/* Whether two EXRs of dir hold the same pixels in every channel. */
+static bool same_pixels(const char *a, const char *b)
+{
+    char pa[512], pb[512];
+    snprintf(pa, sizeof pa, "%s/%s", dir, a);
+    snprintf(pb, sizeof pb, "%s/%s", dir, b);
+    exr_image x = {0}, y = {0};
+    bool same = exr_read(pa, &x) == SL_OK && exr_read(pb, &y) == SL_OK &&
+                x.nchannels == y.nchannels && x.width == y.width && x.height == y.height;
+    for (int c = 0; same && c < x.nchannels; c++)
+        same =
+            strcmp(x.names[c], y.names[c]) == 0 &&
+            memcmp(x.data[c], y.data[c], sizeof(float) * (size_t)x.width * (size_t)x.height) == 0;
+    exr_image_free(&x);
+    exr_image_free(&y);
+    return same;
 }
 
 static const char *good_scene =
@@ -136,6 +155,34 @@ int main(void)
     CHECK(run("render warn.pbrt -o warn.exr --spp 1", err, sizeof err) == 0);
     CHECK(strstr(err, "warn.pbrt:3:") && strstr(err, "wobble"));
     CHECK(exists("warn.exr"));
+
+    /* The Integrator's "lightsamplestrategy" chooses the path tracer's light selection, and
+     * --light-sampler overrides it (two lights, so the two choices differ). */
+    const char *two_lights = "Film \"image\" \"integer xresolution\" 8 \"integer yresolution\" 8\n"
+                             "Sampler \"random\" \"integer pixelsamples\" 4\n"
+                             "LookAt 0 0 -4  0 0 0  0 1 0\nCamera \"perspective\"\n"
+                             "Integrator \"path\" \"string lightsamplestrategy\" \"%s\"\n"
+                             "WorldBegin\n"
+                             "LightSource \"point\" \"rgb I\" [5 5 5] \"point from\" [-3 0 -1]\n"
+                             "LightSource \"point\" \"rgb I\" [5 1 1] \"point from\" [3 0 -1]\n"
+                             "Shape \"sphere\" \"float radius\" 1\n";
+    char text[1024];
+    snprintf(text, sizeof text, two_lights, "power");
+    write_file("lpower.pbrt", text);
+    snprintf(text, sizeof text, two_lights, "spatial");
+    write_file("lspatial.pbrt", text);
+    CHECK(run("render lpower.pbrt -o lp.exr --quiet --no-preview", err, sizeof err) == 0);
+    CHECK(run("render lspatial.pbrt -o ls.exr --quiet --no-preview", err, sizeof err) == 0);
+    CHECK(run("render lspatial.pbrt -o lsp.exr --quiet --no-preview --light-sampler power", err,
+              sizeof err) == 0);
+    CHECK(run("render lpower.pbrt -o lps.exr --quiet --no-preview --light-sampler spatial", err,
+              sizeof err) == 0);
+    CHECK(same_pixels("lp.exr", "lsp.exr") && same_pixels("ls.exr", "lps.exr"));
+    CHECK(!same_pixels("lp.exr", "ls.exr"));
+    snprintf(text, sizeof text, two_lights, "nearest");
+    write_file("lbad.pbrt", text);
+    CHECK(run("render lbad.pbrt -o lbad.exr --quiet", err, sizeof err) == 1 &&
+          strstr(err, "lbad.pbrt:5:") && strstr(err, "lightsamplestrategy"));
 
     /* No temporary files are left behind. */
     char cmd[600];

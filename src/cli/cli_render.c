@@ -111,7 +111,7 @@ static const cli_opt render_opts[] = {
     CLI_CALL("--light-sampler", "spatial|power", set_light_sampler,
              "the path tracer's light for next-event estimation: chosen\n"
              "for the shading point (default, pbrt-v3's \"spatial\") or\n"
-             "by power alone"),
+             "by power alone; default: the scene's \"lightsamplestrategy\""),
     CLI_CALL("--bdpt-strategy", "S,T", set_bdpt_strategy,
              "debug: bdpt keeps only the strategy with S light and T\n"
              "camera vertices, without MIS weight"),

@@ -700,7 +700,17 @@ static sl_status cb_integrator(void *u, src_loc loc, const char *type, param_lis
     }
     d->maxdepth = params_get_int(params, "maxdepth", 5);
     d->rrthreshold = params_get_float(params, "rrthreshold", 1.0f);
-    params_find(params, "lightsamplestrategy");
+    const char *strategy = params_get_string(params, "lightsamplestrategy", "spatial");
+    const param *sp = params_find(params, "lightsamplestrategy");
+    src_loc sloc = sp ? sp->loc : loc;
+    if (strcmp(strategy, "uniform") == 0)
+        error_warn_at(sloc, "lightsamplestrategy \"uniform\" is not supported; using \"power\"");
+    else if (strcmp(strategy, "power") != 0 && strcmp(strategy, "spatial") != 0)
+        return error_at(sloc,
+                        "lightsamplestrategy must be \"spatial\", \"power\" or \"uniform\", "
+                        "not \"%s\"",
+                        strategy);
+    d->light_power = strcmp(strategy, "spatial") != 0;
     params_find(params, "pixelbounds");
     if (d->maxdepth < 0)
         return error_at(loc, "maxdepth must not be negative");
@@ -1196,7 +1206,7 @@ static sl_status load(const char *path, const char *name, const char *text, scen
     out->film = (film_desc){1280, 720, {0, 1, 0, 1}, error_intern("pbrt.exr")};
     out->filter = (filter_desc){FILTER_BOX, 0.5f, 0.5f, 2.0f};
     out->sampler = (sampler_desc){.kind = SAMPLER_HALTON, .spp = 16, .jitter = true};
-    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false};
+    out->integrator = (integrator_desc){INTEGRATOR_PATH, {0}, 5, 1.0f, false, false};
     out->shadow = shadow_desc_default(out->integrator.maxdepth);
 
     sl_status st = SL_OK;

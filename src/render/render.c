@@ -31,6 +31,13 @@ render_options render_options_default(void)
 /* Everything that decides the samples' values and the adaptive decisions,
  * one "key value" line each, for checkpoints (the scene text is hashed
  * apart). Threads, time budgets and checkpoint intervals are not in it. */
+/* The command line's choice, else the scene's. */
+static bool render_light_power(const scene *s, const render_options *o)
+{
+    return o->light_sampler == RENDER_LIGHTS_SCENE ? s->integrator.light_power
+                                                   : o->light_sampler == RENDER_LIGHTS_POWER;
+}
+
 static char *settings_text(const scene *s, const render_options *o, const render_result *r,
                            const passes_job *jb)
 {
@@ -52,7 +59,7 @@ static char *settings_text(const scene *s, const render_options *o, const render
     fprintf(m, "mode %s\n", mode);
     if (jb->bidirectional)
         fprintf(m, "bdpt strategy %d %d\n", jb->bd.only_s, jb->bd.only_t);
-    else if (o->light_sampler == RENDER_LIGHTS_POWER)
+    else if (render_light_power(s, o))
         fprintf(m, "light-sampler power\n");
     if (r->has_shadow) {
         const shadow_config *c = &r->shadow;
@@ -217,8 +224,7 @@ static sl_status setup_integrator(const scene *s, const render_options *o, rende
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
     if (!jb->bidirectional)
-        return o->light_sampler == RENDER_LIGHTS_POWER ? SL_OK
-                                                       : light_grid_create(s, &jb->it.lights);
+        return render_light_power(s, o) ? SL_OK : light_grid_create(s, &jb->it.lights);
     int only_s = jb->bd.only_s, only_t = jb->bd.only_t;
     if (bdpt_ctx_init(&jb->bd, &jb->it, &jb->cam, &out->film, jb->x0, jb->y0, s->filter) != SL_OK)
         return SL_ERROR;

@@ -26,7 +26,7 @@
 #define RENDER_MAX_THREADS 1024
 
 enum { RENDER_SCENE_INTEGRATOR, RENDER_PATH, RENDER_BDPT };
-enum { RENDER_LIGHTS_SPATIAL, RENDER_LIGHTS_POWER };
+enum { RENDER_LIGHTS_SCENE, RENDER_LIGHTS_SPATIAL, RENDER_LIGHTS_POWER };
 
 typedef struct render_options {
     const char *output; /* NULL: the Film's filename with extension .exr */
@@ -43,7 +43,8 @@ typedef struct render_options {
     bool previews; /* write PNG previews beside the EXR */
     shadow_options shadow;
     int integrator; /* 0: the scene's; RENDER_PATH or RENDER_BDPT override it */
-    /* The path tracer's next-event light choice: RENDER_LIGHTS_SPATIAL (0, by the shading
+    /* The path tracer's next-event light choice: RENDER_LIGHTS_SCENE (0: the Integrator's
+     * "lightsamplestrategy", by default spatial), RENDER_LIGHTS_SPATIAL (by the shading
      * point: shading/light_grid) or RENDER_LIGHTS_POWER (by power alone) */
     int light_sampler;
     /* bdpt debug: >= 0 keeps the single strategy (bdpt_s light vertices, bdpt_t camera

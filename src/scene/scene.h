@@ -245,6 +245,9 @@ typedef struct integrator_desc {
     int maxdepth;
     float rrthreshold;
     bool bidirectional; /* Integrator "bdpt": bidirectional path tracing */
+    /* "lightsamplestrategy" "power" or "uniform": lights chosen by power, not by the
+     * shading point (pbrt-v3's default "spatial") */
+    bool light_power;
 } integrator_desc;
 
 /* Defaults of the `Integrator "shadow"` parameters (METHOD.md). */
