@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "check_bdpt.h"
 #include "load/builder.h"
 #include "render/bdpt.h"
 #include "render/render.h"
@@ -233,43 +234,12 @@ static void mis_sum(const char *path)
         return;
     accel *a = NULL;
     CHECK(accel_build(&s, &a) == SL_OK);
-    integrator it = {0};
-    it.s = &s;
-    it.a = a;
-    it.maxdepth = s.integrator.maxdepth;
-    it.rrthreshold = s.integrator.rrthreshold;
-    int W = 24, H = 24;
-    camera cam;
-    camera_init(&cam, &s.camera, W, H);
-    film f;
-    CHECK(film_init(&f, W, H, false) == SL_OK && film_allocate(&f) == SL_OK &&
-          film_enable_splats(&f) == SL_OK);
-    bdpt_ctx c;
-    bdpt_scratch sc;
-    CHECK(bdpt_ctx_init(&c, &it, &cam, &f, 0, 0, s.filter) == SL_OK);
-    CHECK(bdpt_scratch_init(&sc, it.maxdepth) == SL_OK);
     double err = 0;
-    int paths = 0;
-    sampler_desc sd = s.sampler;
-    sampler_desc_set_spp(&sd, 16);
-    for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++)
-            for (uint32_t i = 0; i < 16; i++) {
-                sampler smp;
-                sampler_start(&smp, &sd, x, y, i);
-                vec2 uf = sampler_2d(&smp), ul = sampler_2d(&smp);
-                ray r;
-                camera_ray(&cam, (float)x + uf.x, (float)y + uf.y, ul, &r);
-                rng skip;
-                rng_seed(&skip, rng_hash4(3, (uint64_t)x, (uint64_t)y, i), 0x5eedu);
-                paths += bdpt_check_mis(&c, r, &smp, &skip, &sc, &err);
-            }
+    int paths = check_bdpt_mis(&s, a, NULL, 24, 3, &err);
     printf("MIS weights on %-14s %d paths, largest |sum - 1| %.3g\n", strrchr(path, '/') + 1, paths,
            err);
     CHECK(paths >= 10);
     CHECK(err < 1e-3);
-    bdpt_scratch_free(&sc);
-    film_free(&f);
     accel_free(a);
     scene_free(&s);
 }

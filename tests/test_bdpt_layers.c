@@ -19,6 +19,7 @@
  * all have expectation 0; the scenes' box filter keeps pixels independent).
  * Shadow layers get no splats (t = 1 makes only main-layer paths) and use
  * check_zero. Fixed seeds; SL_TEST_QUICK=1 divides the samples by 4. */
+#include "check_bdpt.h"
 #include "check_exact.h"
 #include "check_layers.h"
 #include "check_names.h"
@@ -329,45 +330,13 @@ static void test_mis(const char *label, const char *text)
     shadow_options so = shadow_options_default();
     bool ok = accel_build(&s, &a) == SL_OK && shadow_config_init(&cfg, &s, &so) == SL_OK;
     CHECK(ok);
-    integrator it = {0};
-    it.s = &s;
-    it.a = a;
-    it.shadow = &cfg;
-    it.maxdepth = s.integrator.maxdepth;
-    it.rrthreshold = s.integrator.rrthreshold;
-    int W = RES, H = RES;
-    camera cam;
-    camera_init(&cam, &s.camera, W, H);
-    film f;
-    CHECK(film_init(&f, W, H, false) == SL_OK && film_allocate(&f) == SL_OK &&
-          film_enable_splats(&f) == SL_OK);
-    bdpt_ctx c;
-    bdpt_scratch sc;
-    CHECK(bdpt_ctx_init(&c, &it, &cam, &f, 0, 0, s.filter) == SL_OK);
-    CHECK(bdpt_scratch_init(&sc, it.maxdepth) == SL_OK);
     double err = 0;
-    int paths = 0;
-    sampler_desc sd = s.sampler;
-    sampler_desc_set_spp(&sd, 16);
-    for (int y = 0; y < H && ok; y++)
-        for (int x = 0; x < W; x++)
-            for (uint32_t i = 0; i < 16; i++) {
-                sampler smp;
-                sampler_start(&smp, &sd, x, y, i);
-                vec2 uf = sampler_2d(&smp), ul = sampler_2d(&smp);
-                ray r;
-                camera_ray(&cam, (float)x + uf.x, (float)y + uf.y, ul, &r);
-                rng skip;
-                rng_seed(&skip, rng_hash4(5, (uint64_t)x, (uint64_t)y, i), 0x5eedu);
-                paths += bdpt_check_mis(&c, r, &smp, &skip, &sc, &err);
-            }
+    int paths = ok ? check_bdpt_mis(&s, a, &cfg, RES, 5, &err) : -1;
     if (verbose || !(paths >= 100 && err < 1e-3))
         printf("%-44s MIS weights with layers: %d paths, largest |sum - 1| %.3g\n", label, paths,
                err);
     CHECK(paths >= 100);
     CHECK(err < 1e-3);
-    bdpt_scratch_free(&sc);
-    film_free(&f);
     shadow_config_free(&cfg);
     accel_free(a);
     scene_free(&s);
