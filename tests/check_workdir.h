@@ -42,6 +42,21 @@ static inline bool workdir_load(const char *dir, const char *name, exr_image *im
     return exr_read(p, img) == SL_OK;
 }
 
+/* The same channels with the same bits (attributes not compared). */
+static inline bool workdir_same_channels(const exr_image *a, const exr_image *b, const char *a_name,
+                                         const char *b_name)
+{
+    bool ok = a->width == b->width && a->height == b->height && a->nchannels == b->nchannels;
+    size_t n = ok ? (size_t)a->width * (size_t)a->height : 0;
+    for (int c = 0; ok && c < a->nchannels; c++) {
+        const float *o = exr_image_channel(b, a->names[c]);
+        ok = o && memcmp(a->data[c], o, n * sizeof(float)) == 0;
+        if (!ok && b_name)
+            fprintf(stderr, "%s and %s: channel %s differs\n", a_name, b_name, a->names[c]);
+    }
+    return ok;
+}
+
 /* The same channels with the same bits and the same attributes, but the time and a partial
  * EXR's copy of all attributes (which holds the time too). */
 static inline bool workdir_identical(const char *dir, const char *a_name, const char *b_name)
@@ -50,15 +65,7 @@ static inline bool workdir_identical(const char *dir, const char *a_name, const 
     memset(&a, 0, sizeof a);
     memset(&b, 0, sizeof b);
     bool ok = workdir_load(dir, a_name, &a) && workdir_load(dir, b_name, &b);
-    ok = ok && a.width == b.width && a.height == b.height && a.nchannels == b.nchannels &&
-         a.nattrs == b.nattrs;
-    size_t n = ok ? (size_t)a.width * (size_t)a.height : 0;
-    for (int c = 0; ok && c < a.nchannels; c++) {
-        const float *o = exr_image_channel(&b, a.names[c]);
-        ok = o && memcmp(a.data[c], o, n * sizeof(float)) == 0;
-        if (!ok)
-            fprintf(stderr, "%s and %s: channel %s differs\n", a_name, b_name, a.names[c]);
-    }
+    ok = ok && a.nattrs == b.nattrs && workdir_same_channels(&a, &b, a_name, b_name);
     for (int i = 0; ok && i < a.nattrs; i++) {
         if (strcmp(a.attr_names[i], "shadowlayers.seconds") == 0 ||
             strcmp(a.attr_names[i], "shadowlayers.farm.attrs") == 0)

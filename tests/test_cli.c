@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "io/exr.h"
+#include "check_workdir.h"
 
 static char dir[256];
 static const char *binary;
@@ -48,19 +48,13 @@ static bool exists(const char *name)
     return stat(path, &sb) == 0;
 }
 
-/* Whether two EXRs of dir hold the same pixels in every channel. */
+/* Whether two EXRs of dir hold the same pixels in every channel; quiet, since
+ * some checks expect them to differ. */
 static bool same_pixels(const char *a, const char *b)
 {
-    char pa[512], pb[512];
-    snprintf(pa, sizeof pa, "%s/%s", dir, a);
-    snprintf(pb, sizeof pb, "%s/%s", dir, b);
     exr_image x = {0}, y = {0};
-    bool same = exr_read(pa, &x) == SL_OK && exr_read(pb, &y) == SL_OK &&
-                x.nchannels == y.nchannels && x.width == y.width && x.height == y.height;
-    for (int c = 0; same && c < x.nchannels; c++)
-        same =
-            strcmp(x.names[c], y.names[c]) == 0 &&
-            memcmp(x.data[c], y.data[c], sizeof(float) * (size_t)x.width * (size_t)x.height) == 0;
+    bool same = workdir_load(dir, a, &x) && workdir_load(dir, b, &y) &&
+                workdir_same_channels(&x, &y, a, NULL);
     exr_image_free(&x);
     exr_image_free(&y);
     return same;
