@@ -137,13 +137,9 @@ static distrib1d *build_voxel(const light_grid *g, const scene *s, int x, int y,
     for (int l = 0; l < s->nlights; l++) {
         double sum = 0;
         for (uint32_t i = 0; i < GRID_POINTS; i++) {
-            surface at = {.p = v3_add(corner, v3_mul(g->off[i], g->size)),
-                          .shape = -1,
-                          .material = -1,
-                          .object = -1,
-                          .light = -1};
+            vec3 at = v3_add(corner, v3_mul(g->off[i], g->size));
             light_sample ls;
-            if (!lights_sample(s, l, &at, g->u[i], &ls))
+            if (!lights_sample_unshadowed(s, l, at, g->u[i], &ls))
                 continue;
             double v = (double)v3_avg(ls.L) / (double)ls.pdf;
             if (isfinite(v) && v > 0)

@@ -517,13 +517,13 @@ float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n)
     return dist2 / (cos_l * sh->area);
 }
 
-bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out)
+bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
 {
     const light *li = &s->lights[l];
     switch (li->kind) {
     case LIGHT_POINT:
     case LIGHT_SPOT: {
-        vec3 d = v3_sub(li->pos, sf->p);
+        vec3 d = v3_sub(li->pos, at);
         float dist2 = v3_len2(d);
         if (!(dist2 > 0))
             return false;
@@ -533,34 +533,29 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
             return false;
         out->pdf = 1;
         out->delta = true;
-        out->shadow = surface_spawn_to(sf, li->pos, v3s(0));
         out->p = li->pos;
         out->n = v3s(0);
         return true;
     }
-    case LIGHT_DISTANT: {
+    case LIGHT_DISTANT:
         out->wi = v3_neg(li->dir);
         out->L = li->L;
         out->pdf = 1;
         out->delta = true;
-        out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
-        out->p = v3_add(sf->p, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
+        out->p = v3_add(at, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
         out->n = v3_neg(out->wi);
         return true;
-    }
-    case LIGHT_INFINITE: {
+    case LIGHT_INFINITE:
         if (!lights_sample_infinite(li, u, &out->wi, &out->L, &out->pdf))
             return false;
         out->delta = false;
-        out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
-        out->p = v3_add(sf->p, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
+        out->p = v3_add(at, v3_scale(out->wi, 2 * lights_scene_radius(s, &(vec3){0})));
         out->n = v3_neg(out->wi);
         return true;
-    }
     case LIGHT_AREA: {
         vec3 p, n;
         sample_area_point(s, li, u, &p, &n);
-        vec3 d = v3_sub(p, sf->p);
+        vec3 d = v3_sub(p, at);
         float dist2 = v3_len2(d);
         if (!(dist2 > 0))
             return false;
@@ -568,17 +563,28 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
         out->L = lights_area_le(s, l, n, v3_neg(out->wi));
         if (v3_is_black(out->L))
             return false;
-        out->pdf = lights_area_pdf(s, l, sf->p, p, n);
+        out->pdf = lights_area_pdf(s, l, at, p, n);
         if (!(out->pdf > 0) || !isfinite(out->pdf))
             return false;
         out->delta = false;
-        out->shadow = surface_spawn_to(sf, p, n);
         out->p = p;
         out->n = n;
         return true;
     }
     }
     return false;
+}
+
+bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out)
+{
+    if (!lights_sample_unshadowed(s, l, sf->p, u, out))
+        return false;
+    light_kind k = s->lights[l].kind;
+    if (k == LIGHT_DISTANT || k == LIGHT_INFINITE)
+        out->shadow = surface_spawn_inf(sf, out->wi, INFINITY);
+    else
+        out->shadow = surface_spawn_to(sf, out->p, out->n);
+    return true;
 }
 
 /* The triangle distribution by area and the cached normals of a mesh area light. */

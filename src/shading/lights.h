@@ -40,6 +40,10 @@ sl_status lights_cache_normals(light *l, const shape *sh);
 /* Samples light l as seen from sf with u. Returns false if it gives nothing. */
 bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out);
 
+/* lights_sample for a point `at` in space without the shadow ray (out->shadow
+ * is not set): the same wi, L, pdf, p and n, for weighing lights. */
+bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out);
+
 /* Radiance emitted by area light l from a point with outside normal n towards w. */
 vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w);
 
