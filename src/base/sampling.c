@@ -156,17 +156,22 @@ void distrib1d_free(distrib1d *d)
 
 /* The bin o with cdf[o] <= u < cdf[o + 1]; such a bin has positive width, so
  * bins of zero func are never returned (unless the whole table is zero). */
-static int find_bin(const distrib1d *d, float u)
+static int find_bin(const float *cdf, int n, float u)
 {
-    int lo = 0, hi = d->n;
+    int lo = 0, hi = n;
     while (hi - lo > 1) {
         int mid = lo + (hi - lo) / 2;
-        if (d->cdf[mid] <= u)
+        if (cdf[mid] <= u)
             lo = mid;
         else
             hi = mid;
     }
     return lo;
+}
+
+int distrib1d_find(const float *cdf, int n, float u)
+{
+    return find_bin(cdf, n, clamp_unit(u));
 }
 
 /* func[i] / integral, with the all-zero table behaving as uniform. */
@@ -180,7 +185,7 @@ static float bin_density(const distrib1d *d, int i)
 int distrib1d_sample_discrete(const distrib1d *d, float u, float *pdf, float *u_remapped)
 {
     u = clamp_unit(u);
-    int o = find_bin(d, u);
+    int o = find_bin(d->cdf, d->n, u);
     if (pdf)
         *pdf = bin_density(d, o) / (float)d->n;
     if (u_remapped) {
@@ -201,7 +206,7 @@ float distrib1d_discrete_pdf(const distrib1d *d, int i)
 float distrib1d_sample_continuous(const distrib1d *d, float u, float *pdf, int *offset)
 {
     u = clamp_unit(u);
-    int o = find_bin(d, u);
+    int o = find_bin(d->cdf, d->n, u);
     if (offset)
         *offset = o;
     if (pdf)

@@ -57,6 +57,9 @@ void distrib1d_free(distrib1d *d);
  * receives that probability; u_remapped (may be NULL) receives u's position
  * inside the bin's cdf interval, in [0,1), for reuse as a fresh sample. */
 int distrib1d_sample_discrete(const distrib1d *d, float u, float *pdf, float *u_remapped);
+/* The bin sample_discrete picks for u from a cdf of n bins as distrib1d
+ * holds it (cdf[0] = 0, non-decreasing, cdf[n] = 1), for tables kept elsewhere. */
+int distrib1d_find(const float *cdf, int n, float u);
 /* Probability of bin i as returned by sample_discrete; 0 for i out of range. */
 float distrib1d_discrete_pdf(const distrib1d *d, int i);
 /* Inverts the piecewise-linear cdf: returns x in [0,1) with density

@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdatomic.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "base/sampling.h"
 #include "shading/lights.h"
@@ -25,7 +26,12 @@ struct light_grid {
     /* The fixed points (offsets in a voxel, in [0,1)^3) and light samples. */
     vec3 off[GRID_POINTS];
     vec2 u[GRID_POINTS];
-    _Atomic(distrib1d *) *cells;
+    /* Area lights: the point (and normal) each light sample u[i] picks on
+     * light l, at [l * GRID_POINTS + i]; the same in every voxel. */
+    vec3 *lp, *ln;
+    /* Per built voxel one block: the cdf over the lights (n + 1 entries)
+     * and each light's probability (n), as distrib1d has them. */
+    _Atomic(float *) *cells;
 };
 
 static int axis_res(float extent, float longest, int maxres)
@@ -89,6 +95,18 @@ sl_status light_grid_create(const scene *s, light_grid **out)
         g->off[i] = v3(radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
         g->u[i] = v2(radical_inverse(i, 7), radical_inverse(i, 11));
     }
+    size_t npts = (size_t)s->nlights * GRID_POINTS;
+    g->lp = malloc(npts * sizeof *g->lp);
+    g->ln = malloc(npts * sizeof *g->ln);
+    if (!g->lp || !g->ln) {
+        light_grid_free(g);
+        return error_msg("out of memory");
+    }
+    for (int l = 0; l < s->nlights; l++)
+        if (s->lights[l].kind == LIGHT_AREA)
+            for (uint32_t i = 0; i < GRID_POINTS; i++)
+                lights_area_point(s, l, g->u[i], &g->lp[l * GRID_POINTS + i],
+                                  &g->ln[l * GRID_POINTS + i]);
     *out = g;
     return SL_OK;
 }
@@ -98,14 +116,12 @@ void light_grid_free(light_grid *g)
     if (!g)
         return;
     size_t n = (size_t)g->res[0] * (size_t)g->res[1] * (size_t)g->res[2];
-    for (size_t i = 0; i < n; i++) {
-        distrib1d *d = atomic_load_explicit(&g->cells[i], memory_order_relaxed);
-        if (d) {
-            distrib1d_free(d);
-            free(d);
-        }
-    }
+    if (g->cells)
+        for (size_t i = 0; i < n; i++)
+            free(atomic_load_explicit(&g->cells[i], memory_order_relaxed));
     free(g->cells);
+    free(g->lp);
+    free(g->ln);
     free(g);
 }
 
@@ -120,88 +136,101 @@ static int axis_index(float x, float lo, float inv, int res)
     return (int)f;
 }
 
-/* Each light's mean unoccluded incident radiance over its pdf in voxel
- * (x, y, z), as the voxel's distribution; NULL when out of memory. */
-static distrib1d *build_voxel(const light_grid *g, const scene *s, int x, int y, int z)
+/* Light l's unoccluded incident radiance over its pdf at point `at`, for
+ * light sample i. */
+static double light_weight(const light_grid *g, const scene *s, int l, uint32_t i, vec3 at)
 {
-    float *c = calloc((size_t)s->nlights, sizeof *c);
-    distrib1d *d = malloc(sizeof *d);
-    if (!c || !d) {
+    light_sample ls;
+    bool ok = s->lights[l].kind == LIGHT_AREA
+                  ? lights_area_toward(s, l, at, g->lp[l * GRID_POINTS + i],
+                                       g->ln[l * GRID_POINTS + i], &ls)
+                  : lights_sample_unshadowed(s, l, at, g->u[i], &ls);
+    if (!ok)
+        return 0;
+    double v = (double)v3_avg(ls.L) / (double)ls.pdf;
+    return isfinite(v) && v > 0 ? v : 0;
+}
+
+/* Each light's mean unoccluded incident radiance over its pdf in voxel
+ * (x, y, z), as the voxel's block; NULL when out of memory. */
+static float *build_voxel(const light_grid *g, const scene *s, int x, int y, int z)
+{
+    int n = s->nlights;
+    float *c = calloc((size_t)n, sizeof *c);
+    float *block = malloc((2 * (size_t)n + 1) * sizeof *block);
+    if (!c || !block) {
         free(c);
-        free(d);
+        free(block);
         return NULL;
     }
     vec3 corner = v3(g->lo.x + (float)x * g->size.x, g->lo.y + (float)y * g->size.y,
                      g->lo.z + (float)z * g->size.z);
     double total = 0;
-    for (int l = 0; l < s->nlights; l++) {
+    for (int l = 0; l < n; l++) {
         double sum = 0;
-        for (uint32_t i = 0; i < GRID_POINTS; i++) {
-            vec3 at = v3_add(corner, v3_mul(g->off[i], g->size));
-            light_sample ls;
-            if (!lights_sample_unshadowed(s, l, at, g->u[i], &ls))
-                continue;
-            double v = (double)v3_avg(ls.L) / (double)ls.pdf;
-            if (isfinite(v) && v > 0)
-                sum += v;
-        }
+        for (uint32_t i = 0; i < GRID_POINTS; i++)
+            sum += light_weight(g, s, l, i, v3_add(corner, v3_mul(g->off[i], g->size)));
         double mean = sum / GRID_POINTS;
         c[l] = (float)(mean < 1e30 ? mean : 1e30);
         total += (double)c[l];
     }
     /* No light starves (pbrt-v3: at least 1/1000 of the mean; uniform when
      * nothing reaches the voxel). */
-    float floor_c = total > 0 ? (float)(1e-3 * total / s->nlights) : 1.0f;
-    for (int l = 0; l < s->nlights; l++)
+    float floor_c = total > 0 ? (float)(1e-3 * total / n) : 1.0f;
+    for (int l = 0; l < n; l++)
         if (!(c[l] >= floor_c))
             c[l] = floor_c;
-    sl_status st = distrib1d_init(d, c, s->nlights);
+    distrib1d d;
+    sl_status st = distrib1d_init(&d, c, n);
     free(c);
     if (st != SL_OK) {
-        free(d);
+        free(block);
         return NULL;
     }
-    return d;
+    memcpy(block, d.cdf, ((size_t)n + 1) * sizeof *block);
+    for (int l = 0; l < n; l++)
+        block[n + 1 + l] = distrib1d_discrete_pdf(&d, l);
+    distrib1d_free(&d);
+    return block;
 }
 
-/* The distribution at p, built on first use; NULL (choose by power) only
- * when out of memory. */
-static const distrib1d *voxel_at(light_grid *g, const scene *s, vec3 p)
+/* The block at p, built on first use; NULL (choose by power) only when out
+ * of memory. */
+static const float *voxel_at(light_grid *g, const scene *s, vec3 p)
 {
     int x = axis_index(p.x, g->lo.x, g->inv_size.x, g->res[0]);
     int y = axis_index(p.y, g->lo.y, g->inv_size.y, g->res[1]);
     int z = axis_index(p.z, g->lo.z, g->inv_size.z, g->res[2]);
     size_t i = ((size_t)z * (size_t)g->res[1] + (size_t)y) * (size_t)g->res[0] + (size_t)x;
-    distrib1d *d = atomic_load_explicit(&g->cells[i], memory_order_acquire);
+    float *d = atomic_load_explicit(&g->cells[i], memory_order_acquire);
     if (d)
         return d;
-    distrib1d *mine = build_voxel(g, s, x, y, z);
+    float *mine = build_voxel(g, s, x, y, z);
     if (!mine)
         return NULL;
-    distrib1d *expected = NULL;
+    float *expected = NULL;
     if (atomic_compare_exchange_strong_explicit(&g->cells[i], &expected, mine, memory_order_acq_rel,
                                                 memory_order_acquire))
         return mine;
     /* Another thread built the same voxel (the same values) first. */
-    distrib1d_free(mine);
     free(mine);
     return expected;
 }
 
 int light_grid_select(light_grid *g, const scene *s, vec3 p, float u, float *pdf)
 {
-    const distrib1d *d = g ? voxel_at(g, s, p) : NULL;
+    const float *d = g ? voxel_at(g, s, p) : NULL;
     if (!d)
         return lights_select(s, u, pdf);
-    if (s->nlights == 0)
-        return -1;
-    return distrib1d_sample_discrete(d, u, pdf, NULL);
+    int o = distrib1d_find(d, s->nlights, u);
+    *pdf = d[s->nlights + 1 + o];
+    return o;
 }
 
 float light_grid_pdf(light_grid *g, const scene *s, vec3 p, int l)
 {
-    const distrib1d *d = g ? voxel_at(g, s, p) : NULL;
+    const float *d = g ? voxel_at(g, s, p) : NULL;
     if (!d)
         return lights_select_pdf(s, l);
-    return distrib1d_discrete_pdf(d, l);
+    return l >= 0 && l < s->nlights ? d[s->nlights + 1 + l] : 0.0f;
 }

@@ -517,6 +517,30 @@ float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n)
     return dist2 / (cos_l * sh->area);
 }
 
+void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n)
+{
+    sample_area_point(s, &s->lights[l], u, p, n);
+}
+
+bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
+{
+    vec3 d = v3_sub(p, at);
+    float dist2 = v3_len2(d);
+    if (!(dist2 > 0))
+        return false;
+    out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
+    out->L = lights_area_le(s, l, n, v3_neg(out->wi));
+    if (v3_is_black(out->L))
+        return false;
+    out->pdf = lights_area_pdf(s, l, at, p, n);
+    if (!(out->pdf > 0) || !isfinite(out->pdf))
+        return false;
+    out->delta = false;
+    out->p = p;
+    out->n = n;
+    return true;
+}
+
 bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
 {
     const light *li = &s->lights[l];
@@ -555,21 +579,7 @@ bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_samp
     case LIGHT_AREA: {
         vec3 p, n;
         sample_area_point(s, li, u, &p, &n);
-        vec3 d = v3_sub(p, at);
-        float dist2 = v3_len2(d);
-        if (!(dist2 > 0))
-            return false;
-        out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
-        out->L = lights_area_le(s, l, n, v3_neg(out->wi));
-        if (v3_is_black(out->L))
-            return false;
-        out->pdf = lights_area_pdf(s, l, at, p, n);
-        if (!(out->pdf > 0) || !isfinite(out->pdf))
-            return false;
-        out->delta = false;
-        out->p = p;
-        out->n = n;
-        return true;
+        return lights_area_toward(s, l, at, p, n, out);
     }
     }
     return false;

@@ -44,6 +44,12 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
  * is not set): the same wi, L, pdf, p and n, for weighing lights. */
 bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out);
 
+/* The point (and outside normal) on area light l, uniform by area, that
+ * lights_sample picks for u; and lights_sample_unshadowed with that point
+ * given, so that callers may reuse points across receivers. */
+void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n);
+bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out);
+
 /* Radiance emitted by area light l from a point with outside normal n towards w. */
 vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w);
 
