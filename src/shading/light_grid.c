@@ -140,14 +140,15 @@ static int axis_index(float x, float lo, float inv, int res)
  * light sample i. */
 static double light_weight(const light_grid *g, const scene *s, int l, uint32_t i, vec3 at)
 {
-    light_sample ls;
-    bool ok = s->lights[l].kind == LIGHT_AREA
-                  ? lights_area_toward(s, l, at, g->lp[l * GRID_POINTS + i],
-                                       g->ln[l * GRID_POINTS + i], &ls)
-                  : lights_sample_unshadowed(s, l, at, g->u[i], &ls);
-    if (!ok)
-        return 0;
-    double v = (double)v3_avg(ls.L) / (double)ls.pdf;
+    double v;
+    if (s->lights[l].kind == LIGHT_AREA) {
+        v = lights_area_weight(s, l, at, g->lp[l * GRID_POINTS + i], g->ln[l * GRID_POINTS + i]);
+    } else {
+        light_sample ls;
+        if (!lights_sample_unshadowed(s, l, at, g->u[i], &ls))
+            return 0;
+        v = (double)v3_avg(ls.L) / (double)ls.pdf;
+    }
     return isfinite(v) && v > 0 ? v : 0;
 }
 

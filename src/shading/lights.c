@@ -541,6 +541,25 @@ bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sa
     return true;
 }
 
+double lights_area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
+{
+    /* The same operations as lights_area_toward, without writing a sample. */
+    vec3 d = v3_sub(p, at);
+    float dist2 = v3_len2(d);
+    if (!(dist2 > 0))
+        return 0;
+    const light *li = &s->lights[l];
+    vec3 wi = v3_scale(d, 1.0f / sqrtf(dist2));
+    if (!li->twosided && !(v3_dot(n, v3_neg(wi)) > 0))
+        return 0;
+    if (v3_is_black(li->L))
+        return 0;
+    float pdf = lights_area_pdf(s, l, at, p, n);
+    if (!(pdf > 0) || !isfinite(pdf))
+        return 0;
+    return (double)v3_avg(li->L) / (double)pdf;
+}
+
 bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
 {
     const light *li = &s->lights[l];
