@@ -7,6 +7,8 @@
  *   over uniform u follow that pdf (4.5 standard errors).
  * - Determinism: grids whose voxels are built in different orders, or by two
  *   threads at once, give bit-identical probabilities.
+ * - Two one-sided area panels facing down: below each, it gets almost all of
+ *   the probability; above both (nothing reaches), the choice is uniform.
  * - A scene with one light gets no grid, and selection falls back to power. */
 #include <math.h>
 #include <pthread.h>
@@ -27,6 +29,23 @@ static const char *two_lights =
     "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3]\n"
     "  \"point P\" [-10 0 -10 10 0 -10 10 0 10 -10 0 10]\n"
     "WorldEnd\n";
+
+static const char *two_panels = "WorldBegin\n"
+                                "AttributeBegin\n"
+                                "AreaLightSource \"diffuse\" \"rgb L\" [5 5 5]\n"
+                                "Shape \"trianglemesh\" \"integer indices\" [0 2 1 0 3 2]\n"
+                                "  \"point P\" [-6 2 -1 -6 2 1 -4 2 1 -4 2 -1]\n"
+                                "AttributeEnd\n"
+                                "AttributeBegin\n"
+                                "AreaLightSource \"diffuse\" \"rgb L\" [5 5 5]\n"
+                                "Shape \"trianglemesh\" \"integer indices\" [0 2 1 0 3 2]\n"
+                                "  \"point P\" [4 2 -1 4 2 1 6 2 1 6 2 -1]\n"
+                                "AttributeEnd\n"
+                                "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3]\n"
+                                "  \"point P\" [-10 0 -10 10 0 -10 10 0 10 -10 0 10]\n"
+                                "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3]\n"
+                                "  \"point P\" [-10 4 -10 10 4 -10 10 4 10 -10 4 10]\n"
+                                "WorldEnd\n";
 
 static const char *one_light = "WorldBegin\n"
                                "LightSource \"point\" \"point from\" [0 1 0] \"rgb I\" [1 1 1]\n"
@@ -131,6 +150,29 @@ static void test_two_lights(void)
     free_scene(&s);
 }
 
+static void test_panels(void)
+{
+    scene s;
+    CHECK(builder_load_string("panels.pbrt", two_panels, &s) == SL_OK);
+    CHECK(s.nlights == 2);
+    light_grid *g = NULL;
+    CHECK(light_grid_create(&s, &g) == SL_OK && g != NULL);
+    if (g) {
+        CHECK(light_grid_pdf(g, &s, v3(-5, 0.5f, 0), 0) > 0.9f);
+        CHECK(light_grid_pdf(g, &s, v3(5, 0.5f, 0), 1) > 0.9f);
+        float mid = light_grid_pdf(g, &s, v3(0, 1, 0), 0);
+        CHECK(mid > 0.3f && mid < 0.7f);
+        CHECK(light_grid_pdf(g, &s, v3(-5, 3.5f, 0), 0) == 0.5f);
+        CHECK(light_grid_pdf(g, &s, v3(5, 3.5f, 0), 1) == 0.5f);
+        float sel = 0;
+        CHECK(light_grid_select(g, &s, v3(5, 0.5f, 0), 0.5f, &sel) == 1 &&
+              sel == light_grid_pdf(g, &s, v3(5, 0.5f, 0), 1));
+        CHECK(light_grid_pdf(g, &s, v3(5, 0.5f, 0), 2) == 0.0f);
+    }
+    light_grid_free(g);
+    free_scene(&s);
+}
+
 static void test_one_light(void)
 {
     scene s;
@@ -147,6 +189,7 @@ int main(void)
 {
     error_set_quiet(true);
     test_two_lights();
+    test_panels();
     test_one_light();
     return check_done("test_light_grid");
 }

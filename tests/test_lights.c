@@ -17,6 +17,11 @@
  *   the projection light.
  * - images through image_read: a PFM written by hand maps with row 0 at the
  *   top; missing, broken and unknown-format images are errors, without crashes.
+ * - sampling without a shadow ray (light selection by position builds on it):
+ *   lights_sample_unshadowed, lights_area_point + lights_area_toward and
+ *   lights_area_weight give lights_sample's values bit for bit, for every
+ *   light kind and points in front of, beside and behind one-sided lights.
+ * - one light: lights_select returns it with probability exactly 1.
  *
  * Statistical tolerances are 4.5 standard errors estimated from the samples. */
 #include <math.h>
@@ -505,6 +510,81 @@ static void test_pfm(void)
     remove(path);
 }
 
+static bool same_bits(const void *a, const void *b, size_t n)
+{
+    return memcmp(a, b, n) == 0;
+}
+
+static bool same_sample(const light_sample *a, const light_sample *b)
+{
+    return same_bits(&a->wi, &b->wi, sizeof a->wi) && same_bits(&a->L, &b->L, sizeof a->L) &&
+           same_bits(&a->pdf, &b->pdf, sizeof a->pdf) && a->delta == b->delta &&
+           same_bits(&a->p, &b->p, sizeof a->p) && same_bits(&a->n, &b->n, sizeof a->n);
+}
+
+static void test_unshadowed(void)
+{
+    scene s;
+    CHECK(load("LightSource \"point\" \"point from\" [0 3 0] \"rgb I\" [1 2 3]\n"
+               "LightSource \"spot\" \"point from\" [1 3 0] \"point to\" [1 0 0]\n"
+               "LightSource \"distant\" \"point from\" [0 1 1] \"point to\" [0 0 0]\n"
+               "AttributeBegin\n"
+               "AreaLightSource \"diffuse\" \"rgb L\" [4 5 6]\n"
+               "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3]\n"
+               "  \"point P\" [-1 2 -1 -1 2 1 1 2 1 1 2 -1]\n"
+               "AttributeEnd\n"
+               "AttributeBegin\n"
+               "AreaLightSource \"diffuse\" \"rgb L\" [1 1 1] \"bool twosided\" true\n"
+               "Translate 2 1 0\n"
+               "Shape \"sphere\" \"float radius\" 0.3\n"
+               "AttributeEnd\n"
+               "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3]\n"
+               "  \"point P\" [-5 0 -5 5 0 -5 5 0 5 -5 0 5]\n",
+               &s) == SL_OK);
+    CHECK(s.nlights == 5);
+    rng r;
+    rng_seed(&r, 7, 3);
+    int area = 0, nonzero = 0, zero = 0;
+    for (int k = 0; k < 2000; k++) {
+        int l = k % s.nlights;
+        /* Points below, level with and above the one-sided ceiling panel. */
+        vec3 at = v3(-3 + 6 * rng_float(&r), -0.5f + 3.5f * rng_float(&r), -3 + 6 * rng_float(&r));
+        vec2 u = v2(rng_float(&r), rng_float(&r));
+        surface sf = {.p = at, .ng = v3(0, 1, 0), .ns = v3(0, 1, 0), .shape = -1, .light = -1};
+        light_sample a, b;
+        memset(&a, 0, sizeof a);
+        memset(&b, 0, sizeof b);
+        bool oka = lights_sample(&s, l, &sf, u, &a);
+        CHECK(oka == lights_sample_unshadowed(&s, l, at, u, &b));
+        if (oka)
+            CHECK(same_sample(&a, &b));
+        if (s.lights[l].kind != LIGHT_AREA)
+            continue;
+        area++;
+        vec3 p, n;
+        lights_area_point(&s, l, u, &p, &n);
+        light_sample c;
+        memset(&c, 0, sizeof c);
+        CHECK(oka == lights_area_toward(&s, l, at, p, n, &c));
+        double w = lights_area_weight(&s, l, at, p, n), want = 0;
+        if (oka) {
+            CHECK(same_sample(&a, &c));
+            want = (double)v3_avg(a.L) / (double)a.pdf;
+        }
+        CHECK(same_bits(&w, &want, sizeof w));
+        nonzero += w > 0;
+        zero += w == 0;
+    }
+    CHECK(area == 800 && nonzero > 100 && zero > 100);
+    free_scene(&s);
+
+    CHECK(load("LightSource \"point\" \"point from\" [0 3 0] \"rgb I\" [1 2 3]\n", &s) == SL_OK);
+    float sel = 0;
+    CHECK(lights_select(&s, 0.7f, &sel) == 0 && sel == 1.0f);
+    CHECK(lights_select_pdf(&s, 0) == 1.0f && lights_select_pdf(&s, 1) == 0.0f);
+    free_scene(&s);
+}
+
 int main(void)
 {
     quick = getenv("SL_TEST_QUICK") != NULL;
@@ -521,6 +601,7 @@ int main(void)
     test_goniometric_projection();
     test_bad_files();
     test_pfm();
+    test_unshadowed();
     static const char *files[] = {"distinct.exr",    "sky.exr",    "grey.exr",
                                   "distinct4x2.exr", "broken.exr", "sky.hdr"};
     for (size_t i = 0; i < sizeof files / sizeof *files; i++) {

@@ -315,8 +315,12 @@ sl_status lights_create(const char *type, param_list *params, const transform *c
 
 /* ---- evaluation ---- */
 
+/* One light: what its distribution gives (func[0] / integral is exactly 1),
+ * without the search and divisions. */
 float lights_select_pdf(const scene *s, int l)
 {
+    if (s->nlights == 1)
+        return l == 0 ? 1.0f : 0.0f;
     return s->nlights ? distrib1d_discrete_pdf(&s->light_select, l) : 0.0f;
 }
 
@@ -324,6 +328,11 @@ int lights_select(const scene *s, float u, float *pdf)
 {
     if (s->nlights == 0 || s->light_select.integral <= 0)
         return -1;
+    if (s->nlights == 1) {
+        if (pdf)
+            *pdf = 1;
+        return 0;
+    }
     return distrib1d_sample_discrete(&s->light_select, u, pdf, NULL);
 }
 
@@ -474,8 +483,8 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
 {
     const shape *sh = &s->shapes[li->shape];
     if (sh->kind == SHAPE_MESH) {
-        float pdf, ur;
-        int t = distrib1d_sample_discrete(&li->tris, u.x, &pdf, &ur);
+        float ur;
+        int t = distrib1d_sample_discrete(&li->tris, u.x, NULL, &ur);
         vec2 b = sampling_uniform_triangle(v2(ur, u.y));
         const uint32_t *idx = &sh->indices[3 * t];
         float b0 = b.x, b1 = b.y, b2 = 1 - b.x - b.y;
