@@ -19,7 +19,7 @@
  *   top; missing, broken and unknown-format images are errors, without crashes.
  * - sampling without a shadow ray (light selection by position builds on it):
  *   lights_sample_unshadowed, lights_area_point + lights_area_toward and
- *   lights_area_weight give lights_sample's values bit for bit, for every
+ *   lights_area_weight_sum give lights_sample's values bit for bit, for every
  *   light kind and points in front of, beside and behind one-sided lights.
  * - one light: lights_select returns it with probability exactly 1.
  *
@@ -566,10 +566,12 @@ static void test_unshadowed(void)
         light_sample c;
         memset(&c, 0, sizeof c);
         CHECK(oka == lights_area_toward(&s, l, at, p, n, &c));
-        double w = lights_area_weight(&s, l, at, p, n), want = 0;
+        double w = lights_area_weight_sum(&s, l, &at, &p, &n, 1), want = 0;
         if (oka) {
             CHECK(same_sample(&a, &c));
             want = (double)v3_avg(a.L) / (double)a.pdf;
+            if (!(isfinite(want) && want > 0))
+                want = 0;
         }
         CHECK(same_bits(&w, &want, sizeof w));
         nonzero += w > 0;

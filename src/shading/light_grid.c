@@ -136,20 +136,23 @@ static int axis_index(float x, float lo, float inv, int res)
     return (int)f;
 }
 
-/* Light l's unoccluded incident radiance over its pdf at point `at`, for
- * light sample i. */
-static double light_weight(const light_grid *g, const scene *s, int l, uint32_t i, vec3 at)
+/* The sum of light l's unoccluded incident radiance over its pdf at the
+ * voxel's points, each with its light sample. */
+static double light_sum(const light_grid *g, const scene *s, int l, const vec3 *at)
 {
-    double v;
-    if (s->lights[l].kind == LIGHT_AREA) {
-        v = lights_area_weight(s, l, at, g->lp[l * GRID_POINTS + i], g->ln[l * GRID_POINTS + i]);
-    } else {
+    if (s->lights[l].kind == LIGHT_AREA)
+        return lights_area_weight_sum(s, l, at, &g->lp[l * GRID_POINTS], &g->ln[l * GRID_POINTS],
+                                      GRID_POINTS);
+    double sum = 0;
+    for (uint32_t i = 0; i < GRID_POINTS; i++) {
         light_sample ls;
-        if (!lights_sample_unshadowed(s, l, at, g->u[i], &ls))
-            return 0;
-        v = (double)v3_avg(ls.L) / (double)ls.pdf;
+        if (!lights_sample_unshadowed(s, l, at[i], g->u[i], &ls))
+            continue;
+        double v = (double)v3_avg(ls.L) / (double)ls.pdf;
+        if (isfinite(v) && v > 0)
+            sum += v;
     }
-    return isfinite(v) && v > 0 ? v : 0;
+    return sum;
 }
 
 /* Each light's mean unoccluded incident radiance over its pdf in voxel
@@ -166,12 +169,12 @@ static float *build_voxel(const light_grid *g, const scene *s, int x, int y, int
     }
     vec3 corner = v3(g->lo.x + (float)x * g->size.x, g->lo.y + (float)y * g->size.y,
                      g->lo.z + (float)z * g->size.z);
+    vec3 at[GRID_POINTS];
+    for (uint32_t i = 0; i < GRID_POINTS; i++)
+        at[i] = v3_add(corner, v3_mul(g->off[i], g->size));
     double total = 0;
     for (int l = 0; l < n; l++) {
-        double sum = 0;
-        for (uint32_t i = 0; i < GRID_POINTS; i++)
-            sum += light_weight(g, s, l, i, v3_add(corner, v3_mul(g->off[i], g->size)));
-        double mean = sum / GRID_POINTS;
+        double mean = light_sum(g, s, l, at) / GRID_POINTS;
         c[l] = (float)(mean < 1e30 ? mean : 1e30);
         total += (double)c[l];
     }

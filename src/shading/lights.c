@@ -531,7 +531,8 @@ void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n)
     sample_area_point(s, &s->lights[l], u, p, n);
 }
 
-bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
+/* Inlined into lights_sample, which is on every shading point's path. */
+static inline bool area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
 {
     vec3 d = v3_sub(p, at);
     float dist2 = v3_len2(d);
@@ -550,9 +551,14 @@ bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sa
     return true;
 }
 
-double lights_area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
+bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
 {
-    /* The same operations as lights_area_toward, without writing a sample. */
+    return area_toward(s, l, at, p, n, out);
+}
+
+/* The same operations as area_toward, without writing a sample. */
+static inline double area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
+{
     vec3 d = v3_sub(p, at);
     float dist2 = v3_len2(d);
     if (!(dist2 > 0))
@@ -569,7 +575,19 @@ double lights_area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
     return (double)v3_avg(li->L) / (double)pdf;
 }
 
-bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
+double lights_area_weight_sum(const scene *s, int l, const vec3 *at, const vec3 *p, const vec3 *n,
+                              int count)
+{
+    double sum = 0;
+    for (int i = 0; i < count; i++) {
+        double v = area_weight(s, l, at[i], p[i], n[i]);
+        if (isfinite(v) && v > 0)
+            sum += v;
+    }
+    return sum;
+}
+
+static inline bool sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
 {
     const light *li = &s->lights[l];
     switch (li->kind) {
@@ -607,15 +625,20 @@ bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_samp
     case LIGHT_AREA: {
         vec3 p, n;
         sample_area_point(s, li, u, &p, &n);
-        return lights_area_toward(s, l, at, p, n, out);
+        return area_toward(s, l, at, p, n, out);
     }
     }
     return false;
 }
 
+bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_sample *out)
+{
+    return sample_unshadowed(s, l, at, u, out);
+}
+
 bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sample *out)
 {
-    if (!lights_sample_unshadowed(s, l, sf->p, u, out))
+    if (!sample_unshadowed(s, l, sf->p, u, out))
         return false;
     light_kind k = s->lights[l].kind;
     if (k == LIGHT_DISTANT || k == LIGHT_INFINITE)

@@ -49,9 +49,11 @@ bool lights_sample_unshadowed(const scene *s, int l, vec3 at, vec2 u, light_samp
  * given, so that callers may reuse points across receivers. */
 void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n);
 bool lights_area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out);
-/* lights_area_toward's mean radiance over its pdf, v3_avg(L) / pdf, or 0
- * where it gives nothing. */
-double lights_area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n);
+/* The sum over i < count of lights_area_toward's mean radiance over its pdf,
+ * v3_avg(L) / pdf, from at[i] to p[i] (normal n[i]), counting those that are
+ * finite and positive, in order of i. */
+double lights_area_weight_sum(const scene *s, int l, const vec3 *at, const vec3 *p, const vec3 *n,
+                              int count);
 
 /* Radiance emitted by area light l from a point with outside normal n towards w. */
 vec3 lights_area_le(const scene *s, int l, vec3 n, vec3 w);
