@@ -134,7 +134,9 @@ static pid_t rank_pid(pid_t mpirun, int r)
     return found;
 }
 
-/* Starts mpirun -n ranks with the render's arguments (a shell line) in dir. */
+/* Starts mpirun -n ranks with the render's arguments (a shell line) in dir. Open MPI's SIGKILL
+ * follows its SIGTERM by 1 s by default; on a loaded machine rank 0 may need longer than that to
+ * notice a lost rank and write, as README says of large frames, so the tests give it 10 s. */
 static pid_t start_mpirun(int ranks, const char *args)
 {
     pid_t pid = fork();
@@ -142,7 +144,7 @@ static pid_t start_mpirun(int ranks, const char *args)
         char line[8192];
         snprintf(line, sizeof line,
                  "cd %s && ASAN_OPTIONS=detect_leaks=0 exec " MPIRUN
-                 "-n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
+                 "--mca odls_base_sigkill_timeout 10 -n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
                  dir, ranks, binary, args, dir);
         execl("/bin/sh", "sh", "-c", line, (char *)NULL);
         _exit(127);
