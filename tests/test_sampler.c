@@ -88,6 +88,45 @@ static void sample_sequence(const sampler_desc *d, int px, int py, uint32_t idx,
     out[SEQ_LEN - 1] = sampler_1d(&s);
 }
 
+/* Bit patterns of a fixed set of draws of every kind, folded into one hash:
+ * the sampler's speed-ups must leave every value (and so every image)
+ * unchanged, on each build's code path (SIMD or not). A deliberate change of
+ * the values updates the constants. */
+static uint64_t values_hash(sampler_kind kind, uint32_t spp)
+{
+    sampler_desc d = make_desc(kind, spp, 7);
+    uint64_t h = 0xcbf29ce484222325ull;
+    float seq[SEQ_LEN];
+    for (int p = 0; p < 6; p++) {
+        for (uint32_t i = 0; i < 2u * spp + 3u; i++) {
+            sample_sequence(&d, p * 37 - 11, p * p * 1001, i * (p == 5 ? 999983u : 1u), seq);
+            for (int j = 0; j < SEQ_LEN; j++) {
+                uint32_t bits;
+                memcpy(&bits, &seq[j], sizeof bits);
+                h = (h ^ bits) * 0x100000001b3ull;
+            }
+        }
+    }
+    return h;
+}
+
+static void test_golden(void)
+{
+    static const uint32_t spp[2] = {16, 7};
+    static const uint64_t want[4][2] = {{0x265e27033d3acecdull, 0x0352a7455a0454c1ull},
+                                        {0x9924052f112f8717ull, 0xdeb3f2835a63aa77ull},
+                                        {0x4bc1faa565bfd311ull, 0xa5730ecd1b7a4277ull},
+                                        {0x328dc388464b1665ull, 0xbe497e8e6e43ee2eull}};
+    for (int k = 0; k < 4; k++)
+        for (int j = 0; j < 2; j++) {
+            uint64_t got = values_hash(all_kinds[k], spp[j]);
+            CHECK(got == want[k][j]);
+            if (got != want[k][j])
+                fprintf(stderr, "  %s spp %u: values hash 0x%016llxull\n", kind_names[k], spp[j],
+                        (unsigned long long)got);
+        }
+}
+
 static void test_range_determinism(void)
 {
     for (int k = 0; k < 4; k++) {
@@ -457,6 +496,7 @@ int main(void)
 {
     test_desc();
     test_range_determinism();
+    test_golden();
     test_uniformity();
     test_sobol_nets();
     test_stratified();
