@@ -3,6 +3,9 @@
 #include "base/sampler.h"
 
 #include <math.h>
+#if defined(__SSSE3__)
+#include <tmmintrin.h>
+#endif
 
 #define GOLDEN64 0x9e3779b97f4a7c15ull
 
@@ -344,49 +347,117 @@ __attribute__((noinline)) static vec2 stratified_2d(const sampler *s, uint32_t d
     return v2(cell_value(stratum % nx, jx, nx), cell_value(stratum / nx, jy, ny));
 }
 
-float sampler_1d(sampler *s)
+#if defined(__SSSE3__)
+/* Per 32-bit lane, the top 24 bits of the bit reversal, shifted down: each
+ * byte's bits reversed by two nibble lookups, then the bytes moved. */
+static inline __m128i reverse_bits_in_bytes(__m128i v)
 {
-    const sampler_desc *d = s->desc;
-    uint32_t dim = s->dim++;
-    switch (d->kind) {
+    const __m128i nibble = _mm_set1_epi8(0x0f);
+    const __m128i rev_lo =
+        _mm_setr_epi8(0x00, (char)0x80, 0x40, (char)0xc0, 0x20, (char)0xa0, 0x60, (char)0xe0, 0x10,
+                      (char)0x90, 0x50, (char)0xd0, 0x30, (char)0xb0, 0x70, (char)0xf0);
+    const __m128i rev_hi = _mm_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
+    __m128i lo = _mm_shuffle_epi8(rev_lo, _mm_and_si128(v, nibble));
+    __m128i hi = _mm_shuffle_epi8(rev_hi, _mm_and_si128(_mm_srli_epi16(v, 4), nibble));
+    return _mm_or_si128(lo, hi);
+}
+
+/* Per 32-bit lane, the top 24 bits of the bit reversal, shifted down (the
+ * bits u32_to_unit keeps). */
+static inline __m128i reverse_bits_top24(__m128i v)
+{
+    const __m128i bytes = _mm_setr_epi8(2, 1, 0, -1, 6, 5, 4, -1, 10, 9, 8, -1, 14, 13, 12, -1);
+    return _mm_shuffle_epi8(reverse_bits_in_bytes(v), bytes);
+}
+#endif
+
+/* reverse_bits32 by byte shuffles where SSSE3 has them (fewer instructions
+ * than the shift-and-mask steps). */
+static inline uint32_t reverse_bits32_fast(uint32_t v)
+{
+#if defined(__SSSE3__)
+    const __m128i bytes = _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+    __m128i r = _mm_shuffle_epi8(reverse_bits_in_bytes(_mm_cvtsi32_si128((int)v)), bytes);
+    return (uint32_t)_mm_cvtsi128_si32(r);
+#else
+    return reverse_bits32(v);
+#endif
+}
+
+/* u32_to_unit(reverse_bits32(x)). */
+static inline float unit_reversed(uint32_t x)
+{
+#if defined(__SSSE3__)
+    __m128i r = reverse_bits_top24(_mm_cvtsi32_si128((int)x));
+    return _mm_cvtss_f32(_mm_cvtepi32_ps(r)) * 0x1p-24f;
+#else
+    return u32_to_unit(reverse_bits32(x));
+#endif
+}
+
+/* (u32_to_unit(reverse_bits32(x)), the same of y), both reversals at once
+ * where SSSE3 has a byte shuffle. */
+static inline vec2 unit2_reversed(uint32_t x, uint32_t y)
+{
+#if defined(__SSSE3__)
+    __m128i v = _mm_unpacklo_epi32(_mm_cvtsi32_si128((int)x), _mm_cvtsi32_si128((int)y));
+    __m128 f = _mm_mul_ps(_mm_cvtepi32_ps(reverse_bits_top24(v)), _mm_set1_ps(0x1p-24f));
+    vec2 r;
+    _mm_storel_pi((__m64 *)&r, f);
+    return r;
+#else
+    return v2(u32_to_unit(reverse_bits32(x)), u32_to_unit(reverse_bits32(y)));
+#endif
+}
+
+/* Padded Sobol, 1D: the Owen scramble of the index (on its reversed bits,
+ * reversed once per sample in sampler_start), then of the van der Corput
+ * value x = owen(reverse(idx)) = reverse(owen_hash(idx)). */
+static inline float sobol_1d(const sampler *s, uint32_t dim)
+{
+    uint64_t h = dim_hash(s, dim);
+    uint32_t idx = reverse_bits32_fast(owen_hash(s->index_rev, (uint32_t)h));
+    return unit_reversed(owen_hash(idx, (uint32_t)(h >> 32)));
+}
+
+/* Padded Sobol, 2D. The index shuffle (a nested scramble from the top bit
+ * down, Burley 2020) maps every aligned block of 2^k indices onto such a
+ * block, and each block of a (0,2)-sequence is a (0,k,2)-net. */
+static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
+{
+    uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
+    uint32_t idx = reverse_bits32_fast(owen_hash(s->index_rev, (uint32_t)h));
+    uint32_t x = owen_hash(idx, (uint32_t)(h >> 32));
+    uint32_t y = owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2);
+    return unit2_reversed(x, y);
+}
+
+/* The other kinds, out of line, so that the Sobol draws (the most used, and
+ * the cheapest) stay leaf code that saves no registers. */
+__attribute__((noinline)) static float other_1d(sampler *s, uint32_t dim)
+{
+    switch (s->desc->kind) {
     case SAMPLER_STRATIFIED:
         return stratified_1d(s, dim);
     case SAMPLER_HALTON:
         return halton_dim(s, dim);
-    case SAMPLER_SOBOL: {
-        uint64_t h = dim_hash(s, dim);
-        /* The Owen scramble of the index (on its reversed bits, reversed once
-         * per sample in sampler_start). */
-        uint32_t idx = reverse_bits32(owen_hash(s->index_rev, (uint32_t)h));
-        /* x = owen(reverse(idx)) = reverse(owen_hash(idx)) */
-        return u32_to_unit(reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32))));
-    }
+    case SAMPLER_SOBOL:
+        return sobol_1d(s, dim);
     case SAMPLER_RANDOM:
     default:
         return rng_float(&s->r);
     }
 }
 
-vec2 sampler_2d(sampler *s)
+__attribute__((noinline)) static vec2 other_2d(sampler *s, uint32_t dim)
 {
-    const sampler_desc *d = s->desc;
-    uint32_t dim = s->dim;
-    s->dim += 2;
-    switch (d->kind) {
+    switch (s->desc->kind) {
     case SAMPLER_STRATIFIED:
         return stratified_2d(s, dim);
     case SAMPLER_HALTON:
         return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
-    case SAMPLER_SOBOL: {
-        uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
-        /* The index shuffle (a nested scramble from the top bit down, Burley
-         * 2020) maps every aligned block of 2^k indices onto such a block,
-         * and each block of a (0,2)-sequence is a (0,k,2)-net. */
-        uint32_t idx = reverse_bits32(owen_hash(s->index_rev, (uint32_t)h));
-        uint32_t x = reverse_bits32(owen_hash(idx, (uint32_t)(h >> 32)));
-        uint32_t y = reverse_bits32(owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2));
-        return v2(u32_to_unit(x), u32_to_unit(y));
-    }
+    case SAMPLER_SOBOL:
+        return sobol_2d(s, dim);
     case SAMPLER_RANDOM:
     default: {
         float x = rng_float(&s->r);
@@ -394,4 +465,21 @@ vec2 sampler_2d(sampler *s)
         return v2(x, y);
     }
     }
+}
+
+float sampler_1d(sampler *s)
+{
+    uint32_t dim = s->dim++;
+    if (s->desc->kind == SAMPLER_SOBOL)
+        return sobol_1d(s, dim);
+    return other_1d(s, dim);
+}
+
+vec2 sampler_2d(sampler *s)
+{
+    uint32_t dim = s->dim;
+    s->dim += 2;
+    if (s->desc->kind == SAMPLER_SOBOL)
+        return sobol_2d(s, dim);
+    return other_2d(s, dim);
 }
