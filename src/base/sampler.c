@@ -434,37 +434,31 @@ static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
 
 /* The other kinds, out of line, so that the Sobol draws (the most used, and
  * the cheapest) stay leaf code that saves no registers. */
+__attribute__((noinline)) static float halton_1d(const sampler *s, uint32_t dim)
+{
+    return halton_dim(s, dim);
+}
+
+__attribute__((noinline)) static vec2 halton_2d(const sampler *s, uint32_t dim)
+{
+    return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
+}
+
+/* Stratified or random. */
 __attribute__((noinline)) static float other_1d(sampler *s, uint32_t dim)
 {
-    switch (s->desc->kind) {
-    case SAMPLER_STRATIFIED:
+    if (s->desc->kind == SAMPLER_STRATIFIED)
         return stratified_1d(s, dim);
-    case SAMPLER_HALTON:
-        return halton_dim(s, dim);
-    case SAMPLER_SOBOL:
-        return sobol_1d(s, dim);
-    case SAMPLER_RANDOM:
-    default:
-        return rng_float(&s->r);
-    }
+    return rng_float(&s->r);
 }
 
 __attribute__((noinline)) static vec2 other_2d(sampler *s, uint32_t dim)
 {
-    switch (s->desc->kind) {
-    case SAMPLER_STRATIFIED:
+    if (s->desc->kind == SAMPLER_STRATIFIED)
         return stratified_2d(s, dim);
-    case SAMPLER_HALTON:
-        return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
-    case SAMPLER_SOBOL:
-        return sobol_2d(s, dim);
-    case SAMPLER_RANDOM:
-    default: {
-        float x = rng_float(&s->r);
-        float y = rng_float(&s->r);
-        return v2(x, y);
-    }
-    }
+    float x = rng_float(&s->r);
+    float y = rng_float(&s->r);
+    return v2(x, y);
 }
 
 float sampler_1d(sampler *s)
@@ -472,6 +466,8 @@ float sampler_1d(sampler *s)
     uint32_t dim = s->dim++;
     if (s->desc->kind == SAMPLER_SOBOL)
         return sobol_1d(s, dim);
+    if (s->desc->kind == SAMPLER_HALTON)
+        return halton_1d(s, dim);
     return other_1d(s, dim);
 }
 
@@ -481,5 +477,7 @@ vec2 sampler_2d(sampler *s)
     s->dim += 2;
     if (s->desc->kind == SAMPLER_SOBOL)
         return sobol_2d(s, dim);
+    if (s->desc->kind == SAMPLER_HALTON)
+        return halton_2d(s, dim);
     return other_2d(s, dim);
 }
