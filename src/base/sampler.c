@@ -232,9 +232,11 @@ static inline uint32_t mulhi64(uint64_t a, uint64_t b)
  * by inv_bk = 1/bk can round across either edge). */
 static inline float cell_float(uint64_t r, float u, uint64_t bk, double inv_bk)
 {
-    double lo = (double)r;
+    /* r < bk < 2^42 (base times the larger of spp and the index): signed
+     * conversions, which need no fix-up for the top bit. */
+    double lo = (double)(int64_t)r;
     float v = (float)((lo + (double)u) * inv_bk);
-    double scaled = (double)v * (double)bk;
+    double scaled = (double)v * (double)(int64_t)bk;
     if (scaled >= lo + 1.0)
         v = nextafterf(v, 0.0f);
     else if (scaled < lo)
@@ -432,13 +434,8 @@ static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
     return unit2_reversed(x, y);
 }
 
-/* The other kinds, out of line, so that the Sobol draws (the most used, and
- * the cheapest) stay leaf code that saves no registers. */
-__attribute__((noinline)) static float halton_1d(const sampler *s, uint32_t dim)
-{
-    return halton_dim(s, dim);
-}
-
+/* The other kinds, out of line where inlining them would make sampler_1d or
+ * sampler_2d save registers on every Sobol draw (which stay leaf code). */
 __attribute__((noinline)) static vec2 halton_2d(const sampler *s, uint32_t dim)
 {
     return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
@@ -467,7 +464,7 @@ float sampler_1d(sampler *s)
     if (s->desc->kind == SAMPLER_SOBOL)
         return sobol_1d(s, dim);
     if (s->desc->kind == SAMPLER_HALTON)
-        return halton_1d(s, dim);
+        return halton_dim(s, dim);
     return other_1d(s, dim);
 }
 
