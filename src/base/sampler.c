@@ -89,23 +89,6 @@ static inline uint32_t reverse_bits32(uint32_t v)
     return (v >> 16) | (v << 16);
 }
 
-void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
-{
-    s->desc = desc;
-    s->px = px;
-    s->py = py;
-    s->index = index;
-    s->index_rev = reverse_bits32(index);
-    s->dim = 0;
-    s->pixel_hash = rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull);
-    if (desc->kind == SAMPLER_RANDOM) {
-        uint64_t h = rng_hash64(s->pixel_hash ^ rng_hash64(index));
-        rng_seed(&s->r, h, rng_hash64(h));
-    } else {
-        s->r = (rng){0, 1};
-    }
-}
-
 /* The seed of dimension `dim` of this pixel (dimension-specific, so that
  * dimensions decorrelate). */
 static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
@@ -384,6 +367,38 @@ static inline uint32_t reverse_bits32_fast(uint32_t v)
 #else
     return reverse_bits32(v);
 #endif
+}
+
+/* The pixel hash of the last pixel started on this thread. A pixel's samples
+ * of a pass are started one after another, and the hash is a function of
+ * (seed, px, py) alone, so reusing it changes no value. */
+typedef struct pixel_memo {
+    bool valid;
+    int px, py;
+    uint64_t seed, hash;
+} pixel_memo;
+
+static _Thread_local pixel_memo last_pixel;
+
+void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
+{
+    s->desc = desc;
+    s->px = px;
+    s->py = py;
+    s->index = index;
+    s->index_rev = reverse_bits32_fast(index);
+    s->dim = 0;
+    pixel_memo *m = &last_pixel;
+    if (!m->valid || m->px != px || m->py != py || m->seed != desc->seed)
+        *m = (pixel_memo){true, px, py, desc->seed,
+                          rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
+    s->pixel_hash = m->hash;
+    if (desc->kind == SAMPLER_RANDOM) {
+        uint64_t h = rng_hash64(s->pixel_hash ^ rng_hash64(index));
+        rng_seed(&s->r, h, rng_hash64(h));
+    } else {
+        s->r = (rng){0, 1};
+    }
 }
 
 /* u32_to_unit(reverse_bits32(x)). */
