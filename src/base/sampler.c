@@ -89,11 +89,113 @@ static inline uint32_t reverse_bits32(uint32_t v)
     return (v >> 16) | (v << 16);
 }
 
+static inline float u32_to_unit(uint32_t v)
+{
+    return (float)(v >> 8) * 0x1p-24f;
+}
+
+#if defined(__SSSE3__)
+/* Each byte's bits reversed, by two nibble lookups. */
+static inline __m128i reverse_bits_in_bytes(__m128i v)
+{
+    const __m128i nibble = _mm_set1_epi8(0x0f);
+    const __m128i rev_lo =
+        _mm_setr_epi8(0x00, (char)0x80, 0x40, (char)0xc0, 0x20, (char)0xa0, 0x60, (char)0xe0, 0x10,
+                      (char)0x90, 0x50, (char)0xd0, 0x30, (char)0xb0, 0x70, (char)0xf0);
+    const __m128i rev_hi = _mm_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
+    __m128i lo = _mm_shuffle_epi8(rev_lo, _mm_and_si128(v, nibble));
+    __m128i hi = _mm_shuffle_epi8(rev_hi, _mm_and_si128(_mm_srli_epi16(v, 4), nibble));
+    return _mm_or_si128(lo, hi);
+}
+
+/* Per 32-bit lane, the top 24 bits of the bit reversal, shifted down (the
+ * bits u32_to_unit keeps). */
+static inline __m128i reverse_bits_top24(__m128i v)
+{
+    const __m128i bytes = _mm_setr_epi8(2, 1, 0, -1, 6, 5, 4, -1, 10, 9, 8, -1, 14, 13, 12, -1);
+    return _mm_shuffle_epi8(reverse_bits_in_bytes(v), bytes);
+}
+#endif
+
+/* reverse_bits32 by byte shuffles where SSSE3 has them (fewer instructions
+ * than the shift-and-mask steps). */
+static inline uint32_t reverse_bits32_fast(uint32_t v)
+{
+#if defined(__SSSE3__)
+    const __m128i bytes = _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+    __m128i r = _mm_shuffle_epi8(reverse_bits_in_bytes(_mm_cvtsi32_si128((int)v)), bytes);
+    return (uint32_t)_mm_cvtsi128_si32(r);
+#else
+    return reverse_bits32(v);
+#endif
+}
+
+/* u32_to_unit(reverse_bits32(x)). */
+static inline float unit_reversed(uint32_t x)
+{
+#if defined(__SSSE3__)
+    __m128i r = reverse_bits_top24(_mm_cvtsi32_si128((int)x));
+    return _mm_cvtss_f32(_mm_cvtepi32_ps(r)) * 0x1p-24f;
+#else
+    return u32_to_unit(reverse_bits32(x));
+#endif
+}
+
+/* (u32_to_unit(reverse_bits32(x)), the same of y), both reversals at once
+ * where SSSE3 has a byte shuffle. */
+static inline vec2 unit2_reversed(uint32_t x, uint32_t y)
+{
+#if defined(__SSSE3__)
+    __m128i v = _mm_unpacklo_epi32(_mm_cvtsi32_si128((int)x), _mm_cvtsi32_si128((int)y));
+    __m128 f = _mm_mul_ps(_mm_cvtepi32_ps(reverse_bits_top24(v)), _mm_set1_ps(0x1p-24f));
+    vec2 r;
+    _mm_storel_pi((__m64 *)&r, f);
+    return r;
+#else
+    return v2(u32_to_unit(reverse_bits32(x)), u32_to_unit(reverse_bits32(y)));
+#endif
+}
+
+/* The pixel hash of the last pixel started on this thread. A pixel's samples
+ * of a pass are started one after another, and the hash is a function of
+ * (seed, px, py) alone, so reusing it changes no value. */
+typedef struct pixel_memo {
+    bool valid;
+    int px, py;
+    uint64_t seed, hash;
+} pixel_memo;
+
+static _Thread_local pixel_memo last_pixel;
+
+void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
+{
+    s->desc = desc;
+    s->px = px;
+    s->py = py;
+    s->index = index;
+    s->index_rev = reverse_bits32_fast(index);
+    s->dim = 0;
+    pixel_memo *m = &last_pixel;
+    if (!m->valid || m->px != px || m->py != py || m->seed != desc->seed)
+        *m = (pixel_memo){true, px, py, desc->seed,
+                          rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
+    s->dim_key = m->hash + 2u * GOLDEN64;
+    if (desc->kind == SAMPLER_RANDOM) {
+        uint64_t h = rng_hash64(m->hash ^ rng_hash64(index));
+        rng_seed(&s->r, h, rng_hash64(h));
+    } else {
+        s->r = (rng){0, 1};
+    }
+}
+
 /* The seed of dimension `dim` of this pixel (dimension-specific, so that
  * dimensions decorrelate). */
 static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
 {
-    return rng_hash64(s->pixel_hash + (uint64_t)(dim + 1u) * GOLDEN64);
+    /* rng_hash64(pixel hash + (dim + 1) GOLDEN64), from dim_key = pixel hash
+     * + 2 GOLDEN64: the - GOLDEN64 cancels the one rng_hash64 adds, so this is
+     * one multiply and one add. */
+    return rng_hash64(s->dim_key + (uint64_t)dim * GOLDEN64 - GOLDEN64);
 }
 
 static inline float clamp_unit(float v)
@@ -183,11 +285,6 @@ static inline uint32_t owen_hash(uint32_t x, uint32_t seed)
     x ^= x * 0x05526c56u;
     x ^= x * 0x53a22864u;
     return x;
-}
-
-static inline float u32_to_unit(uint32_t v)
-{
-    return (float)(v >> 8) * 0x1p-24f;
 }
 
 /* Sobol dimension 1 (primitive polynomial x + 1): the direction numbers
@@ -283,16 +380,16 @@ static inline float halton_owen(uint32_t i, const halton_base *hb, uint32_t spp,
     return cell_float(r, rng_hash_to_float(rng_hash64(seed ^ (base + i))), base, hb->inv);
 }
 
-static inline float halton_dim(const sampler *s, uint32_t dim)
+/* Halton dimension dim, whose dim_hash is h. */
+static inline float halton_value(const sampler *s, uint32_t dim, uint64_t h)
 {
-    uint64_t h = dim_hash(s, dim);
     if (dim >= SAMPLER_HALTON_MAX_DIM)
         return rng_hash_to_float(rng_hash64(h ^ s->index));
     /* Base 2: the bit-reversal and a hash-based Owen scramble of it; the
      * scramble works on reversed bits, so the two reversals cancel. */
     if (dim == 0)
-        return u32_to_unit(reverse_bits32(owen_hash(s->index, (uint32_t)h)));
-    uint32_t spp = s->desc->spp ? s->desc->spp : 1u;
+        return unit_reversed(owen_hash(s->index, (uint32_t)h));
+    uint32_t spp = s->desc->spp + (s->desc->spp == 0); /* 0 counts as 1 */
     return halton_owen(s->index, &halton_bases[dim], spp, h);
 }
 
@@ -332,101 +429,6 @@ __attribute__((noinline)) static vec2 stratified_2d(const sampler *s, uint32_t d
     return v2(cell_value(stratum % nx, jx, nx), cell_value(stratum / nx, jy, ny));
 }
 
-#if defined(__SSSE3__)
-/* Per 32-bit lane, the top 24 bits of the bit reversal, shifted down: each
- * byte's bits reversed by two nibble lookups, then the bytes moved. */
-static inline __m128i reverse_bits_in_bytes(__m128i v)
-{
-    const __m128i nibble = _mm_set1_epi8(0x0f);
-    const __m128i rev_lo =
-        _mm_setr_epi8(0x00, (char)0x80, 0x40, (char)0xc0, 0x20, (char)0xa0, 0x60, (char)0xe0, 0x10,
-                      (char)0x90, 0x50, (char)0xd0, 0x30, (char)0xb0, 0x70, (char)0xf0);
-    const __m128i rev_hi = _mm_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
-    __m128i lo = _mm_shuffle_epi8(rev_lo, _mm_and_si128(v, nibble));
-    __m128i hi = _mm_shuffle_epi8(rev_hi, _mm_and_si128(_mm_srli_epi16(v, 4), nibble));
-    return _mm_or_si128(lo, hi);
-}
-
-/* Per 32-bit lane, the top 24 bits of the bit reversal, shifted down (the
- * bits u32_to_unit keeps). */
-static inline __m128i reverse_bits_top24(__m128i v)
-{
-    const __m128i bytes = _mm_setr_epi8(2, 1, 0, -1, 6, 5, 4, -1, 10, 9, 8, -1, 14, 13, 12, -1);
-    return _mm_shuffle_epi8(reverse_bits_in_bytes(v), bytes);
-}
-#endif
-
-/* reverse_bits32 by byte shuffles where SSSE3 has them (fewer instructions
- * than the shift-and-mask steps). */
-static inline uint32_t reverse_bits32_fast(uint32_t v)
-{
-#if defined(__SSSE3__)
-    const __m128i bytes = _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
-    __m128i r = _mm_shuffle_epi8(reverse_bits_in_bytes(_mm_cvtsi32_si128((int)v)), bytes);
-    return (uint32_t)_mm_cvtsi128_si32(r);
-#else
-    return reverse_bits32(v);
-#endif
-}
-
-/* The pixel hash of the last pixel started on this thread. A pixel's samples
- * of a pass are started one after another, and the hash is a function of
- * (seed, px, py) alone, so reusing it changes no value. */
-typedef struct pixel_memo {
-    bool valid;
-    int px, py;
-    uint64_t seed, hash;
-} pixel_memo;
-
-static _Thread_local pixel_memo last_pixel;
-
-void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
-{
-    s->desc = desc;
-    s->px = px;
-    s->py = py;
-    s->index = index;
-    s->index_rev = reverse_bits32_fast(index);
-    s->dim = 0;
-    pixel_memo *m = &last_pixel;
-    if (!m->valid || m->px != px || m->py != py || m->seed != desc->seed)
-        *m = (pixel_memo){true, px, py, desc->seed,
-                          rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
-    s->pixel_hash = m->hash;
-    if (desc->kind == SAMPLER_RANDOM) {
-        uint64_t h = rng_hash64(s->pixel_hash ^ rng_hash64(index));
-        rng_seed(&s->r, h, rng_hash64(h));
-    } else {
-        s->r = (rng){0, 1};
-    }
-}
-
-/* u32_to_unit(reverse_bits32(x)). */
-static inline float unit_reversed(uint32_t x)
-{
-#if defined(__SSSE3__)
-    __m128i r = reverse_bits_top24(_mm_cvtsi32_si128((int)x));
-    return _mm_cvtss_f32(_mm_cvtepi32_ps(r)) * 0x1p-24f;
-#else
-    return u32_to_unit(reverse_bits32(x));
-#endif
-}
-
-/* (u32_to_unit(reverse_bits32(x)), the same of y), both reversals at once
- * where SSSE3 has a byte shuffle. */
-static inline vec2 unit2_reversed(uint32_t x, uint32_t y)
-{
-#if defined(__SSSE3__)
-    __m128i v = _mm_unpacklo_epi32(_mm_cvtsi32_si128((int)x), _mm_cvtsi32_si128((int)y));
-    __m128 f = _mm_mul_ps(_mm_cvtepi32_ps(reverse_bits_top24(v)), _mm_set1_ps(0x1p-24f));
-    vec2 r;
-    _mm_storel_pi((__m64 *)&r, f);
-    return r;
-#else
-    return v2(u32_to_unit(reverse_bits32(x)), u32_to_unit(reverse_bits32(y)));
-#endif
-}
-
 /* Padded Sobol, 1D: the Owen scramble of the index (on its reversed bits,
  * reversed once per sample in sampler_start), then of the van der Corput
  * value x = owen(reverse(idx)) = reverse(owen_hash(idx)). */
@@ -453,7 +455,8 @@ static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
  * sampler_2d save registers on every Sobol draw (which stay leaf code). */
 __attribute__((noinline)) static vec2 halton_2d(const sampler *s, uint32_t dim)
 {
-    return v2(halton_dim(s, dim), halton_dim(s, dim + 1u));
+    uint64_t h0 = dim_hash(s, dim), h1 = dim_hash(s, dim + 1u);
+    return v2(halton_value(s, dim, h0), halton_value(s, dim + 1u, h1));
 }
 
 /* Stratified or random. */
@@ -479,7 +482,7 @@ float sampler_1d(sampler *s)
     if (s->desc->kind == SAMPLER_SOBOL)
         return sobol_1d(s, dim);
     if (s->desc->kind == SAMPLER_HALTON)
-        return halton_dim(s, dim);
+        return halton_value(s, dim, dim_hash(s, dim));
     return other_1d(s, dim);
 }
 

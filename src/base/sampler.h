@@ -54,7 +54,7 @@ typedef struct sampler {
     uint32_t index_rev; /* index with its bits reversed (sobol, halton's base 2) */
     uint32_t dim;       /* the next dimension to draw */
     rng r;              /* RANDOM only */
-    uint64_t pixel_hash;
+    uint64_t dim_key;   /* the pixel's hash plus an offset (the dimension seeds') */
 } sampler;
 
 /* pbrt-v3's defaults for a kind: random 4 spp, stratified 4x4 jittered,
