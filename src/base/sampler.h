@@ -1,9 +1,10 @@
 /* sampler: per-pixel sample values for the integrator.
  *
  * Every value is a pure function of (desc->seed, px, py, sample index,
- * dimension): no tables, no allocation, nothing shared between threads, so a
- * pixel renders identically whatever the tile order or thread count. A
- * `sampler` lives on the caller's stack for one pixel sample.
+ * dimension): no tables, no allocation, nothing shared between threads (the
+ * one cache, of the last pixel's hash, is per thread and exact), so a pixel
+ * renders identically whatever the tile order or thread count. A `sampler`
+ * lives on the caller's stack for one pixel sample.
  *
  * Kinds (all with per-pixel, per-dimension hash-derived randomisation):
  *   RANDOM      independent uniform values (PCG32).
