@@ -133,6 +133,13 @@ static unsigned char srgb_encode8(float v, float scale)
     return (unsigned char)(q < 0 ? 0 : q > 255 ? 255 : q);
 }
 
+void pngio_preview_bytes(const float *rgb, size_t n, float exposure, unsigned char *out)
+{
+    float scale = exp2f(exposure);
+    for (size_t i = 0; i < n; i++)
+        out[i] = srgb_encode8(rgb[i], scale);
+}
+
 sl_status pngio_write_preview(const char *path, int width, int height, const float *rgb,
                               float exposure)
 {
@@ -148,9 +155,7 @@ sl_status pngio_write_preview(const char *path, int width, int height, const flo
     unsigned char *bytes = malloc(n);
     if (!bytes)
         return error_msg("cannot write '%s': out of memory", path);
-    float scale = exp2f(exposure);
-    for (size_t i = 0; i < n; i++)
-        bytes[i] = srgb_encode8(rgb[i], scale);
+    pngio_preview_bytes(rgb, n, exposure, bytes);
     sl_status st = pngio_write_rgb8(path, width, height, bytes);
     free(bytes);
     return st;

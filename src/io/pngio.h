@@ -14,6 +14,10 @@
 sl_status pngio_write_preview(const char *path, int width, int height, const float *rgb,
                               float exposure);
 
+/* The bytes pngio_write_preview writes for n values of rgb (a writer that
+ * streams its image encodes it a band at a time). */
+void pngio_preview_bytes(const float *rgb, size_t n, float exposure, unsigned char *out);
+
 /* Writes 8-bit RGB bytes (width*height*3, row 0 at the top) unchanged, tagged
  * sRGB, with the same temporary-file-and-rename safety. */
 sl_status pngio_write_rgb8(const char *path, int width, int height, const unsigned char *rgb);

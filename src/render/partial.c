@@ -279,11 +279,12 @@ static bool read_attrs(partial *p, const char *text)
     return true;
 }
 
-/* The splat channels of a bdpt part, if it has them; what is wrong, or NULL. */
-static const char *read_splats(partial *p)
+/* The splat channels of a bdpt part, if it has them, as planes after the
+ * sums; what is wrong, or NULL. */
+static const char *find_splats(partial *p, const exr_image *h)
 {
-    const char *paths = exr_image_attr(&p->img, "shadowlayers.farm.splatPaths");
-    const char *dropped = exr_image_attr(&p->img, "shadowlayers.farm.splatsDropped");
+    const char *paths = exr_image_attr(h, "shadowlayers.farm.splatPaths");
+    const char *dropped = exr_image_attr(h, "shadowlayers.farm.splatsDropped");
     if (!paths)
         return NULL;
     char *e1, *e2;
@@ -292,47 +293,48 @@ static const char *read_splats(partial *p)
     p->splats_dropped = dropped ? strtoull(dropped, &e2, 10) : 0;
     if (!dropped || errno || *e1 || e1 == paths || *e2 || e2 == dropped)
         return "a bad splat count";
-    p->splat = calloc((size_t)p->nlayers * 9, sizeof *p->splat);
-    if (!p->splat)
-        return "too little memory";
-    size_t npix = (size_t)p->width * (size_t)p->height;
+    p->splat = true;
     static const char *const piece[3] = {"lo", "mid", "hi"};
     for (int l = 0; l < p->nlayers; l++) {
         /* A layer light tracing cannot reach has no splat channels at all. */
         char name[64];
         snprintf(name, sizeof name, "farm.splat.%d.lo.R", l);
-        if (!exr_image_channel(&p->img, name))
+        if (exr_image_index(h, name) < 0)
             continue;
+        p->splat_plane[l] = p->nplanes;
         for (int c = 0; c < 3; c++)
             for (int k = 0; k < 3; k++) {
                 snprintf(name, sizeof name, "farm.splat.%d.%s.%c", l, piece[k], "RGB"[c]);
-                const float *ch = exr_image_channel(&p->img, name);
-                if (!ch)
+                int ch = exr_image_index(h, name);
+                if (ch < 0)
                     return "a splat channel is missing";
-                /* Whole numbers in the pieces' ranges only, so that they convert exactly. */
-                float lo = k == 2 ? -(float)(1 << 19) : 0, hi = (float)(k == 2 ? 1 << 19 : 1 << 22);
-                for (size_t i = 0; i < npix; i++)
-                    if (!(ch[i] >= lo && ch[i] < hi && ch[i] == floorf(ch[i])))
-                        return "a bad splat value";
-                p->splat[((size_t)l * 3 + (size_t)c) * 3 + (size_t)k] = ch;
+                p->sel[p->nplanes++] = ch;
             }
     }
     return NULL;
 }
 
-sl_status partial_read(const char *path, partial *out)
+/* Whole numbers in the pieces' ranges only, so that they convert exactly:
+ * the splat planes of nrows rows in buf, which starts at plane base. */
+static bool splats_valid(const partial *p, const float *buf, int base, size_t nrows)
 {
-    memset(out, 0, sizeof *out);
-    if (exr_read(path, &out->img) != SL_OK)
-        return SL_ERROR;
-    exr_image *img = &out->img;
+    size_t n = nrows * (size_t)p->width;
+    for (int l = 0; l < p->nlayers; l++)
+        for (int j = 0; p->splat && p->splat_plane[l] >= 0 && j < 9; j++) {
+            const float *ch = buf + (size_t)(p->splat_plane[l] + j - base) * n;
+            bool top = j % 3 == 2;
+            float lo = top ? -(float)(1 << 19) : 0, hi = (float)(top ? 1 << 19 : 1 << 22);
+            for (size_t i = 0; i < n; i++)
+                if (!(ch[i] >= lo && ch[i] < hi && ch[i] == floorf(ch[i])))
+                    return false;
+        }
+    return true;
+}
+
+/* The header's farm attributes into p; what is wrong, or NULL. */
+static const char *parse_header(partial *p, const exr_image *img)
+{
     const char *format = exr_image_attr(img, "shadowlayers.farm.format");
-    if (!format) {
-        partial_free(out);
-        return error_msg("%s: not a partial render (made by render --part or --sample-range)",
-                         path);
-    }
-    const char *why = NULL;
     const char *fp = exr_image_attr(img, "shadowlayers.farm.fingerprint");
     const char *part = exr_image_attr(img, "shadowlayers.farm.part");
     const char *range = exr_image_attr(img, "shadowlayers.farm.samples");
@@ -341,78 +343,146 @@ sl_status partial_read(const char *path, partial *out)
     const char *adap = exr_image_attr(img, "shadowlayers.farm.adaptive");
     const char *names = exr_image_attr(img, "shadowlayers.farm.layers");
     const char *attrs = exr_image_attr(img, "shadowlayers.farm.attrs");
-    partial_info *pi = &out->info;
+    partial_info *pi = &p->info;
     const char *e;
     uint32_t u, u2;
     char *fe;
+    if (strcmp(format, FORMAT) != 0)
+        return "a partial-render format this version does not read";
+    if (!fp || !part || !range || !pspp || !intr || !adap || !names || !attrs)
+        return "a shadowlayers.farm attribute is missing";
+    if ((pi->fingerprint = strtoull(fp, &fe, 16), *fe || fe == fp))
+        return "a bad fingerprint";
+    if (!parse_u32(part, '/', &u, &e) || !parse_u32(e + 1, '\0', &u2, &e) || u > u2 ||
+        u2 > 1u << 20)
+        return "a bad part";
+    if (!parse_u32(range, ':', &pi->sample_begin, &e) ||
+        !parse_u32(e + 1, '\0', &pi->sample_end, &e) || pi->sample_begin > pi->sample_end)
+        return "a bad sample range";
+    if (!read_names(p, names))
+        return "a bad layer list";
+    if (!read_attrs(p, attrs))
+        return "a bad attribute list";
+    pi->part = (int)u;
+    pi->nparts = (int)u2;
+    pi->pattern_spp = (uint32_t)atol(pspp);
+    pi->interrupted = atoi(intr) != 0;
+    pi->adaptive = atoi(adap) != 0;
+    return NULL;
+}
+
+/* The planes of partial_rows (partial.h); what is wrong, or NULL. */
+static const char *find_planes(partial *p, const exr_image *h)
+{
+    size_t most = 1 + 3 * (size_t)p->nlayers + 9 * (size_t)p->nlayers;
+    p->sel = calloc(most, sizeof *p->sel);
+    p->splat_plane = malloc((size_t)p->nlayers * sizeof *p->splat_plane);
+    if (!p->sel || !p->splat_plane)
+        return "too little memory";
+    for (int l = 0; l < p->nlayers; l++)
+        p->splat_plane[l] = -1;
+    p->sel[p->nplanes++] = exr_image_index(h, "farm.weight");
+    if (p->sel[0] < 0)
+        return "a channel is missing";
+    for (int l = 0; l < p->nlayers; l++)
+        for (int c = 0; c < 3; c++) {
+            char name[64];
+            snprintf(name, sizeof name, "farm.sum.%d.%c", l, "RGB"[c]);
+            if ((p->sel[p->nplanes++] = exr_image_index(h, name)) < 0)
+                return "a channel is missing";
+        }
+    return find_splats(p, h);
+}
+
+sl_status partial_scan(partial *p, const char *path, uint32_t *counts)
+{
+    int held_ch = p->held_ch, samples_ch = p->samples_ch;
+    int first = 1 + 3 * p->nlayers, nsplat = p->nplanes - first;
+    int nsel = 2 + nsplat, band = exr_reader_band(p->reader);
+    size_t w = (size_t)p->width, plane = (size_t)band * w;
+    int *sel = malloc((size_t)nsel * sizeof *sel);
+    float *buf = malloc((size_t)nsel * plane * sizeof *buf);
+    float **dst = malloc((size_t)nsel * sizeof *dst);
+    sl_status st = sel && buf && dst ? SL_OK : error_msg("%s: out of memory", path);
+    for (int y = 0; st == SL_OK && y < p->height; y += band) {
+        int n = p->height - y < band ? p->height - y : band;
+        /* The splat planes first, at their places in partial_rows' layout less `first`. */
+        for (int k = 0; k < nsel; k++) {
+            sel[k] = k < nsplat ? p->sel[first + k] : k == nsplat ? held_ch : samples_ch;
+            dst[k] = buf + (size_t)k * (size_t)n * w;
+        }
+        st = exr_reader_rows(p->reader, y, n, sel, nsel, dst);
+        if (st == SL_OK && !splats_valid(p, buf, first, (size_t)n))
+            st = error_msg("%s: a damaged partial render (a bad splat value)", path);
+        const float *held = dst[nsplat], *samples = dst[nsplat + 1];
+        for (size_t i = 0; st == SL_OK && i < (size_t)n * w; i++)
+            if (held[i] > 0) {
+                size_t at = (size_t)y * w + i;
+                p->held[at >> 3] |= (uint8_t)(1u << (at & 7));
+                if (counts)
+                    counts[at] += (uint32_t)samples[i];
+            }
+    }
+    free(sel);
+    free(buf);
+    free(dst);
+    return st;
+}
+
+sl_status partial_open(const char *path, partial *out)
+{
+    memset(out, 0, sizeof *out);
+    if (exr_reader_open(path, &out->reader) != SL_OK)
+        return SL_ERROR;
+    const exr_image *img = exr_reader_header(out->reader);
+    if (!exr_image_attr(img, "shadowlayers.farm.format"))
+        return error_msg("%s: not a partial render (made by render --part or --sample-range)",
+                         path);
     out->width = img->width;
     out->height = img->height;
-    if (strcmp(format, FORMAT) != 0)
-        why = "a partial-render format this version does not read";
-    else if (!fp || !part || !range || !pspp || !intr || !adap || !names || !attrs)
-        why = "a shadowlayers.farm attribute is missing";
-    else if ((pi->fingerprint = strtoull(fp, &fe, 16), *fe || fe == fp))
-        why = "a bad fingerprint";
-    else if (!parse_u32(part, '/', &u, &e) || !parse_u32(e + 1, '\0', &u2, &e) || u > u2 ||
-             u2 > 1u << 20)
-        why = "a bad part";
-    else if (!parse_u32(range, ':', &pi->sample_begin, &e) ||
-             !parse_u32(e + 1, '\0', &pi->sample_end, &e) || pi->sample_begin > pi->sample_end)
-        why = "a bad sample range";
-    else if (!read_names(out, names))
-        why = "a bad layer list";
-    else if (!read_attrs(out, attrs))
-        why = "a bad attribute list";
-    if (!why) {
-        pi->part = (int)u;
-        pi->nparts = (int)u2;
-        pi->pattern_spp = (uint32_t)atol(pspp);
-        pi->interrupted = atoi(intr) != 0;
-        pi->adaptive = atoi(adap) != 0;
-        out->weight = exr_image_channel(img, "farm.weight");
-        out->samples = exr_image_channel(img, "farm.samples");
-        out->held = exr_image_channel(img, "farm.held");
-        out->sums = calloc((size_t)out->nlayers, sizeof *out->sums);
-        if (!out->weight || !out->samples || !out->held || !out->sums)
-            why = "a channel is missing";
-        for (int l = 0; !why && l < out->nlayers; l++) {
-            out->sums[l] = calloc(3, sizeof *out->sums[l]);
-            if (!out->sums[l]) {
-                why = "too little memory";
-                break;
-            }
-            for (int c = 0; c < 3 && !why; c++) {
-                char name[64];
-                snprintf(name, sizeof name, "farm.sum.%d.%c", l, "RGB"[c]);
-                out->sums[l][c] = exr_image_channel(img, name);
-                if (!out->sums[l][c])
-                    why = "a channel is missing";
-            }
-        }
-    }
+    const char *why = parse_header(out, img);
+    out->held_ch = exr_image_index(img, "farm.held");
+    out->samples_ch = exr_image_index(img, "farm.samples");
+    if (!why && (out->held_ch < 0 || out->samples_ch < 0))
+        why = "a channel is missing";
     if (!why)
-        why = read_splats(out);
-    if (why) {
-        partial_free(out);
+        why = find_planes(out, img);
+    size_t npix = (size_t)out->width * (size_t)out->height;
+    if (!why && !(out->held = calloc(npix / 8 + 1, 1)))
+        why = "too little memory";
+    if (why)
         return error_msg("%s: a damaged partial render (%s)", path, why);
-    }
     return SL_OK;
 }
 
-void partial_free(partial *p)
+sl_status partial_rows(partial *p, const char *path, int y0, int nrows, float *buf)
+{
+    float **dst = malloc((size_t)p->nplanes * sizeof *dst);
+    if (!dst)
+        return error_msg("%s: out of memory", path);
+    for (int k = 0; k < p->nplanes; k++)
+        dst[k] = buf + (size_t)k * (size_t)nrows * (size_t)p->width;
+    sl_status st = exr_reader_rows(p->reader, y0, nrows, p->sel, p->nplanes, dst);
+    free(dst);
+    /* Checked again: the file is read twice and must not convert out of range. */
+    if (st == SL_OK && !splats_valid(p, buf, 0, (size_t)nrows))
+        st = error_msg("%s: a damaged partial render (a bad splat value)", path);
+    return st;
+}
+
+void partial_close(partial *p)
 {
     for (int l = 0; p->names && l < p->nlayers; l++)
         free(p->names[l]);
     free(p->names);
-    for (int l = 0; p->sums && l < p->nlayers; l++)
-        free((void *)p->sums[l]);
-    free((void *)p->sums);
     for (int i = 0; p->attrs && i < p->nattrs; i++) {
         free((char *)p->attrs[i].name);
         free((char *)p->attrs[i].s);
     }
     free(p->attrs);
-    free((void *)p->splat);
-    exr_image_free(&p->img);
+    free(p->held);
+    free(p->sel);
+    free(p->splat_plane);
+    exr_reader_close(p->reader);
     memset(p, 0, sizeof *p);
 }

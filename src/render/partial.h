@@ -42,39 +42,57 @@ sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
                         const uint8_t *held, const float *main_rgb, const exr_attr *attrs,
                         int nattrs, const partial_info *info);
 
-/* A partial EXR read back. Layer l's channel c at pixel i is
- * sums[l][c][i]; weight, samples and held are per pixel. */
+/* A partial EXR opened for streaming: its header, which pixels it holds,
+ * and the file, read a band of rows at a time by partial_rows. */
 typedef struct partial {
     partial_info info;
     int width, height, nlayers;
-    char **names; /* layer names, as the film had them */
-    const float ***sums;
-    const float *weight, *samples, *held;
+    char **names;    /* layer names, as the film had them */
     exr_attr *attrs; /* the full render's attributes, exact */
     int nattrs;
-    /* Light-tracing splats (bdpt): NULL when the part has none. Pixel i's
-     * sum of layer l, channel c is partial_splat(p, l, c, i) for a layer with
-     * partial_has_splats. */
-    const float **splat; /* nlayers x 3 channels x 3 pieces (lo, mid, hi); NULL: none */
+    uint8_t *held; /* a bit per pixel: the part holds it (farm.held > 0) */
+    /* Light-tracing splats (bdpt): false when the part has none. */
+    bool splat;
     unsigned long long splat_paths, splats_dropped;
-    exr_image img; /* owns the pixels */
+    /* partial_rows' planes: 0 the weight sum, 1 + 3 l + c layer l's channel
+     * c, and for a layer l with splats (splat_plane[l] >= 0) channel c's
+     * pieces lo, mid, hi at splat_plane[l] + 3 c + 0, 1, 2. */
+    int nplanes;
+    int *sel;                /* per plane its channel in the file */
+    int *splat_plane;        /* per layer, or -1: no splats */
+    int held_ch, samples_ch; /* farm.held and farm.samples in the file */
+    exr_reader *reader;
 } partial;
 
 static inline bool partial_has_splats(const partial *p, int l)
 {
-    return p->splat && p->splat[(size_t)l * 9];
+    return p->splat && p->splat_plane[l] >= 0;
 }
 
-static inline int64_t partial_splat(const partial *p, int l, int c, size_t i)
+static inline bool partial_holds(const partial *p, size_t i)
 {
-    const float *const *pc = &p->splat[((size_t)l * 3 + (size_t)c) * 3];
-    uint64_t lo = (uint64_t)(int64_t)pc[0][i], mid = (uint64_t)(int64_t)pc[1][i];
-    uint64_t hi = (uint64_t)(int64_t)pc[2][i];
-    return (int64_t)(lo + (mid << 22) + (hi << 44));
+    return (p->held[i >> 3] >> (i & 7)) & 1;
 }
 
-/* Reads a partial EXR; a file that is not one is refused with its name. */
-sl_status partial_read(const char *path, partial *out);
-void partial_free(partial *p);
+/* The int64 splat sum from its three float pieces (checked whole numbers in
+ * their ranges by partial_open and partial_rows). */
+static inline int64_t partial_splat(float lo, float mid, float hi)
+{
+    uint64_t a = (uint64_t)(int64_t)lo, b = (uint64_t)(int64_t)mid, c = (uint64_t)(int64_t)hi;
+    return (int64_t)(a + (b << 22) + (c << 44));
+}
+
+/* Opens a partial EXR and reads its header; a file that is not one is
+ * refused with its name. Close *out also on error. */
+sl_status partial_open(const char *path, partial *out);
+/* The pass over an opened part's rows: which pixels it holds (p->held), its
+ * splat values checked, and the sample counts of the pixels it holds added
+ * to counts (width x height; NULL: not wanted). */
+sl_status partial_scan(partial *p, const char *path, uint32_t *counts);
+/* Rows [y0, y0 + nrows) of every plane into buf: plane k's nrows x width
+ * floats at buf + k nrows width, row y0 first. */
+sl_status partial_rows(partial *p, const char *path, int y0, int nrows, float *buf);
+/* Frees everything and closes the file; a zeroed partial is fine. */
+void partial_close(partial *p);
 
 #endif

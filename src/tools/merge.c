@@ -142,7 +142,7 @@ static sl_status check_coverage(const partial *parts, const char *const *paths, 
             int last = -1;
             for (int k = 0; k < n; k++) {
                 const partial *p = &parts[order[k]];
-                if (!(p->held[i] > 0))
+                if (!partial_holds(p, i))
                     continue;
                 uint32_t b = range_begin(p);
                 if (b < pos)
@@ -178,60 +178,166 @@ static void sibling(const char *path, const char *suffix, char *buf, size_t n)
     snprintf(buf + len, n - len, "%s", suffix);
 }
 
-/* The summed film written as render_write writes a finished frame. */
-static sl_status write_frame(const partial *p0, const film *f, const uint32_t *counts,
-                             const exr_attr *attrs, int nattrs, bool with_samples, const char *out,
-                             bool previews)
+/* The merge in progress: the parts, and one band of rows of the merged film
+ * at a time for the writer (exr_write_rows asks a chunk of rows per layer,
+ * layer 0 first). */
+typedef struct merger {
+    const char *const *paths;
+    partial *parts;
+    const int *order; /* the parts by first sample index */
+    int n;
+    const uint32_t *counts; /* per pixel of the frame */
+    unsigned long long splat_paths;
+    film band;               /* rows [band_y0, band_y0 + band.height) of the merged film */
+    int band_y0;             /* -1: none yet */
+    float *buf;              /* one band of one part's planes */
+    size_t buf_cap;          /* floats */
+    unsigned char **preview; /* per layer its PNG's bytes (NULL: no previews) */
+} merger;
+
+/* The band film: the parts' layers, and splat sums for those they have. */
+static sl_status band_init(merger *m, int rows)
 {
-    size_t npix = (size_t)f->width * (size_t)f->height;
-    float *pixels = malloc(npix * (3 * (size_t)f->nlayers + 1) * sizeof(float));
-    exr_layer *layers = calloc((size_t)f->nlayers + 1, sizeof *layers);
-    if (!pixels || !layers) {
-        free(pixels);
-        free(layers);
-        return error_msg("out of memory");
+    const partial *p0 = &m->parts[0];
+    film_free(&m->band);
+    sl_status st = film_init(&m->band, p0->width, rows, false);
+    for (int l = 1; st == SL_OK && l < p0->nlayers; l++)
+        if (film_add_layer(&m->band, p0->names[l]) < 0)
+            st = SL_ERROR;
+    if (st == SL_OK)
+        st = film_allocate(&m->band);
+    int *layers = st == SL_OK && p0->splat ? malloc((size_t)p0->nlayers * sizeof *layers) : NULL;
+    if (st == SL_OK && p0->splat && !layers)
+        st = error_msg("out of memory");
+    int ns = 0;
+    for (int l = 0; layers && l < p0->nlayers; l++)
+        if (partial_has_splats(p0, l))
+            layers[ns++] = l;
+    if (layers)
+        st = film_enable_splats(&m->band, layers, ns);
+    free(layers);
+    m->band.splat_paths = m->splat_paths;
+    return st;
+}
+
+/* Part p's band (in m->buf, nrows rows from y0) added to the band film. */
+static void add_part(merger *m, const partial *p, int y0, int nrows)
+{
+    film *f = &m->band;
+    size_t w = (size_t)f->width, n = (size_t)nrows * w, base = (size_t)y0 * w;
+    const float *buf = m->buf;
+    for (size_t i = 0; i < n; i++) {
+        if (!partial_holds(p, base + i))
+            continue;
+        float *px = &f->data[i * f->stride];
+        px[0] += buf[i];
+        for (size_t k = 1; k < 1 + 3 * (size_t)f->nlayers; k++)
+            px[k] += buf[k * n + i];
     }
-    for (int l = 0; l < f->nlayers; l++) {
-        float *px = pixels + (size_t)l * npix * 3;
-        film_resolve(f, l, px);
-        layers[l] = (exr_layer){f->names[l], 3, px};
+    /* Splats cover the whole frame in every part; integer sums, exact in any order. */
+    for (int l = 0; p->splat && l < f->nlayers; l++) {
+        if (!film_has_splats(f, l))
+            continue;
+        const float *pl = buf + (size_t)p->splat_plane[l] * n;
+        for (size_t i = 0; i < n; i++) {
+            int64_t *d = film_splat_sums(f, i, f->splat_slot[l]);
+            /* Wrapping (unsigned) sums: a hostile file cannot overflow. */
+            for (size_t c = 0; c < 3; c++) {
+                int64_t v = partial_splat(pl[(3 * c) * n + i], pl[(3 * c + 1) * n + i],
+                                          pl[(3 * c + 2) * n + i]);
+                d[c] = (int64_t)((uint64_t)d[c] + (uint64_t)v);
+            }
+        }
     }
-    int nlayers = f->nlayers;
+}
+
+/* Rows [y0, y0 + nrows) of the merged film: every part's band, in order. */
+static sl_status load_band(merger *m, int y0, int nrows)
+{
+    sl_status st = SL_OK;
+    if (!m->band.data || nrows > m->band.height)
+        st = band_init(m, nrows);
+    size_t w = (size_t)m->parts[0].width, need = (size_t)m->parts[0].nplanes * (size_t)nrows * w;
+    if (st == SL_OK && need > m->buf_cap) {
+        float *nb = realloc(m->buf, need * sizeof *nb);
+        if (!nb)
+            return error_msg("out of memory");
+        m->buf = nb;
+        m->buf_cap = need;
+    }
+    if (st != SL_OK)
+        return st;
+    film *f = &m->band;
+    memset(f->data, 0, (size_t)f->height * w * f->stride * sizeof *f->data);
+    if (f->splat)
+        memset(f->splat, 0, film_splat_count(f) * sizeof *f->splat);
+    for (int k = 0; st == SL_OK && k < m->n; k++) {
+        partial *p = &m->parts[m->order[k]];
+        st = partial_rows(p, m->paths[m->order[k]], y0, nrows, m->buf);
+        if (st == SL_OK)
+            add_part(m, p, y0, nrows);
+    }
+    m->band_y0 = st == SL_OK ? y0 : -1;
+    return st;
+}
+
+/* exr_fill_fn: layer l's rows from the band film; the layer after the
+ * film's is Samples, from the counts. */
+static sl_status fill_rows(void *user, int layer, int y0, int nrows, float *dst)
+{
+    merger *m = user;
+    size_t w = (size_t)m->parts[0].width, n = (size_t)nrows * w;
+    if (layer == m->parts[0].nlayers) {
+        for (size_t i = 0; i < n; i++)
+            dst[i] = (float)m->counts[(size_t)y0 * w + i];
+        return SL_OK;
+    }
+    if (m->band_y0 != y0 && load_band(m, y0, nrows) != SL_OK)
+        return SL_ERROR;
+    film_resolve_rows(&m->band, layer, 0, nrows, dst);
+    if (m->preview)
+        pngio_preview_bytes(dst, 3 * n, 0.0f, m->preview[layer] + (size_t)y0 * w * 3);
+    return SL_OK;
+}
+
+/* The merged film written as render_write writes a finished frame, band by
+ * band, and its previews. */
+static sl_status write_frame(merger *m, const exr_attr *attrs, int nattrs, bool with_samples,
+                             const char *out, bool previews)
+{
+    const partial *p0 = &m->parts[0];
+    int nl = p0->nlayers, W = p0->width, H = p0->height;
+    exr_layer *layers = calloc((size_t)nl + 1, sizeof *layers);
+    if (previews)
+        m->preview = calloc((size_t)nl, sizeof *m->preview);
+    sl_status st = layers && (!previews || m->preview) ? SL_OK : error_msg("out of memory");
+    for (int l = 0; st == SL_OK && m->preview && l < nl; l++)
+        if (!(m->preview[l] = malloc((size_t)W * (size_t)H * 3)))
+            st = error_msg("out of memory for the previews");
+    for (int l = 0; l < nl; l++)
+        layers[l] = (exr_layer){p0->names[l], 3, NULL};
     /* The parts' channel-name scheme (layers/layer_names) names Samples. */
     const char *scheme = NULL;
     for (int a = 0; a < nattrs; a++)
         if (strcmp(attrs[a].name, LAYER_NAMES_ATTR) == 0 && attrs[a].kind == EXR_ATTR_STRING)
             scheme = attrs[a].s;
-    if (with_samples) {
-        float *px = pixels + (size_t)f->nlayers * npix * 3;
-        for (size_t i = 0; i < npix; i++)
-            px[i] = (float)counts[i];
-        layers[nlayers++] =
-            (exr_layer){layer_names_samples_channel(layer_names_file_scheme(scheme)), 1, px};
-    }
-    (void)p0;
-    sl_status st = exr_write(out, f->width, f->height, layers, nlayers, attrs, nattrs);
-    for (int l = 0; st == SL_OK && previews && l < f->nlayers; l++) {
+    int nout = nl;
+    if (with_samples)
+        layers[nout++] =
+            (exr_layer){layer_names_samples_channel(layer_names_file_scheme(scheme)), 1, NULL};
+    m->band_y0 = -1;
+    if (st == SL_OK)
+        st = exr_write_rows(out, W, H, layers, nout, fill_rows, m, attrs, nattrs);
+    for (int l = 0; st == SL_OK && m->preview && l < nl; l++) {
         char path[8192], suffix[600];
-        snprintf(suffix, sizeof suffix, "%s%s.png", l ? "." : "", f->names[l]);
+        snprintf(suffix, sizeof suffix, "%s%s.png", l ? "." : "", p0->names[l]);
         sibling(out, suffix, path, sizeof path);
-        st = pngio_write_preview(path, f->width, f->height, layers[l].pixels, 0.0f);
+        st = pngio_write_rgb8(path, W, H, m->preview[l]);
     }
-    free(pixels);
-    free(layers);
-    return st;
-}
-
-/* The merged film keeps splat sums for the layers the parts have them for. */
-static sl_status enable_splats(film *f, const partial *p0)
-{
-    int *layers = malloc((size_t)f->nlayers * sizeof *layers), n = 0;
-    if (!layers)
-        return error_msg("out of memory");
-    for (int l = 0; l < f->nlayers; l++)
-        if (partial_has_splats(p0, l))
-            layers[n++] = l;
-    sl_status st = film_enable_splats(f, layers, n);
+    for (int l = 0; m->preview && l < nl; l++)
+        free(m->preview[l]);
+    free(m->preview);
+    m->preview = NULL;
     free(layers);
     return st;
 }
@@ -247,20 +353,11 @@ static int by_begin(const void *a, const void *b)
     return (i > j) - (i < j);
 }
 
-/* Reads, checks, sums and writes: the steps are short, the cleanup is shared. */
-sl_status merge_parts(const char *const *paths, int n, const char *out, bool previews, bool quiet)
+/* The checks of the parts' headers and pixel sets; *end the frame's sample end. */
+static sl_status check_parts(partial *parts, const char *const *paths, int *order, int n,
+                             uint32_t *end)
 {
-    if (n < 1)
-        return error_msg("merge needs at least one part");
-    partial *parts = calloc((size_t)n, sizeof *parts);
-    int *order = calloc((size_t)n, sizeof *order);
-    film f;
-    memset(&f, 0, sizeof f);
-    uint32_t *counts = NULL;
-    exr_attr *attrs = NULL;
-    sl_status st = parts && order ? SL_OK : error_msg("out of memory");
-    for (int i = 0; st == SL_OK && i < n; i++)
-        st = partial_read(paths[i], &parts[i]);
+    sl_status st = SL_OK;
     for (int i = 1; st == SL_OK && i < n; i++)
         st = check_same(&parts[0], paths[0], &parts[i], paths[i]);
     for (int i = 0; st == SL_OK && i < n; i++)
@@ -269,49 +366,26 @@ sl_status merge_parts(const char *const *paths, int n, const char *out, bool pre
                            paths[i]);
     if (st == SL_OK)
         st = check_part_numbers(parts, paths, n);
-    uint32_t end = 0;
-    if (st == SL_OK) {
-        for (int i = 0; i < n; i++)
-            order[i] = i;
-        sort_parts = parts;
-        qsort(order, (size_t)n, sizeof *order, by_begin);
-        st = check_coverage(parts, paths, order, n, &end);
-    }
-    const partial *p0 = parts ? &parts[0] : NULL;
-    if (st == SL_OK)
-        st = film_init(&f, p0->width, p0->height, false);
-    for (int l = 1; st == SL_OK && l < p0->nlayers; l++)
-        if (film_add_layer(&f, p0->names[l]) < 0)
-            st = SL_ERROR;
-    if (st == SL_OK)
-        st = film_allocate(&f);
-    if (st == SL_OK && p0->splat)
-        st = enable_splats(&f, p0);
-    size_t npix = p0 ? (size_t)p0->width * (size_t)p0->height : 0;
-    if (st == SL_OK) {
-        counts = calloc(npix ? npix : 1, sizeof *counts);
-        attrs = calloc((size_t)p0->nattrs + 1, sizeof *attrs);
-        if (!counts || !attrs)
-            st = error_msg("out of memory");
-    }
     if (st != SL_OK)
-        goto done;
-    /* The sums, in the order of the first sample index, from zero. */
+        return st;
+    for (int i = 0; i < n; i++)
+        order[i] = i;
+    sort_parts = parts;
+    qsort(order, (size_t)n, sizeof *order, by_begin);
+    return check_coverage(parts, paths, order, n, end);
+}
+
+/* The merged frame's attributes: p0's, with the per-part ones recomputed;
+ * *interrupted whether a part was. */
+static void merged_attrs(merger *m, exr_attr *attrs, bool *interrupted, uint32_t *spp,
+                         uint32_t *spp_min)
+{
+    const partial *p0 = &m->parts[0];
     double seconds = 0;
     long long dropped = 0;
-    bool interrupted = false;
-    for (int k = 0; k < n; k++) {
-        const partial *p = &parts[order[k]];
-        for (size_t i = 0; i < npix; i++) {
-            if (!(p->held[i] > 0))
-                continue;
-            float *px = &f.data[i * f.stride];
-            px[0] += p->weight[i];
-            for (int l = 0; l < f.nlayers; l++)
-                for (int c = 0; c < 3; c++)
-                    px[1 + 3 * l + c] += p->sums[l][c][i];
-            counts[i] += (uint32_t)p->samples[i];
-        }
+    *interrupted = false;
+    for (int k = 0; k < m->n; k++) {
+        const partial *p = &m->parts[m->order[k]];
         for (int a = 0; a < p->nattrs; a++) {
             const exr_attr *at = &p->attrs[a];
             if (strcmp(at->name, "shadowlayers.seconds") == 0)
@@ -319,36 +393,25 @@ sl_status merge_parts(const char *const *paths, int n, const char *out, bool pre
             else if (strcmp(at->name, "shadowlayers.droppedSamples") == 0)
                 dropped += at->i;
         }
-        interrupted = interrupted || p->info.interrupted;
-        /* Splats cover the whole frame in every part; integer sums, exact in any order. */
-        if (p->splat) {
-            for (size_t i = 0; i < npix; i++)
-                for (int l = 0; l < f.nlayers; l++) {
-                    if (!film_has_splats(&f, l))
-                        continue;
-                    int64_t *d = film_splat_sums(&f, i, f.splat_slot[l]);
-                    /* Wrapping (unsigned) sums: a hostile file cannot overflow. */
-                    for (int c = 0; c < 3; c++)
-                        d[c] = (int64_t)((uint64_t)d[c] + (uint64_t)partial_splat(p, l, c, i));
-                }
-            f.splat_paths += p->splat_paths;
-            f.splats_dropped += p->splats_dropped;
-        }
+        *interrupted = *interrupted || p->info.interrupted;
+        if (p->splat)
+            m->splat_paths += p->splat_paths;
     }
-    uint32_t spp = 0, spp_min = UINT32_MAX;
+    *spp = 0, *spp_min = UINT32_MAX;
     unsigned long long samples = 0;
+    size_t npix = (size_t)p0->width * (size_t)p0->height;
     for (size_t i = 0; i < npix; i++) {
-        spp = counts[i] > spp ? counts[i] : spp;
-        spp_min = counts[i] < spp_min ? counts[i] : spp_min;
-        samples += counts[i];
+        *spp = m->counts[i] > *spp ? m->counts[i] : *spp;
+        *spp_min = m->counts[i] < *spp_min ? m->counts[i] : *spp_min;
+        samples += m->counts[i];
     }
     memcpy(attrs, p0->attrs, (size_t)p0->nattrs * sizeof *attrs);
     for (int a = 0; a < p0->nattrs; a++) {
         const char *name = attrs[a].name;
         if (strcmp(name, "shadowlayers.spp") == 0)
-            attrs[a].i = (int)spp;
+            attrs[a].i = (int)*spp;
         else if (strcmp(name, "shadowlayers.sppMin") == 0)
-            attrs[a].i = (int)spp_min;
+            attrs[a].i = (int)*spp_min;
         else if (strcmp(name, "shadowlayers.samples") == 0)
             attrs[a].f = (float)samples;
         else if (strcmp(name, "shadowlayers.seconds") == 0)
@@ -356,21 +419,59 @@ sl_status merge_parts(const char *const *paths, int n, const char *out, bool pre
         else if (strcmp(name, "shadowlayers.droppedSamples") == 0)
             attrs[a].i = (int)dropped;
         else if (strcmp(name, "shadowlayers.interrupted") == 0)
-            attrs[a].i = interrupted;
+            attrs[a].i = *interrupted;
     }
-    bool with_samples = p0->info.adaptive || interrupted || spp_min != spp;
-    st = write_frame(p0, &f, counts, attrs, p0->nattrs, with_samples, out, previews);
-    if (st == SL_OK && !quiet)
-        fprintf(stderr, "merged %d parts into %s: %dx%d, samples 0 to %u of every pixel%s\n", n,
-                out, f.width, f.height, end - 1,
-                interrupted ? " (from interrupted parts: pixels have fewer samples)" : "");
-done:
+}
+
+/* Opens and checks the parts (a pass over each one's held pixels and sample
+ * counts), then writes the frame band by band: memory is a few bands of
+ * every part, the counts and the held bits, not whole images. */
+sl_status merge_parts(const char *const *paths, int n, const char *out, bool previews, bool quiet)
+{
+    if (n < 1)
+        return error_msg("merge needs at least one part");
+    partial *parts = calloc((size_t)n, sizeof *parts);
+    int *order = calloc((size_t)n, sizeof *order);
+    uint32_t *counts = NULL;
+    exr_attr *attrs = NULL;
+    merger m = {.paths = paths, .parts = parts, .order = order, .n = n, .band_y0 = -1};
+    sl_status st = parts && order ? SL_OK : error_msg("out of memory");
+    for (int i = 0; st == SL_OK && i < n; i++) {
+        st = partial_open(paths[i], &parts[i]);
+        /* The counts are the frame's size, known from the first part's header. */
+        size_t npix = (size_t)parts[i].width * (size_t)parts[i].height;
+        if (st == SL_OK && i == 0 && !(counts = calloc(npix ? npix : 1, sizeof *counts)))
+            st = error_msg("out of memory");
+        /* A part of another size is refused by check_parts, so adds no counts. */
+        bool same = parts[i].width == parts[0].width && parts[i].height == parts[0].height;
+        if (st == SL_OK)
+            st = partial_scan(&parts[i], paths[i], same ? counts : NULL);
+    }
+    uint32_t end = 0;
+    if (st == SL_OK)
+        st = check_parts(parts, paths, order, n, &end);
+    const partial *p0 = parts ? &parts[0] : NULL;
+    if (st == SL_OK && !(attrs = calloc((size_t)p0->nattrs + 1, sizeof *attrs)))
+        st = error_msg("out of memory");
+    if (st == SL_OK) {
+        m.counts = counts;
+        bool interrupted;
+        uint32_t spp, spp_min;
+        merged_attrs(&m, attrs, &interrupted, &spp, &spp_min);
+        bool with_samples = p0->info.adaptive || interrupted || spp_min != spp;
+        st = write_frame(&m, attrs, p0->nattrs, with_samples, out, previews);
+        if (st == SL_OK && !quiet)
+            fprintf(stderr, "merged %d parts into %s: %dx%d, samples 0 to %u of every pixel%s\n", n,
+                    out, p0->width, p0->height, end - 1,
+                    interrupted ? " (from interrupted parts: pixels have fewer samples)" : "");
+    }
     for (int i = 0; parts && i < n; i++)
-        partial_free(&parts[i]);
+        partial_close(&parts[i]);
     free(parts);
     free(order);
     free(counts);
     free(attrs);
-    film_free(&f);
+    film_free(&m.band);
+    free(m.buf);
     return st;
 }
