@@ -4,7 +4,9 @@
  * another seed are refused, naming them, and nothing is written;
  * --sample-range parts merged agree with the full render within the float
  * rounding bound of docs/NOTES.md; the same for bdpt, whose parts carry
- * light-tracing splats over the whole frame. */
+ * light-tracing splats over the whole frame. merge streams its parts: with
+ * exr_read's whole-image cap lowered below a part's size it still merges, to
+ * the same bytes, and its previews are those of the full render's layers. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,7 +17,9 @@
 #include "check.h"
 #include "check_workdir.h"
 #include "io/exr.h"
+#include "io/pngio.h"
 #include "layers/layer_names.h"
+#include "tools/merge.h"
 
 static char dir[256];
 static const char *binary;
@@ -83,6 +87,84 @@ static void test_parts(void)
     CHECK(run("merge full.exr -o bad.exr --quiet", err, sizeof err) == 1);
     CHECK(strstr(err, "full.exr") && strstr(err, "not a partial"));
     CHECK(!exists("bad.exr"));
+}
+
+/* merge_parts in this process on the parts named (in dir), to out. */
+static sl_status merge_here(const char *const *names, int n, const char *out, bool previews)
+{
+    char paths[8][600], outp[600];
+    const char *argv[8];
+    for (int i = 0; i < n && i < 8; i++) {
+        snprintf(paths[i], sizeof paths[i], "%s/%s", dir, names[i]);
+        argv[i] = paths[i];
+    }
+    snprintf(outp, sizeof outp, "%s/%s", dir, out);
+    return merge_parts(argv, n, outp, previews, true);
+}
+
+static bool same_bytes(const char *a, const char *b)
+{
+    char cmd[1400];
+    snprintf(cmd, sizeof cmd, "cmp -s %s/%s %s/%s", dir, a, dir, b);
+    return system(cmd) == 0;
+}
+
+/* Every layer's preview of merge's out (stem.png, stem.<layer>.png) is the
+ * preview of that layer of ref, an EXR read whole; the number of layers. */
+static int check_previews(const char *ref, const char *stem)
+{
+    exr_image img;
+    if (!load(ref, &img))
+        return 0;
+    size_t n = (size_t)img.width * (size_t)img.height;
+    float *rgb = malloc(n * 3 * sizeof *rgb);
+    int layers = 0;
+    for (int c = 0; rgb && c < img.nchannels; c++) {
+        size_t len = strlen(img.names[c]);
+        if (strcmp(img.names[c] + len - 1, "R") != 0 || (len > 1 && img.names[c][len - 2] != '.'))
+            continue;
+        char layer[256], want[700], got[700];
+        snprintf(layer, sizeof layer, "%.*s", (int)(len > 1 ? len - 2 : 0), img.names[c]);
+        for (int k = 0; k < 3; k++) {
+            char ch[300];
+            snprintf(ch, sizeof ch, "%s%s%c", layer, layer[0] ? "." : "", "RGB"[k]);
+            const float *v = exr_image_channel(&img, ch);
+            for (size_t i = 0; v && i < n; i++)
+                rgb[3 * i + (size_t)k] = v[i];
+            CHECK(v != NULL);
+        }
+        snprintf(want, sizeof want, "%s/want.png", dir);
+        CHECK(pngio_write_preview(want, img.width, img.height, rgb, 0.0f) == SL_OK);
+        snprintf(got, sizeof got, "%s%s%s.png", stem, layer[0] ? "." : "", layer);
+        bool same = same_bytes("want.png", got);
+        if (!same)
+            fprintf(stderr, "preview %s differs\n", got);
+        CHECK(same);
+        layers++;
+    }
+    free(rgb);
+    exr_image_free(&img);
+    return layers;
+}
+
+/* Over exr_read's cap (lowered here, in this process): a part is not read
+ * whole, yet merge streams it, to the bytes the merge command wrote (and the
+ * full render's pixels), with the full render's layers as previews. */
+static void test_streamed(void)
+{
+    char err[8192];
+    CHECK(run("merge p3.exr p1.exr p2.exr -o wm.exr --quiet", err, sizeof err) == 0);
+    exr_set_whole_image_cap(1000);
+    exr_image img;
+    CHECK(!load("p1.exr", &img));
+    const char *parts[] = {"p3.exr", "p1.exr", "p2.exr"};
+    CHECK(merge_here(parts, 3, "sm.exr", true) == SL_OK);
+    exr_set_whole_image_cap(0);
+    CHECK(same_bytes("wm.exr", "sm.exr"));
+    CHECK(identical("full.exr", "sm.exr"));
+    int n = check_previews("full.exr", "sm");
+    printf("streamed merge: %d previews as the full render's\n", n);
+    CHECK(n > 10);
 }
 
 static void test_adaptive_parts(void)
@@ -194,6 +276,12 @@ static void test_bdpt(void)
     CHECK(run("merge blp1.exr blp2.exr blp3.exr -o blmerged.exr --no-preview --quiet", err,
               sizeof err) == 0);
     CHECK(identical("blfull.exr", "blmerged.exr"));
+    /* Streamed over exr_read's cap: the same bytes. */
+    exr_set_whole_image_cap(1000);
+    const char *bl3[] = {"blp1.exr", "blp2.exr", "blp3.exr"};
+    CHECK(merge_here(bl3, 3, "blstream.exr", false) == SL_OK);
+    exr_set_whole_image_cap(0);
+    CHECK(same_bytes("blmerged.exr", "blstream.exr"));
     /* Only those layers have splat channels in the parts. */
     exr_image full, part;
     CHECK(load("blfull.exr", &full) && load("blp2.exr", &part));
@@ -228,10 +316,21 @@ static void test_bdpt(void)
     snprintf(cut, sizeof cut, "%s/blp2cut.exr", dir);
     CHECK(keep && attrs && nkeep == part.nchannels - 9 &&
           exr_write(cut, part.width, part.height, keep, nkeep, attrs, nattrs) == SL_OK);
-    free(keep);
-    free(attrs);
     CHECK(run("merge blp1.exr blp2cut.exr blp3.exr -o blbad.exr --quiet", err, sizeof err) == 1);
     CHECK(strstr(err, "splats for layer 0") && strstr(err, "blp2cut.exr") && !exists("blbad.exr"));
+    /* A splat piece that is not a whole number (in the last band) is refused by name. */
+    nkeep = 0;
+    for (int c = 0; keep && c < part.nchannels; c++) {
+        if (strcmp(part.names[c], "farm.splat.0.lo.G") == 0)
+            part.data[c][(size_t)part.width * (size_t)(part.height - 1) + 3] += 0.5f;
+        keep[nkeep++] = (exr_layer){part.names[c], 1, part.data[c]};
+    }
+    snprintf(cut, sizeof cut, "%s/blp2bad.exr", dir);
+    CHECK(keep && exr_write(cut, part.width, part.height, keep, nkeep, attrs, nattrs) == SL_OK);
+    CHECK(run("merge blp1.exr blp2bad.exr blp3.exr -o blbad.exr --quiet", err, sizeof err) == 1);
+    CHECK(strstr(err, "blp2bad.exr") && strstr(err, "a bad splat value") && !exists("blbad.exr"));
+    free(keep);
+    free(attrs);
     exr_image_free(&full);
     exr_image_free(&part);
     /* The splats are there: a part holds some outside its own pixels. */
@@ -290,6 +389,7 @@ int main(void)
         return 1;
     error_set_quiet(true);
     test_parts();
+    test_streamed();
     test_adaptive_parts();
     test_sample_ranges();
     test_bdpt();
