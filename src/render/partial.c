@@ -90,74 +90,86 @@ static char *names_text(const film *f)
     return text;
 }
 
-/* The film's splat sums as float pieces (partial.h) into buf, layers named in
- * names (9 floats per pixel and layer with splats); the number of exr layers. */
-static int splat_layers(const film *f, float *buf, char (*names)[40], exr_layer *layers)
+/* What partial_write's fill reads: exr layer k (from 1) is the weight, the
+ * samples, the held flags, then the sums of layer k - 4, then the splat
+ * pieces of splat_of[k] (a film layer) piece piece_of[k]. */
+typedef struct pw_source {
+    const film *f;
+    const uint32_t *counts;
+    const uint8_t *held;
+    int *splat_of, *piece_of;
+} pw_source;
+
+/* exr_fill_fn: rows [y0, y0 + nrows) of layer k from the film, interleaved. */
+static sl_status pw_fill(void *user, int k, int y0, int nrows, float *dst)
 {
-    size_t npix = (size_t)f->width * (size_t)f->height;
-    static const char *const piece[3] = {"lo", "mid", "hi"};
-    int n = 0;
-    for (int l = 0; l < f->nlayers; l++) {
-        if (!film_has_splats(f, l))
-            continue;
-        size_t sl = (size_t)f->splat_slot[l];
-        for (int k = 0; k < 3; k++) {
-            float *dst = buf + (sl * 3 + (size_t)k) * 3 * npix;
-            for (size_t i = 0; i < npix; i++)
-                for (size_t c = 0; c < 3; c++) {
-                    uint64_t v = (uint64_t)film_splat_sums(f, i, (int)sl)[c];
-                    /* lo and mid: 22 bits each; hi: the top 20, with the sign. */
-                    int64_t part = (int64_t)(k == 2 ? v >> 44 : (v >> (22 * k)) & 0x3fffff);
-                    if (k == 2 && part >= 1 << 19)
-                        part -= 1 << 20;
-                    dst[3 * i + c] = (float)part;
-                }
-            snprintf(names[sl * 3 + (size_t)k], sizeof names[0], "farm.splat.%d.%s", l, piece[k]);
-            layers[n++] = (exr_layer){names[sl * 3 + (size_t)k], 3, dst};
-        }
+    const pw_source *s = user;
+    const film *f = s->f;
+    size_t first = (size_t)y0 * (size_t)f->width, n = (size_t)nrows * (size_t)f->width;
+    int nl = f->nlayers;
+    for (size_t j = 0; j < n; j++) {
+        size_t i = first + j;
+        const float *px = &f->data[i * f->stride];
+        if (k == 1)
+            dst[j] = px[0];
+        else if (k == 2)
+            dst[j] = (float)s->counts[i];
+        else if (k == 3)
+            dst[j] = s->held[i] ? 1.0f : 0.0f;
+        else if (k < 4 + nl)
+            for (size_t c = 0; c < 3; c++)
+                dst[3 * j + c] = px[1 + 3 * (size_t)(k - 4) + c];
+        else
+            for (size_t c = 0; c < 3; c++) {
+                int piece = s->piece_of[k];
+                uint64_t v = (uint64_t)film_splat_sums(f, i, f->splat_slot[s->splat_of[k]])[c];
+                /* lo and mid: 22 bits each; hi: the top 20, with the sign. */
+                int64_t part = (int64_t)(piece == 2 ? v >> 44 : (v >> (22 * piece)) & 0x3fffff);
+                if (piece == 2 && part >= 1 << 19)
+                    part -= 1 << 20;
+                dst[3 * j + c] = (float)part;
+            }
     }
-    return n;
+    return SL_OK;
 }
 
+/* Written chunk by chunk from the film (exr_write_rows), so a part of a
+ * large frame needs no copy of its film. */
 sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
                         const uint8_t *held, const float *main_rgb, const exr_attr *attrs,
                         int nattrs, const partial_info *info)
 {
-    size_t npix = (size_t)f->width * (size_t)f->height;
     int nl = f->nlayers;
     /* Per layer its sums; per layer with splats their three pieces. */
     size_t nexr = (size_t)nl + (f->splat ? 3 * (size_t)f->nsplat : 0);
-    float *buf = malloc(npix * (3 * nexr + 3) * sizeof(float));
     exr_layer *layers = calloc(nexr + 4, sizeof *layers);
     char(*lnames)[40] = calloc(nexr, sizeof *lnames);
     char *atext = attrs_text(attrs, nattrs), *ntext = names_text(f);
     exr_attr *all = calloc((size_t)nattrs + 12, sizeof *all);
+    pw_source src = {f, counts, held, calloc(nexr + 4, sizeof(int)), calloc(nexr + 4, sizeof(int))};
     sl_status st = SL_OK;
-    if (!buf || !layers || !lnames || !atext || !ntext || !all) {
+    if (!layers || !lnames || !atext || !ntext || !all || !src.splat_of || !src.piece_of) {
         st = error_msg("out of memory");
         goto done;
     }
-    float *weight = buf, *samples = buf + npix, *hold = buf + 2 * npix;
-    for (size_t i = 0; i < npix; i++) {
-        weight[i] = f->data[i * f->stride];
-        samples[i] = (float)counts[i];
-        hold[i] = held[i] ? 1.0f : 0.0f;
-    }
     int n = 0;
     layers[n++] = (exr_layer){"", 3, main_rgb};
-    layers[n++] = (exr_layer){"farm.weight", 1, weight};
-    layers[n++] = (exr_layer){"farm.samples", 1, samples};
-    layers[n++] = (exr_layer){"farm.held", 1, hold};
+    layers[n++] = (exr_layer){"farm.weight", 1, NULL};
+    layers[n++] = (exr_layer){"farm.samples", 1, NULL};
+    layers[n++] = (exr_layer){"farm.held", 1, NULL};
     for (int l = 0; l < nl; l++) {
-        float *sums = buf + 3 * npix + (size_t)l * 3 * npix;
-        for (size_t i = 0; i < npix; i++)
-            for (int c = 0; c < 3; c++)
-                sums[3 * i + (size_t)c] = f->data[i * f->stride + 1 + 3 * (size_t)l + (size_t)c];
         snprintf(lnames[l], sizeof lnames[l], "farm.sum.%d", l);
-        layers[n++] = (exr_layer){lnames[l], 3, sums};
+        layers[n++] = (exr_layer){lnames[l], 3, NULL};
     }
-    if (f->splat)
-        n += splat_layers(f, buf + 3 * npix + (size_t)nl * 3 * npix, lnames + nl, layers + n);
+    static const char *const piece[3] = {"lo", "mid", "hi"};
+    for (int l = 0; f->splat && l < nl; l++)
+        for (int k = 0; film_has_splats(f, l) && k < 3; k++) {
+            char *name = lnames[n - 4];
+            snprintf(name, sizeof lnames[0], "farm.splat.%d.%s", l, piece[k]);
+            src.splat_of[n] = l;
+            src.piece_of[n] = k;
+            layers[n++] = (exr_layer){name, 3, NULL};
+        }
     char paths[32], sdropped[32];
     snprintf(paths, sizeof paths, "%llu", f->splat_paths);
     snprintf(sdropped, sizeof sdropped, "%llu", f->splats_dropped);
@@ -182,9 +194,10 @@ sl_status partial_write(const char *path, const film *f, const uint32_t *counts,
         all[na++] = (exr_attr){"shadowlayers.farm.splatPaths", EXR_ATTR_STRING, paths, 0, 0};
         all[na++] = (exr_attr){"shadowlayers.farm.splatsDropped", EXR_ATTR_STRING, sdropped, 0, 0};
     }
-    st = exr_write(path, f->width, f->height, layers, n, all, na);
+    st = exr_write_rows(path, f->width, f->height, layers, n, pw_fill, &src, all, na);
 done:
-    free(buf);
+    free(src.splat_of);
+    free(src.piece_of);
     free(layers);
     free(lnames);
     free(atext);
