@@ -4,7 +4,8 @@
  * view and split still work on it and give what the whole-image path gives:
  * info's statistics against values computed here, composite and --ratio
  * bit for bit against composite_apply / composite_ratio on exr_read's
- * image, view's page byte for byte against view_write_page on it, split's
+ * image, view's page byte for byte against view_write_page on it (and, over
+ * view's pixel limit, box-averaged with a note), split's
  * files against the source channels and against a run in several passes. */
 #include <math.h>
 #include <stdio.h>
@@ -175,6 +176,60 @@ static bool read_rgb(const char *path, float *rgb)
     return ok;
 }
 
+/* The first float of a page's pixels (base64 of little-endian float32). */
+static float first_embedded(const char *page)
+{
+    static const char digits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const char *p = strstr(page, "id=\"pixels\">\n");
+    unsigned char bytes[6] = {0};
+    for (int i = 0; p && i < 8; i++) {
+        const char *d = strchr(digits, p[strlen("id=\"pixels\">\n") + (size_t)i]);
+        unsigned v = d ? (unsigned)(d - digits) : 0;
+        int bit = 6 * i;
+        for (int j = 0; j < 6; j++, bit++)
+            if (v >> (5 - j) & 1)
+                bytes[bit / 8] |= (unsigned char)(0x80 >> (bit % 8));
+    }
+    float f;
+    uint32_t u = (uint32_t)bytes[0] | (uint32_t)bytes[1] << 8 | (uint32_t)bytes[2] << 16 |
+                 (uint32_t)bytes[3] << 24;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+/* Above view's pixel limit (lowered to 500 here) the page embeds the frame
+ * box-averaged: 41 x 53 by 3 is 14 x 18, and says so. */
+static void check_scaled_page(const composite_source *src)
+{
+    char page[512];
+    path_in(page, sizeof page, "scaled.html");
+    view_set_max_pixels(500);
+    CHECK(view_write_page(src, in_path, page) == SL_OK);
+    view_set_max_pixels(0);
+    FILE *f = fopen(page, "rb");
+    static char text[1 << 20];
+    size_t n = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    text[n] = '\0';
+    if (f)
+        fclose(f);
+    CHECK(strstr(text, "\"width\": 14, \"height\": 18") != NULL);
+    CHECK(strstr(text, "width=\"14\" height=\"18\"") != NULL);
+    CHECK(strstr(text, "Shown at 1/3 size") != NULL);
+    double sum = 0;
+    for (int y = 0; y < 3; y++)
+        for (int x = 0; x < 3; x++)
+            sum += (double)value(-1, 0, x, y);
+    CHECK(first_embedded(text) == (float)(sum / 9));
+    /* Within the limit, as before: no note. */
+    path_in(page, sizeof page, "stream.html");
+    f = fopen(page, "rb");
+    n = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    text[n] = '\0';
+    if (f)
+        fclose(f);
+    CHECK(n > 0 && !strstr(text, "Shown at") && strstr(text, "\"width\": 41, \"height\": 53"));
+}
+
 static void check_composite(const exr_image *whole, float *matte)
 {
     char out[512], ratio[512], mpath[512];
@@ -230,6 +285,7 @@ static void check_composite(const exr_image *whole, float *matte)
     char cmd[1200];
     snprintf(cmd, sizeof cmd, "cmp -s %s %s", page, page2);
     CHECK(system(cmd) == 0);
+    check_scaled_page(&src);
     composite_source_free(&src);
     free(want);
     free(got);

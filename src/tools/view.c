@@ -205,6 +205,48 @@ static void b64_plane(b64 *b, const float *v, size_t n)
     }
 }
 
+/* Frames larger than this many pixels are embedded box-averaged by an
+ * integer factor, so that a production frame's page stays a page. */
+#define VIEW_MAX_PIXELS (1920 * 1080)
+static int64_t view_max_pixels = VIEW_MAX_PIXELS;
+
+void view_set_max_pixels(int64_t pixels)
+{
+    view_max_pixels = pixels > 0 ? pixels : VIEW_MAX_PIXELS;
+}
+
+/* The smallest factor that brings width x height within the limit. */
+static int view_factor(int width, int height)
+{
+    int k = 1;
+    while ((int64_t)((width + k - 1) / k) * ((height + k - 1) / k) > view_max_pixels)
+        k++;
+    return k;
+}
+
+/* Plane v (width x height) averaged over k x k boxes (fewer at the right and
+ * bottom edges), then embedded. */
+static void b64_plane_scaled(b64 *b, const float *v, int width, int height, int k, float *row)
+{
+    if (k == 1) {
+        b64_plane(b, v, (size_t)width * (size_t)height);
+        return;
+    }
+    int w2 = (width + k - 1) / k;
+    for (int y2 = 0; y2 < height; y2 += k) {
+        int y1 = y2 + k < height ? y2 + k : height;
+        for (int x = 0; x < w2; x++) {
+            int x0 = x * k, x1 = x0 + k < width ? x0 + k : width;
+            double sum = 0;
+            for (int y = y2; y < y1; y++)
+                for (int xx = x0; xx < x1; xx++)
+                    sum += (double)v[(size_t)y * (size_t)width + (size_t)xx];
+            row[x] = (float)(sum / ((double)(y1 - y2) * (double)(x1 - x0)));
+        }
+        b64_plane(b, row, (size_t)w2);
+    }
+}
+
 /* Text for HTML element content and attribute values. */
 static void html_text(FILE *f, const char *s)
 {
@@ -235,7 +277,7 @@ static const char *base_name(const char *path)
 }
 
 static void write_page(FILE *f, const composite_source *src, const char *in_path,
-                       const int *casters, int ncasters)
+                       const int *casters, int ncasters, float *row)
 {
     fputs("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>", f);
     html_text(f, base_name(in_path));
@@ -259,8 +301,15 @@ static void write_page(FILE *f, const composite_source *src, const char *in_path
                 i, i, i);
     }
     fputs("<button id=\"reset\">reset</button>\n</div>\n", f);
-    fprintf(f, "<canvas id=\"view\" width=\"%d\" height=\"%d\"></canvas>\n", src->width,
-            src->height);
+    int k = view_factor(src->width, src->height);
+    int w2 = (src->width + k - 1) / k, h2 = (src->height + k - 1) / k;
+    fprintf(f, "<canvas id=\"view\" width=\"%d\" height=\"%d\"></canvas>\n", w2, h2);
+    if (k > 1)
+        fprintf(f,
+                "<p class=\"maths\" id=\"scaled\">Shown at 1/%d size: %dx%d, each pixel the mean "
+                "of %dx%d of the file's %dx%d (the page would be too large at full size). The "
+                "command writes the full size.</p>\n",
+                k, w2, h2, k, k, src->width, src->height);
     fputs("<pre id=\"command\"></pre>\n<p class=\"maths\">Per channel, with I the image and S a "
           "caster's shadow layer: O = I + sum over casters of (S - k t S), k the strength (0 "
           "when switched off), t the tint (the picker's components / 255); then the preview: "
@@ -268,19 +317,18 @@ static void write_page(FILE *f, const composite_source *src, const char *in_path
           f);
     fputs("<script type=\"application/json\" id=\"meta\">{\"file\": ", f);
     json_string(f, base_name(in_path));
-    fprintf(f, ", \"width\": %d, \"height\": %d, \"casters\": [", src->width, src->height);
+    fprintf(f, ", \"width\": %d, \"height\": %d, \"casters\": [", w2, h2);
     for (int i = 0; i < ncasters; i++) {
         fputs(i ? ", " : "", f);
         json_string(f, src->layers[casters[i]].name);
     }
     fputs("]}</script>\n<script type=\"application/octet-stream\" id=\"pixels\">\n", f);
-    size_t n = (size_t)src->width * (size_t)src->height;
     b64 b = {.f = f};
     for (int c = 0; c < 3; c++)
-        b64_plane(&b, src->image[c], n);
+        b64_plane_scaled(&b, src->image[c], src->width, src->height, k, row);
     for (int i = 0; i < ncasters; i++)
         for (int c = 0; c < 3; c++)
-            b64_plane(&b, src->layers[casters[i]].rgb[c], n);
+            b64_plane_scaled(&b, src->layers[casters[i]].rgb[c], src->width, src->height, k, row);
     if (b.nbuf)
         b64_flush3(&b);
     fputs("\n</script>\n<script>\n", f);
@@ -292,8 +340,12 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
 {
     /* Casters: the layers that are not sub-layers, in the file's order. */
     int *casters = malloc(((size_t)src->nlayers + 1) * sizeof *casters);
-    if (!casters)
+    float *row = malloc(((size_t)src->width + 1) * sizeof *row); /* one scaled row */
+    if (!casters || !row) {
+        free(casters);
+        free(row);
         return error_msg("out of memory");
+    }
     int nc = 0;
     for (int i = 0; i < src->nlayers; i++)
         if (src->layers[i].light < 0 && src->layers[i].part == LAYER_PART_ALL)
@@ -301,6 +353,7 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
     char *tmp = fileio_temp_path(out_path);
     if (!tmp) {
         free(casters);
+        free(row);
         return SL_ERROR;
     }
     FILE *f = fopen(tmp, "wb");
@@ -308,7 +361,7 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
     if (!f) {
         st = error_msg("cannot write '%s': %s", out_path, strerror(errno));
     } else {
-        write_page(f, src, in_path, casters, nc);
+        write_page(f, src, in_path, casters, nc, row);
         bool bad = ferror(f) != 0;
         if (fclose(f) != 0 || bad) {
             st = error_msg("cannot write '%s': %s", out_path, strerror(errno));
@@ -319,5 +372,6 @@ sl_status view_write_page(const composite_source *src, const char *in_path, cons
     }
     free(tmp);
     free(casters);
+    free(row);
     return st;
 }
