@@ -977,8 +977,29 @@ static bool lobe_matches(const bxdf *x, bool refl)
     return refl ? kind_reflects(x->kind) : kind_transmits(x->kind);
 }
 
+/* A BSDF of one Lambert lobe (matte): bsdf_f, bsdf_pdf and bsdf_sample_f
+ * then skip the lobe loop and its kind tests. Each fast path computes the
+ * same expressions in the same order as the general code, so results are
+ * bit-identical. */
+static bool only_lambert(const bsdf *b)
+{
+    return b->n == 1 && b->b[0].kind == BXDF_LAMBERT;
+}
+
+static vec3 lambert_f(const bsdf *b, vec3 wo, vec3 wi)
+{
+    if (frame_to_local(&b->shading, wo).z == 0.0f)
+        return v3s(0.0f);
+    if (!(v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f))
+        return v3s(0.0f);
+    const bxdf *x = &b->b[0];
+    return sanitize3(v3_add(v3s(0.0f), v3_mul(v3_scale(x->R, SL_INV_PI), x->scale)));
+}
+
 vec3 bsdf_f(const bsdf *b, vec3 wo, vec3 wi)
 {
+    if (only_lambert(b))
+        return lambert_f(b, wo, wi);
     vec3 lo = frame_to_local(&b->shading, wo), li = frame_to_local(&b->shading, wi);
     if (lo.z == 0.0f)
         return v3s(0.0f);
@@ -994,6 +1015,13 @@ float bsdf_pdf(const bsdf *b, vec3 wo, vec3 wi)
 {
     if (b->n == 0)
         return 0.0f;
+    if (only_lambert(b)) {
+        float lz = v3_dot(wo, b->shading.n), iz = v3_dot(wi, b->shading.n);
+        if (lz == 0.0f)
+            return 0.0f;
+        float pdf = 0.0f + (lz * iz > 0.0f ? fabsf(iz) * SL_INV_PI : 0.0f);
+        return isfinite(pdf) && pdf > 0.0f ? pdf : 0.0f;
+    }
     vec3 lo = frame_to_local(&b->shading, wo), li = frame_to_local(&b->shading, wi);
     if (lo.z == 0.0f)
         return 0.0f;
@@ -1005,11 +1033,43 @@ float bsdf_pdf(const bsdf *b, vec3 wo, vec3 wi)
     return isfinite(pdf) && pdf > 0.0f ? pdf : 0.0f;
 }
 
+/* bsdf_sample_f of a lone Lambert lobe (*out already zeroed). */
+static bool lambert_sample(const bsdf *b, vec3 wo, vec2 u, bsdf_sample *out)
+{
+    const bxdf *x = &b->b[0];
+    float lz = v3_dot(wo, b->shading.n);
+    if (lz == 0.0f)
+        return false;
+    u.x = sl_clampf(u.x == u.x ? u.x : 0.0f, 0.0f, 0x1.fffffep-1f);
+    u.y = sl_clampf(u.y == u.y ? u.y : 0.0f, 0.0f, 0x1.fffffep-1f);
+    vec3 li = sampling_cosine_hemisphere(u);
+    if (lz < 0.0f)
+        li.z = -li.z;
+    float pdf = lz * li.z > 0.0f ? fabsf(li.z) * SL_INV_PI : 0.0f;
+    if (!(pdf > 0.0f) || !isfinite(pdf))
+        return false;
+    vec3 wi = v3_norm(frame_to_world(&b->shading, li));
+    float side = v3_dot(wi, b->ng) * v3_dot(wo, b->ng);
+    vec3 f = v3s(0.0f);
+    if (side > 0.0f)
+        f = v3_add(f, v3_mul(v3_scale(x->R, SL_INV_PI), x->scale));
+    f = v3_max(f, v3s(0.0f));
+    if (!v3_is_finite(f) || v3_is_black(f))
+        return false;
+    out->wi = wi;
+    out->f = f;
+    out->pdf = pdf;
+    out->eta_scale = 1.0f;
+    return true;
+}
+
 bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *out)
 {
     memset(out, 0, sizeof *out);
     if (b->n == 0)
         return false;
+    if (only_lambert(b))
+        return lambert_sample(b, wo, u, out);
     int comp = u_lobe >= 0.0f ? (int)sl_minf(u_lobe * (float)b->n, (float)(b->n - 1)) : 0;
     const bxdf *x = &b->b[comp];
     vec3 lo = frame_to_local(&b->shading, wo);

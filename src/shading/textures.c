@@ -419,14 +419,9 @@ static vec3 eval_rec(const scene *s, int tex, const texture_ctx *ctx, int depth)
     return v3s(0.0f);
 }
 
-vec3 textures_eval(const scene *s, int tex, const texture_ctx *ctx)
+vec3 textures_eval_graph(const scene *s, int tex, const texture_ctx *ctx)
 {
     return eval_rec(s, tex, ctx, 0);
-}
-
-float textures_eval_float(const scene *s, int tex, const texture_ctx *ctx)
-{
-    return eval_rec(s, tex, ctx, 0).x;
 }
 
 static bool same(vec3 a, vec3 b)

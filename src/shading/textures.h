@@ -15,9 +15,22 @@
 /* Evaluates texture `tex` of s at ctx, recursing through sub-textures. An
  * index out of range (or -1) gives black, so a broken record cannot crash
  * the renderer. Thread-safe (reads only). */
-vec3 textures_eval(const scene *s, int tex, const texture_ctx *ctx);
+vec3 textures_eval_graph(const scene *s, int tex, const texture_ctx *ctx);
+
+/* textures_eval_graph, with constants (most material inputs) read in place
+ * instead of through the recursive evaluator. */
+static inline vec3 textures_eval(const scene *s, int tex, const texture_ctx *ctx)
+{
+    if (s && tex >= 0 && tex < s->ntextures && s->textures[tex].kind == TEX_CONSTANT)
+        return s->textures[tex].value;
+    return textures_eval_graph(s, tex, ctx);
+}
+
 /* The first component of textures_eval (float textures). */
-float textures_eval_float(const scene *s, int tex, const texture_ctx *ctx);
+static inline float textures_eval_float(const scene *s, int tex, const texture_ctx *ctx)
+{
+    return textures_eval(s, tex, ctx).x;
+}
 
 /* The most work one lookup of a texture may take, in node evaluations (a
  * noise texture counts one per octave). Sub-textures are evaluated where
