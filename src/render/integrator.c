@@ -356,7 +356,7 @@ static void trace_volume_path(const integrator *it, path *pa, ray r, sampler *sm
         if (shadow_path_absorbed(&pa->sl))
             break; /* blackbody reference: the caster takes the path */
         surface sf;
-        surface_from_hit(s, &r, &h, &sf);
+        surface_from_hit_shading(s, &r, &h, &sf);
         shade_emission(it, pa, &sf, &r, fs);
         pa->cone += it->pixel_spread * h.t;
         bsdf b;
@@ -402,7 +402,7 @@ static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng 
         if (shadow_path_absorbed(&pa->sl))
             break; /* blackbody reference: the caster takes the path */
         surface sf;
-        surface_from_hit(s, &r, &h, &sf);
+        surface_from_hit_shading(s, &r, &h, &sf);
         shade_emission(it, pa, &sf, &r, fs);
         if (pa->depth >= it->maxdepth)
             break;

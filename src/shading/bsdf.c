@@ -717,7 +717,10 @@ static bxdf *add_lobe(bsdf *b, bxdf_kind kind)
     if (b->n >= BSDF_MAX_BXDFS)
         return NULL;
     bxdf *x = &b->b[b->n++];
-    memset(x, 0, sizeof *x);
+    /* A copy of a zero lobe, not memset: GCC turns a memset of this size
+     * into a rep stos, slow to start for 124 bytes. */
+    static const bxdf zero;
+    *x = zero;
     x->kind = kind;
     x->scale = v3s(1.0f);
     return x;

@@ -552,6 +552,16 @@ static void add_subsurface(const scene *s, const material *mt, const texture_ctx
     bsdf_add_fresnel_diffuse(b, v3_mul(T, rd), eta, mt->sss_norm);
 }
 
+static void add_matte(const scene *s, const material *mt, const texture_ctx *tc, bsdf *b)
+{
+    vec3 kd = clamp0(textures_eval(s, mt->Kd, tc));
+    float sigma = sl_clampf(textures_eval_float(s, mt->sigma, tc), 0.0f, 90.0f);
+    if (sigma == 0.0f)
+        bsdf_add_lambert(b, kd);
+    else
+        bsdf_add_oren_nayar(b, kd, sigma);
+}
+
 /* Mixes nest (each names earlier materials); this bounds malformed records. */
 #define MAX_MIX_DEPTH 16
 
@@ -591,15 +601,9 @@ static void add_lobes(const scene *s, int m, const surface_ctx *sc, bsdf *b, int
     case MAT_NONE:
     case MAT_MIX:
         return;
-    case MAT_MATTE: {
-        vec3 kd = clamp0(textures_eval(s, mt->Kd, &tc));
-        float sigma = sl_clampf(textures_eval_float(s, mt->sigma, &tc), 0.0f, 90.0f);
-        if (sigma == 0.0f)
-            bsdf_add_lambert(b, kd);
-        else
-            bsdf_add_oren_nayar(b, kd, sigma);
+    case MAT_MATTE:
+        add_matte(s, mt, &tc, b);
         return;
-    }
     case MAT_PLASTIC: {
         bsdf_add_lambert(b, clamp0(textures_eval(s, mt->Kd, &tc)));
         vec3 ks = clamp0(textures_eval(s, mt->Ks, &tc));
@@ -671,9 +675,54 @@ bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
     bsdf_init(b, sc->ns, sc->dpdu, sc->ng);
     if (!mat_valid(s, m) || s->materials[m].kind == MAT_NONE)
         return false;
+    const material *mt = &s->materials[m];
+    if (mt->kind == MAT_MATTE && mt->bump < 0) {
+        /* The most common case, without add_lobes' recursion and framing. */
+        texture_ctx tc = {.uv = sc->uv,
+                          .p = sc->p,
+                          .dpdu = sc->dpdu,
+                          .dpdv = sc->dpdv,
+                          .footprint = sc->footprint};
+        add_matte(s, mt, &tc, b);
+        return true;
+    }
     bool framed = false;
     add_lobes(s, m, sc, b, 0, &framed);
     return true;
+}
+
+/* Constant in the sense of textures_eval's shortcut (-1 reads as black). */
+static bool input_const(const scene *s, int tex)
+{
+    return tex < 0 || tex >= s->ntextures || s->textures[tex].kind == TEX_CONSTANT;
+}
+
+bool materials_reads_uv(const scene *s, int m)
+{
+    if (!mat_valid(s, m))
+        return false;
+    const material *mt = &s->materials[m];
+    if (mt->bump >= 0)
+        return mt->kind != MAT_NONE;
+    switch (mt->kind) {
+    case MAT_NONE:
+        return false;
+    case MAT_MATTE:
+        return !input_const(s, mt->Kd) || !input_const(s, mt->sigma);
+    case MAT_MIRROR:
+        return !input_const(s, mt->Kr);
+    case MAT_PLASTIC:
+        return !input_const(s, mt->Kd) || !input_const(s, mt->Ks) || !input_const(s, mt->roughness);
+    case MAT_GLASS:
+        return !input_const(s, mt->Kr) || !input_const(s, mt->Kt) || !input_const(s, mt->eta) ||
+               !input_const(s, mt->uroughness) || !input_const(s, mt->vroughness);
+    case MAT_METAL:
+        return !input_const(s, mt->eta) || !input_const(s, mt->k) ||
+               !input_const(s, mt->roughness) || !input_const(s, mt->uroughness) ||
+               !input_const(s, mt->vroughness);
+    default:
+        return true;
+    }
 }
 
 /* True if texture tex is a constant 0 everywhere. */

@@ -96,6 +96,11 @@ typedef struct surface_ctx {
  * surface). Thread-safe (reads s only). */
 bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b);
 
+/* False if materials_bsdf for m reads neither sc->uv nor sc->dpdv (its
+ * inputs are constants and it has no bump map), so the surface need not
+ * compute them. Conservative: true for kinds it does not inspect. */
+bool materials_reads_uv(const scene *s, int m);
+
 /* True if every lobe m can produce is perfectly specular (mirror; glass whose
  * roughnesses are constant 0), so the integrator may skip light sampling.
  * Conservative: false where it cannot be decided without a shading point

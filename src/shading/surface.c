@@ -1,5 +1,7 @@
 #include "shading/surface.h"
 
+#include "shading/materials.h"
+
 static vec3 vert(const float *a, uint32_t i)
 {
     return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
@@ -67,8 +69,9 @@ static void mesh_surface(const shape *sh, const hit *h, surface *sf)
     }
 }
 
+/* full: also uv and dpdv (otherwise left zero: no atan2f or acosf). */
 static void analytic_surface(const shape *sh, const ray *r, const hit *h, const transform *inst,
-                             surface *sf)
+                             bool full, surface *sf)
 {
     /* The hit point in the shape's object space, recomputed from t. */
     vec3 pw = v3_madd(r->o, r->d, h->t);
@@ -81,49 +84,57 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
         if (len > 0)
             po = v3_scale(po, sh->radius / len);
         no = po;
-        float phi = atan2f(po.y, po.x);
-        if (phi < 0)
-            phi += 2 * SL_PI;
-        float ct = sl_clampf(po.z / sh->radius, -1, 1);
-        /* pbrt's parameterisation: v from theta(zmin) to theta(zmax). */
-        float th0 = acosf(sl_clampf(sh->zmin / sh->radius, -1, 1));
-        float th1 = acosf(sl_clampf(sh->zmax / sh->radius, -1, 1));
-        sf->uv = v2(phi / sh->phimax, (acosf(ct) - th0) / (th1 - th0));
         sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
-        float rxy = sqrtf(po.x * po.x + po.y * po.y);
-        float sin_t = sqrtf(sl_maxf(0.0f, 1 - ct * ct));
-        float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
-        sf->dpdv = v3_scale(v3(po.z * cphi, po.z * sphi, -sh->radius * sin_t), th1 - th0);
+        if (full) {
+            float phi = atan2f(po.y, po.x);
+            if (phi < 0)
+                phi += 2 * SL_PI;
+            float ct = sl_clampf(po.z / sh->radius, -1, 1);
+            /* pbrt's parameterisation: v from theta(zmin) to theta(zmax). */
+            float th0 = acosf(sl_clampf(sh->zmin / sh->radius, -1, 1));
+            float th1 = acosf(sl_clampf(sh->zmax / sh->radius, -1, 1));
+            sf->uv = v2(phi / sh->phimax, (acosf(ct) - th0) / (th1 - th0));
+            float rxy = sqrtf(po.x * po.x + po.y * po.y);
+            float sin_t = sqrtf(sl_maxf(0.0f, 1 - ct * ct));
+            float cphi = rxy > 0 ? po.x / rxy : 1, sphi = rxy > 0 ? po.y / rxy : 0;
+            sf->dpdv = v3_scale(v3(po.z * cphi, po.z * sphi, -sh->radius * sin_t), th1 - th0);
+        }
     } else {
         po.z = sh->height;
         no = v3(0, 0, 1);
-        float dist = sqrtf(po.x * po.x + po.y * po.y);
-        float phi = atan2f(po.y, po.x);
-        if (phi < 0)
-            phi += 2 * SL_PI;
-        sf->uv = v2(phi / sh->phimax, (sh->radius - dist) / (sh->radius - sh->inner_radius));
         sf->dpdu = v3(-sh->phimax * po.y, sh->phimax * po.x, 0);
-        float k = dist > 0 ? (sh->inner_radius - sh->radius) / dist : 0;
-        sf->dpdv = v3(po.x * k, po.y * k, 0);
+        if (full) {
+            float dist = sqrtf(po.x * po.x + po.y * po.y);
+            float phi = atan2f(po.y, po.x);
+            if (phi < 0)
+                phi += 2 * SL_PI;
+            sf->uv = v2(phi / sh->phimax, (sh->radius - dist) / (sh->radius - sh->inner_radius));
+            float k = dist > 0 ? (sh->inner_radius - sh->radius) / dist : 0;
+            sf->dpdv = v3(po.x * k, po.y * k, 0);
+        }
     }
     sf->p = transform_point(&sh->xf, po);
     sf->ng = v3_norm(transform_normal(&sh->xf, no));
     sf->dpdu = transform_vector(&sh->xf, sf->dpdu);
-    sf->dpdv = transform_vector(&sh->xf, sf->dpdv);
+    if (full)
+        sf->dpdv = transform_vector(&sh->xf, sf->dpdv);
     if (inst) {
         sf->p = transform_point(inst, sf->p);
         sf->ng = v3_norm(transform_normal(inst, sf->ng));
         sf->dpdu = transform_vector(inst, sf->dpdu);
-        sf->dpdv = transform_vector(inst, sf->dpdv);
+        if (full)
+            sf->dpdv = transform_vector(inst, sf->dpdv);
     }
     if (sh->flip)
         sf->ng = v3_neg(sf->ng);
     sf->ns = sf->ng;
 }
 
-void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
+/* full: also uv and dpdv of spheres and disks (meshes always have them:
+ * they cost a few multiplies there). */
+static void from_hit(const scene *s, const ray *r, const hit *h, const shape *sh, bool full,
+                     surface *sf)
 {
-    const shape *sh = &s->shapes[h->shape];
     const transform *inst = h->instance >= 0 ? &s->instances[h->instance].xf : NULL;
     if (sh->kind == SHAPE_MESH) {
         mesh_surface(sh, h, sf);
@@ -135,12 +146,27 @@ void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
             sf->dpdv = transform_vector(inst, sf->dpdv);
         }
     } else {
-        analytic_surface(sh, r, h, inst, sf);
+        if (!full) {
+            sf->uv = v2(0, 0);
+            sf->dpdv = v3s(0);
+        }
+        analytic_surface(sh, r, h, inst, full, sf);
     }
     sf->shape = h->shape;
     sf->material = sh->material;
     sf->object = sh->object;
     sf->light = sh->light;
+}
+
+void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
+{
+    from_hit(s, r, h, &s->shapes[h->shape], true, sf);
+}
+
+void surface_from_hit_shading(const scene *s, const ray *r, const hit *h, surface *sf)
+{
+    const shape *sh = &s->shapes[h->shape];
+    from_hit(s, r, h, sh, sh->kind == SHAPE_MESH || materials_reads_uv(s, sh->material), sf);
 }
 
 /* Offsets scale with the magnitude of the coordinates, where float rounding

@@ -17,6 +17,11 @@ typedef struct surface {
 
 /* Fills *sf for hit h of ray r. */
 void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf);
+/* surface_from_hit for shading with the hit's material: a sphere's or disk's
+ * uv and dpdv (atan2f, acosf) are computed only where the material reads
+ * them (materials_reads_uv), else zero; everything else is as
+ * surface_from_hit gives it. */
+void surface_from_hit_shading(const scene *s, const ray *r, const hit *h, surface *sf);
 
 /* A ray leaving sf in direction d (unit), its origin offset off the surface on
  * the side d goes. */
