@@ -562,6 +562,29 @@ static void add_matte(const scene *s, const material *mt, const texture_ctx *tc,
         bsdf_add_oren_nayar(b, kd, sigma);
 }
 
+/* Constant in the sense of textures_eval's shortcut (-1 reads as black). */
+static bool input_const(const scene *s, int tex)
+{
+    return tex < 0 || tex >= s->ntextures || s->textures[tex].kind == TEX_CONSTANT;
+}
+
+/* The value textures_eval gives an input for which input_const holds. */
+static vec3 const_value(const scene *s, int tex)
+{
+    return tex >= 0 && tex < s->ntextures ? s->textures[tex].value : v3s(0.0f);
+}
+
+/* add_matte for constant Kd and sigma. */
+static void add_matte_const(const scene *s, const material *mt, bsdf *b)
+{
+    vec3 kd = clamp0(const_value(s, mt->Kd));
+    float sigma = sl_clampf(const_value(s, mt->sigma).x, 0.0f, 90.0f);
+    if (sigma == 0.0f)
+        bsdf_add_lambert(b, kd);
+    else
+        bsdf_add_oren_nayar(b, kd, sigma);
+}
+
 /* Mixes nest (each names earlier materials); this bounds malformed records. */
 #define MAX_MIX_DEPTH 16
 
@@ -677,7 +700,12 @@ bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
         return false;
     const material *mt = &s->materials[m];
     if (mt->kind == MAT_MATTE && mt->bump < 0) {
-        /* The most common case, without add_lobes' recursion and framing. */
+        /* The most common case, without add_lobes' recursion and framing;
+         * with constant inputs not even a texture context. */
+        if (input_const(s, mt->Kd) && input_const(s, mt->sigma)) {
+            add_matte_const(s, mt, b);
+            return true;
+        }
         texture_ctx tc = {.uv = sc->uv,
                           .p = sc->p,
                           .dpdu = sc->dpdu,
@@ -689,12 +717,6 @@ bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
     bool framed = false;
     add_lobes(s, m, sc, b, 0, &framed);
     return true;
-}
-
-/* Constant in the sense of textures_eval's shortcut (-1 reads as black). */
-static bool input_const(const scene *s, int tex)
-{
-    return tex < 0 || tex >= s->ntextures || s->textures[tex].kind == TEX_CONSTANT;
 }
 
 bool materials_reads_uv(const scene *s, int m)

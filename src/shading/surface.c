@@ -173,14 +173,20 @@ void surface_from_hit_shading(const scene *s, const ray *r, const hit *h, surfac
  * of the hit point lives. */
 static float offset_scale(vec3 p)
 {
-    float m = sl_maxf(fabsf(p.x), sl_maxf(fabsf(p.y), fabsf(p.z)));
-    return 2e-5f * sl_maxf(1.0f, m);
+    /* max(1, |x|, |y|, |z|) ignoring NaN components, as sl_maxf would, but
+     * without its branches: "b > m ? b : m" is one maxss and keeps m (never
+     * NaN) when b is NaN. */
+    float m = 1.0f, ax = fabsf(p.x), ay = fabsf(p.y), az = fabsf(p.z);
+    m = ax > m ? ax : m;
+    m = ay > m ? ay : m;
+    m = az > m ? az : m;
+    return 2e-5f * m;
 }
 
 static vec3 offset_point(vec3 p, vec3 n, vec3 d)
 {
     float e = offset_scale(p);
-    return v3_dot(d, n) >= 0 ? v3_madd(p, n, e) : v3_madd(p, n, -e);
+    return v3_madd(p, n, v3_dot(d, n) >= 0 ? e : -e);
 }
 
 ray surface_spawn(const surface *sf, vec3 d)
