@@ -11,6 +11,9 @@
 #include "check_params.h"
 #include "shading/materials.h"
 #include "base/rng.h"
+#include "load/builder.h"
+#include "shading/surface.h"
+#include "trace/accel.h"
 
 /* ---- a fake builder: texture and material arrays of a hand-made scene ---- */
 
@@ -496,6 +499,65 @@ static void test_textured(void)
     CHECK(!materials_is_specular(&S, g));
 }
 
+/* surface_from_hit_shading skips a sphere's uv and dpdv exactly where the
+ * material does not read them, and agrees with surface_from_hit on the rest;
+ * materials_reads_uv answers per material kind and input. */
+static const char *uv_scene =
+    "WorldBegin\n"
+    "Texture \"c\" \"color\" \"checkerboard\" \"float uscale\" 4\n"
+    "Texture \"b\" \"float\" \"scale\" \"float tex1\" 0.01\n"
+    "AttributeBegin Translate -3 0 0 Material \"matte\" \"rgb Kd\" [0.5 0.4 0.3] "
+    "Shape \"sphere\" AttributeEnd\n"
+    "AttributeBegin Translate 0 0 0 Material \"matte\" \"texture Kd\" \"c\" "
+    "Shape \"sphere\" AttributeEnd\n"
+    "AttributeBegin Translate 3 0 0 Material \"plastic\" \"texture bumpmap\" \"b\" "
+    "Shape \"sphere\" AttributeEnd\n"
+    "AttributeBegin Translate 6 0 0 Material \"glass\" "
+    "Shape \"disk\" AttributeEnd\n"
+    "AttributeBegin Translate 9 0 0 Material \"uber\" "
+    "Shape \"sphere\" AttributeEnd\n"
+    "WorldEnd\n";
+
+static bool same3(vec3 a, vec3 b)
+{
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
+static void test_reads_uv(void)
+{
+    scene s;
+    accel *a = NULL;
+    if (builder_load_string("uv.pbrt", uv_scene, &s) != SL_OK) {
+        CHECK(!"uv scene loads");
+        return;
+    }
+    CHECK(accel_build(&s, &a) == SL_OK);
+    /* Expected per shape, in file order: constant matte no; textured matte,
+     * bump-mapped plastic yes; constant glass no; uber (not inspected) yes. */
+    const bool expect[] = {false, true, true, false, true};
+    CHECK(s.nshapes == 5);
+    for (int i = 0; i < s.nshapes && i < 5 && a; i++) {
+        CHECK(materials_reads_uv(&s, s.shapes[i].material) == expect[i]);
+        ray r = {v3(-3.0f + 3.0f * (float)i + 0.3f, 0.2f, 5.0f), v3(0, 0, -1), 0.0f, INFINITY};
+        hit h;
+        CHECK(accel_intersect(a, &r, &h, NULL) && h.shape == i);
+        surface full, sh;
+        surface_from_hit(&s, &r, &h, &full);
+        surface_from_hit_shading(&s, &r, &h, &sh);
+        CHECK(same3(full.p, sh.p) && same3(full.ng, sh.ng) && same3(full.ns, sh.ns) &&
+              same3(full.dpdu, sh.dpdu) && full.material == sh.material);
+        if (expect[i]) {
+            CHECK(same3(full.dpdv, sh.dpdv) && full.uv.x == sh.uv.x && full.uv.y == sh.uv.y);
+        } else {
+            CHECK(v3_is_black(sh.dpdv) && sh.uv.x == 0.0f && sh.uv.y == 0.0f);
+            CHECK(!v3_is_black(full.dpdv));
+        }
+    }
+    CHECK(!materials_reads_uv(&s, -1));
+    accel_free(a);
+    scene_free(&s);
+}
+
 int main(void)
 {
     error_set_quiet(true);
@@ -508,5 +570,6 @@ int main(void)
     test_metal();
     test_none_and_unsupported();
     test_textured();
+    test_reads_uv();
     return check_done("test_materials");
 }
