@@ -132,8 +132,9 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
 
 /* Stage: next-event estimation, one light chosen for the shading point
  * (light_grid), with MIS. */
-static void shade_direct(const integrator *it, const path *pa, const surface *sf, const bsdf *b,
-                         vec3 wo, sampler *smp, film_sample *fs, integrator_stats *st)
+static inline void shade_direct(const integrator *it, const path *pa, const surface *sf,
+                                const bsdf *b, vec3 wo, sampler *smp, film_sample *fs,
+                                integrator_stats *st)
 {
     const scene *s = it->s;
     float ul = sampler_1d(smp);
@@ -166,8 +167,8 @@ static void shade_direct(const integrator *it, const path *pa, const surface *sf
 }
 
 /* Stage: the next direction, by BSDF sampling; false ends the path. */
-static bool sample_continuation(const integrator *it, path *pa, const surface *sf, const bsdf *b,
-                                vec3 wo, sampler *smp, ray *r)
+static inline bool sample_continuation(const integrator *it, path *pa, const surface *sf,
+                                       const bsdf *b, vec3 wo, sampler *smp, ray *r)
 {
     float ul = sampler_1d(smp);
     vec2 u = sampler_2d(smp);
