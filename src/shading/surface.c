@@ -132,8 +132,8 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
 
 /* full: also uv and dpdv of spheres and disks (meshes always have them:
  * they cost a few multiplies there). */
-static void from_hit(const scene *s, const ray *r, const hit *h, const shape *sh, bool full,
-                     surface *sf)
+static inline void from_hit(const scene *s, const ray *r, const hit *h, const shape *sh, bool full,
+                            surface *sf)
 {
     const transform *inst = h->instance >= 0 ? &s->instances[h->instance].xf : NULL;
     if (sh->kind == SHAPE_MESH) {
