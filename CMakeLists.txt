@@ -44,6 +44,14 @@ target_link_libraries(slcore PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG Threads
 
 add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 target_link_libraries(shadowlayers PRIVATE slcore)
+# The release binary is optimised across modules (link-time optimisation: the
+# hot path crosses sampler, shading and integrator files). The library's
+# objects stay fat, so the unit tests link them without LTO, as before.
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT SL_FUZZ)
+  target_compile_options(slcore PRIVATE -flto=auto -ffat-lto-objects)
+  target_compile_options(shadowlayers PRIVATE -flto=auto)
+  target_link_options(shadowlayers PRIVATE -flto=auto)
+endif()
 
 # fuzz/: one libFuzzer target per reader (SL_FUZZ), or, in the other builds,
 # the same code replaying the seeds and every regression input (ctest).
