@@ -134,18 +134,17 @@ static pid_t rank_pid(pid_t mpirun, int r)
     return found;
 }
 
-/* Starts mpirun -n ranks with the render's arguments (a shell line) in dir. Open MPI's SIGKILL
- * follows its SIGTERM by 1 s by default; on a loaded machine rank 0 may need longer than that to
- * notice a lost rank and write, as README says of large frames, so the tests give it 10 s. */
-static pid_t start_mpirun(int ranks, const char *args)
+/* Starts mpirun -n ranks with the render's arguments (a shell line) in dir, with extra
+ * mpirun options `mca` ("" for none). */
+static pid_t start_mpirun(int ranks, const char *mca, const char *args)
 {
     pid_t pid = fork();
     if (pid == 0) {
         char line[8192];
         snprintf(line, sizeof line,
                  "cd %s && ASAN_OPTIONS=detect_leaks=0 exec " MPIRUN
-                 "--mca odls_base_sigkill_timeout 10 -n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
-                 dir, ranks, binary, args, dir);
+                 "%s -n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
+                 dir, mca, ranks, binary, args, dir);
         execl("/bin/sh", "sh", "-c", line, (char *)NULL);
         _exit(127);
     }
@@ -174,7 +173,7 @@ static void test_interrupt_resume(void)
     snprintf(args, sizeof args,
              "render %s --spp %s %s -o cut.exr --checkpoint ck.bin --checkpoint-every 0", scene,
              spp, LONG);
-    pid_t pid = start_mpirun(3, args);
+    pid_t pid = start_mpirun(3, "", args);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("ck.bin"); i++)
         sleep_ms(1);
@@ -236,7 +235,7 @@ static void test_signal_ranks(void)
     snprintf(args, sizeof args,
              "render %s %s -o scut.exr --stats scut.json --checkpoint sck.bin --checkpoint-every 0",
              scene, opts);
-    pid_t pid = start_mpirun(3, args);
+    pid_t pid = start_mpirun(3, "", args);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("sck.bin"); i++)
         sleep_ms(1);
@@ -274,7 +273,11 @@ static void test_dead_rank(void)
     snprintf(args, sizeof args,
              "render %s --spp %s %s -o dead.exr --checkpoint ck2.bin --checkpoint-every 0", scene,
              spp, LONG);
-    pid_t pid = start_mpirun(3, args);
+    /* Open MPI ends the survivors of a dead rank with SIGTERM and, by default, SIGKILL 1 s
+     * later; on a loaded machine rank 0 may need longer than that to notice the lost rank and
+     * write, as README says of large frames. (Not for the tests above: the same setting also
+     * delays the SIGTERM that mpirun forwards after SIGINT.) */
+    pid_t pid = start_mpirun(3, "--mca odls_base_sigkill_timeout 10", args);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("ck2.bin"); i++)
         sleep_ms(1);
