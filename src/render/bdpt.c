@@ -329,9 +329,10 @@ static int walk(const bdpt_ctx *c, ray r, vec3 beta, float pdf, sampler *smp, rn
         prev->pdf_rev = convert(pdf_rev, v, prev);
         if (!v3_is_finite(beta) || v3_is_black(beta))
             break;
-        /* Russian roulette as the path tracer's, on the throughput relative to
-         * the start (light paths carry power). The densities of MIS leave it
-         * out: the weights still sum to 1, each strategy stays unbiased. */
+        /* Russian roulette by pbrt-v3's rule (past depth 3, survival max(beta)),
+         * on the throughput relative to the start (light paths carry power).
+         * The densities of MIS leave it out: the weights still sum to 1, each
+         * strategy stays unbiased. */
         float uq = sampler_1d(smp), m = v3_max_comp(beta) * rr_scale;
         if (n - 1 > 3 && m < it->rrthreshold) {
             float q = sl_maxf(0.05f, 1 - m);

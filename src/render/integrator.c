@@ -302,14 +302,19 @@ static void sample_phase(path *pa, vec3 p, vec3 d_in, float g, sampler *smp, ray
     *r = (ray){p, wi, 0.0f, INFINITY};
 }
 
-/* Stage: Russian roulette as pbrt-v3 (after depth 3, below rrthreshold). */
+/* Stage: Russian roulette past depth 2, where max(beta) is below rrthreshold
+ * (pbrt-v3's parameter). A path survives with probability min(1, 2 max(beta))
+ * (at least 5% end, against lossless loops), so survivors weigh about 0.5 or
+ * more. pbrt-v3 starts after depth 3 with survival max(beta); on the Cornell
+ * box at 16 spp this rule has 5% less MSE (13% without light edges) for 1%
+ * fewer instructions (docs/BENCHMARKS.md, seventh session). */
 static bool survive_roulette(const integrator *it, path *pa, sampler *smp)
 {
     float u = sampler_1d(smp);
     float m = v3_max_comp(pa->beta);
-    if (pa->depth <= 3 || !(m < it->rrthreshold))
+    if (pa->depth <= 2 || !(m < it->rrthreshold))
         return true;
-    float q = sl_maxf(0.05f, 1 - m);
+    float q = sl_maxf(0.05f, 1 - 2 * m);
     if (u < q)
         return false;
     pa->beta = v3_scale(pa->beta, 1 / (1 - q));
