@@ -572,6 +572,11 @@ int shadow_route_layers(const shadow_config *c, uint64_t scattered, shadow_dest 
 void shadow_route(const shadow_config *c, const shadow_path *p, film_sample *fs, shadow_dest d,
                   int light_idx, vec3 L)
 {
+    if (!c && d.layer == SL_MAIN) {
+        /* --plain: the one layer, without the layer list. */
+        film_sample_add(fs, 0, L);
+        return;
+    }
     int layers[SHADOW_MAX_TARGETS];
     int n = shadow_route_layers(c, p->scattered, d, light_idx, layers);
     for (int i = 0; i < n; i++)

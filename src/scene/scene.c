@@ -10,6 +10,8 @@ void scene_light_free(light *l)
     distrib1d_free(&l->tris);
     free(l->tri_n);
     l->tri_n = NULL;
+    free(l->tri_pack);
+    l->tri_pack = NULL;
     distrib2d_free(&l->map_distrib);
     free(l->map);
     l->map = NULL;

@@ -168,9 +168,12 @@ typedef struct light {
     int shape;                    /* area */
     bool twosided;                /* area */
     distrib1d tris;               /* area meshes: triangles by area */
-    vec3 *tri_n; /* area meshes: each triangle's outside normal; x NaN where it varies */
-    float power; /* for light selection */
-    int index;   /* declaration order, without gaps: the Light<i> of split layers */
+    vec3 *tri_n;     /* area meshes: each triangle's outside normal; x NaN where it varies */
+    float *tri_pack; /* area meshes up to LIGHTS_PACK_MAX triangles: per triangle its three
+                        vertices and tri_n (12 floats), so that sampling skips the index
+                        buffer; NULL: not packed */
+    float power;     /* for light selection */
+    int index;       /* declaration order, without gaps: the Light<i> of split layers */
     /* pbrt-v3 lights with a light space (spot, infinite, and the point lights
      * "goniometric" (kind LIGHT_POINT) and "projection" (kind LIGHT_SPOT)). */
     bool goniometric, projection;

@@ -478,10 +478,49 @@ sl_status lights_cache_normals(light *l, const shape *sh)
     return SL_OK;
 }
 
+/* sampling.c's clamp of sample values to [0, 1). */
+static inline float clamp_unit(float u)
+{
+    if (!(u >= 0.0f))
+        return 0.0f;
+    return u < 0x1.fffffep-1f ? u : 0x1.fffffep-1f;
+}
+
+/* distrib1d_sample_discrete's triangle and remapped u, the same operations,
+ * with the search unrolled for the one- and two-triangle lights (quads). */
+static inline int pick_triangle(const distrib1d *d, float u, float *ur)
+{
+    if (d->n > 2)
+        return distrib1d_sample_discrete(d, u, NULL, ur);
+    u = clamp_unit(u);
+    int o = d->n == 2 && d->cdf[1] <= u;
+    float w = d->cdf[o + 1] - d->cdf[o];
+    *ur = clamp_unit(w > 0.0f ? (u - d->cdf[o]) / w : 0.0f);
+    return o;
+}
+
+/* A point of a packed mesh light (tri_pack): no index or vertex buffer loads. */
+static inline void sample_packed_point(const shape *sh, const light *li, vec2 u, vec3 *p, vec3 *n)
+{
+    float ur;
+    int t = pick_triangle(&li->tris, u.x, &ur);
+    vec2 b = sampling_uniform_triangle(v2(ur, u.y));
+    const float *q = &li->tri_pack[12 * (size_t)t];
+    float b0 = b.x, b1 = b.y, b2 = 1 - b.x - b.y;
+    vec3 p0 = v3(q[0], q[1], q[2]), p1 = v3(q[3], q[4], q[5]), p2 = v3(q[6], q[7], q[8]);
+    *p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
+    *n = q[9] == q[9] ? v3(q[9], q[10], q[11])
+                      : surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
+}
+
 /* A point on an area light, uniform by area, with its outside normal. */
 static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
 {
     const shape *sh = &s->shapes[li->shape];
+    if (li->tri_pack) {
+        sample_packed_point(sh, li, u, p, n);
+        return;
+    }
     if (sh->kind == SHAPE_MESH) {
         float ur;
         int t = distrib1d_sample_discrete(&li->tris, u.x, NULL, &ur);
@@ -532,19 +571,33 @@ void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n)
 }
 
 /* Inlined into lights_sample, which is on every shading point's path. */
+/* lights_area_le and lights_area_pdf with the same operations, sharing the
+ * distance and its square root, all in locals before anything is written
+ * (stores to *out could alias the scene for the compiler). */
 static inline bool area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
 {
+    const light *li = &s->lights[l];
     vec3 d = v3_sub(p, at);
     float dist2 = v3_len2(d);
     if (!(dist2 > 0))
         return false;
-    out->wi = v3_scale(d, 1.0f / sqrtf(dist2));
-    out->L = lights_area_le(s, l, n, v3_neg(out->wi));
-    if (v3_is_black(out->L))
+    float len = sqrtf(dist2);
+    vec3 wi = v3_scale(d, 1.0f / len);
+    if (!li->twosided && !(v3_dot(n, v3_neg(wi)) > 0))
         return false;
-    out->pdf = lights_area_pdf(s, l, at, p, n);
-    if (!(out->pdf > 0) || !isfinite(out->pdf))
+    vec3 L = li->L;
+    if (v3_is_black(L))
         return false;
+    float area = s->shapes[li->shape].area;
+    float cos_l = fabsf(v3_dot(n, d)) / len;
+    if (!(cos_l > 0) || !(area > 0))
+        return false;
+    float pdf = dist2 / (cos_l * area);
+    if (!(pdf > 0) || !isfinite(pdf))
+        return false;
+    out->wi = wi;
+    out->L = L;
+    out->pdf = pdf;
     out->delta = false;
     out->p = p;
     out->n = n;
@@ -648,7 +701,32 @@ bool lights_sample(const scene *s, int l, const surface *sf, vec2 u, light_sampl
     return true;
 }
 
-/* The triangle distribution by area and the cached normals of a mesh area light. */
+/* Lights with more triangles sample through the mesh's buffers: the copy
+ * (48 bytes a triangle) would mostly duplicate a large emissive mesh. */
+#define LIGHTS_PACK_MAX 4096
+
+static sl_status pack_triangles(light *l, const shape *sh)
+{
+    free(l->tri_pack);
+    l->tri_pack = NULL;
+    if (sh->ntris == 0 || sh->ntris > LIGHTS_PACK_MAX)
+        return SL_OK;
+    l->tri_pack = malloc(sh->ntris * 12 * sizeof *l->tri_pack);
+    if (!l->tri_pack)
+        return error_msg("out of memory");
+    for (size_t t = 0; t < sh->ntris; t++) {
+        float *q = &l->tri_pack[12 * t];
+        for (int k = 0; k < 3; k++)
+            memcpy(&q[3 * k], &sh->P[3 * (size_t)sh->indices[3 * t + (size_t)k]], 3 * sizeof *q);
+        q[9] = l->tri_n[t].x;
+        q[10] = l->tri_n[t].y;
+        q[11] = l->tri_n[t].z;
+    }
+    return SL_OK;
+}
+
+/* The triangle distribution by area, the cached normals and the packed
+ * triangles of a mesh area light. */
 static sl_status prepare_area_mesh(light *l, const shape *sh)
 {
     float *areas = malloc((sh->ntris ? sh->ntris : 1) * sizeof *areas);
@@ -660,6 +738,8 @@ static sl_status prepare_area_mesh(light *l, const shape *sh)
     free(areas);
     if (st == SL_OK)
         st = lights_cache_normals(l, sh);
+    if (st == SL_OK)
+        st = pack_triangles(l, sh);
     return st;
 }
 
