@@ -221,7 +221,7 @@ static const float *voxel_at(light_grid *g, const scene *s, vec3 p)
     return expected;
 }
 
-int light_grid_select(light_grid *g, const scene *s, vec3 p, float u, float *pdf)
+int light_grid_select_any(light_grid *g, const scene *s, vec3 p, float u, float *pdf)
 {
     const float *d = g ? voxel_at(g, s, p) : NULL;
     if (!d)

@@ -23,7 +23,17 @@ void light_grid_free(light_grid *g);
 
 /* Chooses a light for a point p with u: its index and its probability, or -1.
  * Thread-safe (may build p's voxel). */
-int light_grid_select(light_grid *g, const scene *s, vec3 p, float u, float *pdf);
+int light_grid_select_any(light_grid *g, const scene *s, vec3 p, float u, float *pdf);
+/* light_grid_select_any, with the scene of one light (lights_select's answer)
+ * inline: it is on every shading point's path. */
+static inline int light_grid_select(light_grid *g, const scene *s, vec3 p, float u, float *pdf)
+{
+    if (!g && s->nlights == 1 && !(s->light_select.integral <= 0)) {
+        *pdf = 1;
+        return 0;
+    }
+    return light_grid_select_any(g, s, p, u, pdf);
+}
 /* The probability that light_grid_select at p returns light l. */
 float light_grid_pdf(light_grid *g, const scene *s, vec3 p, int l);
 
