@@ -91,7 +91,9 @@ static void sample_sequence(const sampler_desc *d, int px, int py, uint32_t idx,
 /* Bit patterns of a fixed set of draws of every kind, folded into one hash:
  * the sampler's speed-ups must leave every value (and so every image)
  * unchanged, on each build's code path (SIMD or not). A deliberate change of
- * the values updates the constants. */
+ * the values updates the constants (halton's last: the nested linear
+ * scramble and the one-digit lattice that replaced the hashed Owen
+ * permutations). */
 static uint64_t values_hash(sampler_kind kind, uint32_t spp)
 {
     sampler_desc d = make_desc(kind, spp, 7);
@@ -115,7 +117,7 @@ static void test_golden(void)
     static const uint32_t spp[2] = {16, 7};
     static const uint64_t want[4][2] = {{0x265e27033d3acecdull, 0x0352a7455a0454c1ull},
                                         {0x9924052f112f8717ull, 0xdeb3f2835a63aa77ull},
-                                        {0x4bc1faa565bfd311ull, 0xa5730ecd1b7a4277ull},
+                                        {0x63071efa83ece1a7ull, 0x33121474ef2f631full},
                                         {0x328dc388464b1665ull, 0xbe497e8e6e43ee2eull}};
     for (int k = 0; k < 4; k++)
         for (int j = 0; j < 2; j++) {
@@ -174,14 +176,19 @@ static void test_uniformity(void)
             if (q == 3 && all_kinds[k] == SAMPLER_RANDOM)
                 continue;
             sampler_desc d = make_desc(all_kinds[k], spp, 7 + (uint64_t)q);
-            uint32_t npix = NPIX * NPIX * 16u / spp; /* about 16384 samples */
+            /* One sample per pixel (index p mod spp, so every index is
+             * covered): a pixel's samples are a stratified set, and pooling
+             * them makes the bins' counts correlated (a shifted grid hits
+             * bins a fixed stride apart), which a chi-square bound does not
+             * allow for. Pixels are independent. */
+            uint32_t npix = NPIX * NPIX * 16u; /* 16384 samples */
             static const uint32_t dims1[] = {0, 1, 3, 9, 150};
             static const uint32_t dims2[] = {0, 4, 11};
             for (int t = 0; t < 5; t++) {
                 int bins[B1] = {0}, n = 0;
-                for (uint32_t p = 0; p < npix; p++)
-                    for (uint32_t i = 0; i < spp; i++, n++)
-                        bins[(int)(draw1(&d, (int)(p % 97u), (int)(p / 97u), i, dims1[t]) * B1)]++;
+                for (uint32_t p = 0; p < npix; p++, n++)
+                    bins[(int)(draw1(&d, (int)(p % 97u), (int)(p / 97u), p % spp, dims1[t]) *
+                               B1)]++;
                 double chi2 = 0.0, e = (double)n / B1;
                 for (int b = 0; b < B1; b++)
                     chi2 += (bins[b] - e) * (bins[b] - e) / e;
@@ -194,11 +201,9 @@ static void test_uniformity(void)
                 static int bins[B2 * B2];
                 memset(bins, 0, sizeof bins);
                 int n = 0;
-                for (uint32_t p = 0; p < npix; p++) {
-                    for (uint32_t i = 0; i < spp; i++, n++) {
-                        vec2 u = draw2(&d, (int)(p % 97u), (int)(p / 97u), i, dims2[t]);
-                        bins[(int)(u.y * B2) * B2 + (int)(u.x * B2)]++;
-                    }
+                for (uint32_t p = 0; p < npix; p++, n++) {
+                    vec2 u = draw2(&d, (int)(p % 97u), (int)(p / 97u), p % spp, dims2[t]);
+                    bins[(int)(u.y * B2) * B2 + (int)(u.x * B2)]++;
                 }
                 double chi2 = 0.0, e = (double)n / (B2 * B2);
                 for (int b = 0; b < B2 * B2; b++)
@@ -215,7 +220,7 @@ static void test_uniformity(void)
 /* True if every cell of a gx x gy grid holds exactly one of the n points. */
 static bool one_per_cell(const vec2 *pts, int n, int gx, int gy)
 {
-    if (gx * gy != n)
+    if (gx * gy != n || n <= 0 || n > (1 << 12))
         return false;
     static unsigned char seen[1 << 12];
     memset(seen, 0, (size_t)n);
@@ -351,6 +356,108 @@ static void test_halton(void)
     CHECK(failures == 0);
     if (failures)
         fprintf(stderr, "  halton: %d of %d stratification checks failed\n", failures, checked);
+}
+
+/* Halton at spp that is not a power of the base, and the bases above spp
+ * (one digit): the first spp points of every dimension lie in distinct
+ * intervals of width base^-K (base^K the least power >= spp), the first
+ * base^k <= spp of them in distinct intervals of width base^-k, and a 2D
+ * draw in bases 3 and 5 fills a 3^a x 5^b grid. */
+static void test_halton_any_spp(void)
+{
+    static vec2 pts[1 << 12];
+    static const uint32_t spps[] = {7, 12, 16, 24, 45, 64};
+    static const int primes[48] = {2,   3,   5,   7,   11,  13,  17,  19,  23,  29,  31,  37,
+                                   41,  43,  47,  53,  59,  61,  67,  71,  73,  79,  83,  89,
+                                   97,  101, 103, 107, 109, 113, 127, 131, 137, 139, 149, 151,
+                                   157, 163, 167, 173, 179, 181, 191, 193, 197, 199, 211, 223};
+    int failures = 0, checked = 0;
+    for (int t = 0; t < 6; t++) {
+        uint32_t spp = spps[t];
+        sampler_desc d = make_desc(SAMPLER_HALTON, spp, 900 + (uint64_t)t);
+        for (int p = 0; p < 3; p++) {
+            for (uint32_t dim = 1; dim < 48; dim++) {
+                int b = primes[dim];
+                for (uint32_t i = 0; i < spp; i++)
+                    pts[i] = v2(draw1(&d, p, 3 * p + 1, i, dim), 0.5f);
+                for (int n = b; n <= (1 << 16); n *= b) {
+                    int m = n <= (int)spp ? n : (int)spp;
+                    /* m points in m of the n cells: one_per_cell on the
+                     * cell indices' ranks */
+                    static unsigned char seen[1 << 16];
+                    memset(seen, 0, (size_t)n);
+                    bool ok = true;
+                    for (int i = 0; i < m; i++) {
+                        int c = (int)((double)pts[i].x * n);
+                        ok = ok && c >= 0 && c < n && !seen[c];
+                        if (c >= 0 && c < n)
+                            seen[c] = 1;
+                    }
+                    failures += !ok;
+                    checked++;
+                    if (n >= (int)spp)
+                        break;
+                }
+            }
+            static const int ga[] = {3, 9, 3, 9};
+            static const int gb[] = {5, 5, 25, 25};
+            for (int g = 0; g < 4; g++) {
+                int n = ga[g] * gb[g];
+                sampler_desc e = make_desc(SAMPLER_HALTON, (uint32_t)n, 77 + (uint64_t)p);
+                for (int i = 0; i < n; i++)
+                    pts[i] = draw2(&e, p, 9, (uint32_t)i, 1);
+                failures += !one_per_cell(pts, n, ga[g], gb[g]);
+                checked++;
+            }
+        }
+    }
+    CHECK(checked > 1000);
+    CHECK(failures == 0);
+    if (failures)
+        fprintf(stderr, "  halton any spp: %d of %d stratification checks failed\n", failures,
+                checked);
+}
+
+/* The scramble is nested (as Owen's), not one permutation per digit
+ * position: two points in the same interval of width 1/base that differ in
+ * the next digit get independent uniform digits below it (a permutation per
+ * position would give them equal digits there), and independent tails.
+ * Over many pixels, for points 0 and base (same first digit, different
+ * second), the pair of third digits is uniform over all base^2 pairs, and
+ * the two points' positions inside their cells of width base^-3 are
+ * uncorrelated. */
+static void test_halton_nested(void)
+{
+    enum { NP = 12000 };
+    static const uint32_t dims[] = {1, 2};
+    static const int bases[] = {3, 5};
+    for (int t = 0; t < 2; t++) {
+        int b = bases[t], b3 = b * b * b;
+        sampler_desc d = make_desc(SAMPLER_HALTON, (uint32_t)b3, 31 + (uint64_t)t);
+        static int joint[25];
+        memset(joint, 0, sizeof joint);
+        double sxy = 0.0;
+        int same_cell = 0;
+        for (int p = 0; p < NP; p++) {
+            double u = (double)draw1(&d, p % 113, p / 113, 0, dims[t]) * b3;
+            double v = (double)draw1(&d, p % 113, p / 113, (uint32_t)b, dims[t]) * b3;
+            int cu = (int)u, cv = (int)v;
+            same_cell += cu / (b * b) == cv / (b * b);
+            joint[(cu % b) * b + cv % b]++;
+            sxy += (u - cu - 0.5) * (v - cv - 0.5);
+        }
+        CHECK(same_cell == NP);
+        double chi2 = 0.0, e = (double)NP / (b * b);
+        for (int c = 0; c < b * b; c++)
+            chi2 += (joint[c] - e) * (joint[c] - e) / e;
+        CHECK(chi2 < chi2_upper(b * b));
+        /* the correlation of two uniforms on [-1/2, 1/2): sd 1/sqrt(NP) */
+        double r = 12.0 * sxy / NP;
+        CHECK_NEAR(r, 0.0, 5.0 / sqrt((double)NP));
+        if (getenv("SL_VERBOSE") || !(chi2 < chi2_upper(b * b)))
+            fprintf(stderr, "  halton base %d nested: chi2 %g (%d bins), tail r %g\n", b, chi2,
+                    b * b, r);
+    }
 }
 
 static double integrand(vec2 u)
@@ -501,6 +608,8 @@ int main(void)
     test_sobol_nets();
     test_stratified();
     test_halton();
+    test_halton_any_spp();
+    test_halton_nested();
     test_integration();
     test_decorrelation();
     return check_done("test_sampler");

@@ -167,6 +167,66 @@ typedef struct pixel_memo {
 
 static _Thread_local pixel_memo last_pixel;
 
+/* The high 64 bits of a b. */
+static inline uint64_t mulhi64_full(uint64_t a, uint64_t b)
+{
+    return (uint64_t)(((unsigned __int128)a * b) >> 64);
+}
+
+/* The digit count of a Halton dimension: base^K is the least power of the
+ * base that is >= bound = max(spp, index + 1) (so >= spp and > index);
+ * prev = base^(K-1) and w <= 2^64 / base^K (products by floor(2^64 / base)
+ * round down), the scale of the digits. */
+typedef struct halton_digits_layout {
+    uint64_t bk, prev, w;
+    uint32_t n;
+} halton_digits_layout;
+
+static halton_digits_layout halton_layout_of(const halton_base *hb, uint32_t bound)
+{
+    halton_digits_layout l = {hb->base, 1u, hb->magic - 1u, 1u};
+    while (l.bk < bound) {
+        l.prev = l.bk;
+        l.bk *= hb->base;
+        l.w = mulhi64_full(l.w, hb->magic - 1u);
+        l.n++;
+    }
+    return l;
+}
+
+/* The layouts of the dimensions below `from` (the first whose base is >=
+ * bound, where one digit suffices) for one bound, kept per thread: every
+ * sample index below spp has bound spp, so a render builds this once per
+ * thread. A sampler uses it only if its bound is the one kept (an exact
+ * cache: the layout is a function of the bound). */
+static _Thread_local struct {
+    uint32_t bound, from;
+    halton_digits_layout d[SAMPLER_HALTON_MAX_DIM];
+} digits_memo;
+
+static void halton_prepare(sampler *s, uint32_t spp, uint32_t index)
+{
+    /* index + 1 clamped: 2^32 - 1 is no prime power, so base^K >= it
+     * exceeds every index */
+    uint32_t bound = spp > index ? spp : index + (index < UINT32_MAX);
+    s->digit_bound = bound;
+    if (digits_memo.bound == bound) {
+        s->lattice_from = digits_memo.from;
+        return;
+    }
+    uint32_t d = 1;
+    while (d < SAMPLER_HALTON_MAX_DIM && halton_bases[d].base < bound)
+        d++;
+    s->lattice_from = d;
+    /* Rebuilt only for bound = spp: beyond spp every index has its own. */
+    if (bound != spp)
+        return;
+    for (uint32_t k = 1; k < d; k++)
+        digits_memo.d[k] = halton_layout_of(&halton_bases[k], bound);
+    digits_memo.bound = bound;
+    digits_memo.from = d;
+}
+
 void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
 {
     s->desc = desc;
@@ -180,6 +240,9 @@ void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_
         *m = (pixel_memo){true, px, py, desc->seed,
                           rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
     s->dim_key = m->hash + 2u * GOLDEN64;
+    s->lattice_from = s->digit_bound = 0;
+    if (desc->kind == SAMPLER_HALTON)
+        halton_prepare(s, desc->spp, index);
     if (desc->kind == SAMPLER_RANDOM) {
         uint64_t h = rng_hash64(m->hash ^ rng_hash64(index));
         rng_seed(&s->r, h, rng_hash64(h));
@@ -308,79 +371,97 @@ static inline uint32_t mulhi64(uint64_t a, uint64_t b)
     return (uint32_t)(((unsigned __int128)a * b) >> 64);
 }
 
-/* (r + u) / bk for a uniform u, as a float kept inside cell r (the product
- * by inv_bk = 1/bk can round across either edge). */
-static inline float cell_float(uint64_t r, float u, uint64_t bk, double inv_bk)
+/* Halton dimensions above base 2 are scrambled radical inverses in two
+ * forms, both computed in 64-bit fixed point without hashing per digit:
+ * - a base below spp (or an index >= base) needs K >= 2 digits: a nested
+ *   linear scramble of them (halton_digits), whose per-sample noise on the
+ *   paper's scene matched Owen's per-node hashed permutations, while one
+ *   random permutation per digit position measured 4% more median error
+ *   (docs/NOTES.md, "Halton sampler");
+ * - a base >= spp (index < base) needs one digit: a random affine map of it
+ *   and a uniform tail, shared by the pixel's points, i.e. a shifted rank-1
+ *   lattice (halton_lattice). An independent tail per point measured the
+ *   same noise. */
+
+/* a / base in 64-bit fixed point (mod 1), for a in [1, base) from bits
+ * 16..47 of k (whose top bits give the shift). */
+static inline uint64_t digit_step(uint64_t k, const halton_base *hb)
 {
-    /* r < bk < 2^42 (base times the larger of spp and the index): signed
-     * conversions, which need no fix-up for the top bit. */
-    double lo = (double)(int64_t)r;
-    float v = (float)((lo + (double)u) * inv_bk);
-    double scaled = (double)v * (double)(int64_t)bk;
-    if (scaled >= lo + 1.0)
-        v = nextafterf(v, 0.0f);
-    else if (scaled < lo)
-        v = nextafterf(v, 1.0f);
-    return clamp_unit(v);
+    uint32_t a = 1u + (uint32_t)((((k >> 16) & 0xffffffffu) * (hb->base - 1u)) >> 32);
+    return hb->magic * a;
 }
 
-/* Owen-scrambled radical inverse of i in a prime base > 2. Digit j (from the
- * most significant) is permuted by a permutation seeded by the digits above
- * it, i.e. by its node in the scrambling tree. The permutations are random
- * affine maps d -> a d + c mod base (a != 0): for a prime base they are
- * sharply 2-transitive, so pairs of digits map to uniformly random distinct
- * pairs, which is all the variance of nested scrambling depends on (Owen
- * 2003, "Variance with alternative scramblings of digital nets"). Once the
- * prefix identifies the point among the first spp (and all of i's digits are
- * used), the rest of the scrambled expansion is i.i.d. uniform digits, i.e.
- * one uniform value in the remaining interval. Out of line, so that the
- * one-digit path (halton_owen) inlined into sampler_1d and sampler_2d saves
- * no registers for this loop. */
-__attribute__((noinline)) static float halton_owen_digits(uint32_t i, const halton_base *hb,
-                                                          uint32_t spp, uint64_t seed)
+/* The top 24 bits of the 64-bit fraction v, which lies in cell r of
+ * width 1/cells, as a float kept inside that cell: truncation can fall below
+ * the cell's lower edge, and then one step up keeps it inside (a cell is
+ * wider than 2^-24 when cells < 2^24; finer cells are below the float's
+ * resolution). */
+static inline float fixed_in_cell(uint64_t v, uint64_t r, uint64_t cells)
 {
-    const uint32_t base = hb->base;
+    uint32_t q = (uint32_t)(v >> 40);
+    if (cells < (1u << 24))
+        q += (uint64_t)q * cells < (r << 24);
+    return (float)q * 0x1p-24f;
+}
+
+/* The scrambled radical inverse with K digits, base^K the least power of
+ * the base that is >= spp and > i. The scramble is x = a i + c mod base^K
+ * (a not a multiple of the base; a's higher digits and c uniform), whose
+ * digit j depends on i's digits 0..j only (carries go up) and is a
+ * bijection of digit j given those: a nested scramble of the radical
+ * inverse's digits like Owen's, with affine permutations at the nodes
+ * whose shifts depend on the digits above through a's higher digits and
+ * the carries (a random linear scramble with a striped matrix; Owen 2003,
+ * "Variance with alternative scramblings of digital nets", for their
+ * variance). Digit j of x is digit j + 1 after the point. Below the K
+ * digits each point gets the tail u + i s (u, s uniform), so two points'
+ * tails differ by a uniform amount. */
+__attribute__((noinline)) static float halton_digits(const sampler *s, uint32_t dim, uint64_t h)
+{
+    const halton_base *hb = &halton_bases[dim];
+    const uint32_t base = hb->base, i = s->index;
     const uint64_t magic = hb->magic;
-    uint64_t r = 0, bk = 1, prefix = 0;
-    double inv_bk = 1.0;
-    uint32_t rest = i;
-    /* The root's permutation comes from the dimension's seed itself (already
-     * a hash); deeper nodes hash the seed with their name. */
-    uint64_t h = seed;
-    /* bk = base^j; j < kmin (the digits that stratify the first spp points)
-     * is bk < spp. */
-    while (bk < spp || rest != 0) {
-        uint32_t q = mulhi64(magic, rest);
-        uint32_t digit = rest - q * base;
-        rest = q;
-        uint32_t a = 1u + (uint32_t)((h & 0xffffffffu) * (base - 1u) >> 32);
-        uint32_t c = (uint32_t)((h >> 32) * base >> 32);
-        /* a digit + c < base^2 < 2^32: the same remainder by multiplication. */
-        r = r * base + mulhi64(magic * (a * digit + c), base);
-        prefix += digit * bk;
-        bk *= base;
-        inv_bk *= hb->inv;
-        /* bk + prefix names the node below uniquely: prefix < bk = base^j. */
-        h = rng_hash64(seed ^ (bk + prefix));
-    }
-    return cell_float(r, rng_hash_to_float(h), bk, inv_bk);
+    halton_digits_layout l = digits_memo.bound == s->digit_bound
+                                 ? digits_memo.d[dim]
+                                 : halton_layout_of(hb, s->digit_bound);
+    uint64_t k1 = h * SL_RNG_MULT + 1442695040888963407ull;
+    uint64_t k2 = k1 * SL_RNG_MULT + 1442695040888963407ull;
+    uint64_t k3 = k2 * SL_RNG_MULT + 1442695040888963407ull;
+    uint64_t a0 = 1u + ((((h >> 16) & 0xffffffffu) * (base - 1u)) >> 32);
+    uint64_t a = mulhi64_full(k1, l.prev) * base + a0, c = mulhi64_full(h, l.bk);
+    /* The digit loop divides exactly by multiplication for x < 2^64 / base:
+     * true while base^K < 2^27 (x < base^2K); beyond, reduce first. */
+    uint64_t x = a * i + c;
+    if (l.bk >= (1u << 27))
+        x = (uint64_t)(((unsigned __int128)a * i + c) % l.bk);
+    uint64_t r = 0;
+    uint32_t n = l.n;
+    do {
+        uint64_t q = mulhi64_full(magic, x);
+        r = r * base + (x - q * base);
+        x = q;
+    } while (--n);
+    /* The tail u + i s (u = k2, s = k3), in units of the last digit. */
+    return fixed_in_cell(r * l.w + mulhi64_full(k2 + i * k3, l.w), r, l.bk);
 }
 
-/* halton_owen_digits for one digit (the common case: every base above spp):
- * the root's permutation of i, then the leaf's uniform value; the same
- * numbers the loop computes, without its bookkeeping, and inlined. */
-static inline float halton_owen(uint32_t i, const halton_base *hb, uint32_t spp, uint64_t seed)
+/* The one-digit case (base >= spp, i < base): frac(U + i a / base) for the
+ * uniform U = h 2^-64, i.e. digit (a i + c) mod base (c = floor(U base))
+ * and the tail frac(U base), the same for every i. In fixed point a / base
+ * is a ceil(2^64 / base) mod 2^64, which errs by under base units of 2^-64,
+ * so i a / base errs by under base^2: a point changes cell only if the tail
+ * is that close to its cell's upper edge (probability under 2^-35). */
+static inline float halton_lattice(uint32_t i, const halton_base *hb, uint64_t h)
 {
-    const uint32_t base = hb->base;
-    if (i >= base || spp > base)
-        return halton_owen_digits(i, hb, spp, seed);
-    uint32_t a = 1u + (uint32_t)((seed & 0xffffffffu) * (base - 1u) >> 32);
-    uint32_t c = (uint32_t)((seed >> 32) * base >> 32);
-    uint32_t r = mulhi64(hb->magic * (a * i + c), base);
-    return cell_float(r, rng_hash_to_float(rng_hash64(seed ^ (base + i))), base, hb->inv);
+    uint64_t v = h + (uint64_t)i * digit_step(h, hb);
+    uint32_t q = (uint32_t)(v >> 40);
+    /* fixed_in_cell (base < 2^24). */
+    uint32_t cell = mulhi64(v, hb->base);
+    q += (uint64_t)q * hb->base < ((uint64_t)cell << 24);
+    return (float)q * 0x1p-24f;
 }
 
-/* Halton dimension dim, whose dim_hash is h. */
+/* Halton dimension dim, whose dim_hash is h: every case. */
 static inline float halton_value(const sampler *s, uint32_t dim, uint64_t h)
 {
     if (dim >= SAMPLER_HALTON_MAX_DIM)
@@ -389,8 +470,29 @@ static inline float halton_value(const sampler *s, uint32_t dim, uint64_t h)
      * scramble works on reversed bits, so the two reversals cancel. */
     if (dim == 0)
         return unit_reversed(owen_hash(s->index, (uint32_t)h));
-    uint32_t spp = s->desc->spp + (s->desc->spp == 0); /* 0 counts as 1 */
-    return halton_owen(s->index, &halton_bases[dim], spp, h);
+    if (dim >= s->lattice_from)
+        return halton_lattice(s->index, &halton_bases[dim], h);
+    return halton_digits(s, dim, h);
+}
+
+/* halton_value out of line, for the draws that are not one digit (so that
+ * sampler_1d stays leaf code and reaches this by a jump). */
+__attribute__((noinline)) static float halton_1d_other(const sampler *s, uint32_t dim)
+{
+    return halton_value(s, dim, dim_hash(s, dim));
+}
+
+static inline bool halton_one_digit(const sampler *s, uint32_t dim)
+{
+    /* dim in [lattice_from, SAMPLER_HALTON_MAX_DIM), one unsigned compare */
+    return dim - s->lattice_from < SAMPLER_HALTON_MAX_DIM - s->lattice_from;
+}
+
+static inline float halton_1d(const sampler *s, uint32_t dim)
+{
+    if (!halton_one_digit(s, dim))
+        return halton_1d_other(s, dim);
+    return halton_lattice(s->index, &halton_bases[dim], dim_hash(s, dim));
 }
 
 static inline uint32_t strat_count(int n)
@@ -453,10 +555,19 @@ static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
 
 /* The other kinds, out of line where inlining them would make sampler_1d or
  * sampler_2d save registers on every Sobol draw (which stay leaf code). */
-__attribute__((noinline)) static vec2 halton_2d(const sampler *s, uint32_t dim)
+__attribute__((noinline)) static vec2 halton_2d_other(const sampler *s, uint32_t dim)
 {
     uint64_t h0 = dim_hash(s, dim), h1 = dim_hash(s, dim + 1u);
     return v2(halton_value(s, dim, h0), halton_value(s, dim + 1u, h1));
+}
+
+static inline vec2 halton_2d(const sampler *s, uint32_t dim)
+{
+    if (!halton_one_digit(s, dim) || dim + 1u >= SAMPLER_HALTON_MAX_DIM)
+        return halton_2d_other(s, dim);
+    uint64_t h0 = dim_hash(s, dim), h1 = dim_hash(s, dim + 1u);
+    return v2(halton_lattice(s->index, &halton_bases[dim], h0),
+              halton_lattice(s->index, &halton_bases[dim + 1u], h1));
 }
 
 /* Stratified or random. */
@@ -482,7 +593,7 @@ float sampler_1d(sampler *s)
     if (s->desc->kind == SAMPLER_SOBOL)
         return sobol_1d(s, dim);
     if (s->desc->kind == SAMPLER_HALTON)
-        return halton_value(s, dim, dim_hash(s, dim));
+        return halton_1d(s, dim);
     return other_1d(s, dim);
 }
 

@@ -1,18 +1,22 @@
 /* sampler: per-pixel sample values for the integrator.
  *
  * Every value is a pure function of (desc->seed, px, py, sample index,
- * dimension): no tables, no allocation, nothing shared between threads (the
- * one cache, of the last pixel's hash, is per thread and exact), so a pixel
- * renders identically whatever the tile order or thread count. A `sampler`
- * lives on the caller's stack for one pixel sample.
+ * dimension): no allocation, nothing shared between threads (the caches, of
+ * the last pixel's hash and of Halton's digit counts for the last spp, are
+ * per thread and exact), so a pixel renders identically whatever the tile
+ * order or thread count. A `sampler` lives on the caller's stack for one
+ * pixel sample.
  *
  * Kinds (all with per-pixel, per-dimension hash-derived randomisation):
  *   RANDOM      independent uniform values (PCG32).
  *   STRATIFIED  jittered strata, randomly permuted over the sample index:
  *               1D draws use spp strata, 2D draws xsamples x ysamples.
- *   HALTON      Owen-scrambled radical inverses, dimension d in the d-th
- *               prime base (2D draws use two consecutive bases); past
- *               SAMPLER_HALTON_MAX_DIM a hashed uniform value.
+ *   HALTON      scrambled radical inverses, dimension d in the d-th prime
+ *               base (2D draws use two consecutive bases): base 2 Owen-
+ *               scrambled, bases below spp by a nested linear scramble of
+ *               their digits, bases from spp up a randomly shifted rank-1
+ *               lattice (one digit); past SAMPLER_HALTON_MAX_DIM a hashed
+ *               uniform value.
  *   SOBOL       "padded" Owen-scrambled Sobol: each 2D draw is a shuffled,
  *               Owen-scrambled (0,2)-sequence (Sobol dimensions 0 and 1),
  *               each 1D draw a shuffled, scrambled van der Corput sequence.
@@ -52,10 +56,12 @@ typedef struct sampler {
     const sampler_desc *desc;
     int px, py;
     uint32_t index;
-    uint32_t index_rev; /* index with its bits reversed (sobol, halton's base 2) */
-    uint32_t dim;       /* the next dimension to draw */
-    rng r;              /* RANDOM only */
-    uint64_t dim_key;   /* the pixel's hash plus an offset (the dimension seeds') */
+    uint32_t index_rev;    /* index with its bits reversed (sobol, halton's base 2) */
+    uint32_t dim;          /* the next dimension to draw */
+    rng r;                 /* RANDOM only */
+    uint64_t dim_key;      /* the pixel's hash plus an offset (the dimension seeds') */
+    uint32_t lattice_from; /* halton: the dimensions from here on take one digit */
+    uint32_t digit_bound;  /* halton: max(spp, index + 1), which sets the digit counts */
 } sampler;
 
 /* pbrt-v3's defaults for a kind: random 4 spp, stratified 4x4 jittered,
