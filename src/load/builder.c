@@ -7,6 +7,7 @@
 #include "shading/lights.h"
 #include "shading/materials.h"
 #include "shading/medium.h"
+#include "shading/surface.h"
 #include "pbrt/params.h"
 #include "pbrt/parser.h"
 #include "scene/ply.h"
@@ -1134,6 +1135,7 @@ static sl_status finish(builder *b)
         if (sh->kind == SHAPE_MESH) {
             for (size_t t = 0; t < sh->ntris; t++)
                 sh->area += shapes_triangle_area(sh, t);
+            surface_prepare_mesh(sh);
         } else {
             sh->area = analytic_area(sh);
         }

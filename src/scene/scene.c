@@ -31,6 +31,7 @@ void scene_free(scene *s)
         free(s->shapes[i].N);
         free(s->shapes[i].uv);
         free(s->shapes[i].indices);
+        free(s->shapes[i].tri_frame);
     }
     for (int i = 0; i < s->ntextures; i++)
         if (s->textures[i].kind == TEX_IMAGEMAP)

@@ -123,6 +123,9 @@ typedef struct shape {
     size_t nverts, ntris;
     float *P, *N, *uv; /* N and uv may be NULL */
     uint32_t *indices;
+    /* Per triangle, 9 floats: the unit face normal of its winding, dp/du and dp/dv, exactly
+     * as surface.c would compute them per hit (surface_prepare_mesh); NULL: per hit. */
+    float *tri_frame;
     /* SHAPE_SPHERE, SHAPE_DISK: object-to-world (prototype) transform */
     transform xf;
     float radius, inner_radius, height;

@@ -1,5 +1,7 @@
 #include "shading/surface.h"
 
+#include <stdlib.h>
+
 #include "shading/materials.h"
 
 static vec3 vert(const float *a, uint32_t i)
@@ -7,12 +9,16 @@ static vec3 vert(const float *a, uint32_t i)
     return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
 }
 
-/* surface_triangle_normal with the triangle's vertices already loaded
- * (mesh_surface has them: the loads and edges are then shared). */
-static inline vec3 triangle_normal(const shape *sh, const uint32_t *idx, vec3 p0, vec3 p1, vec3 p2,
-                                   float b1, float b2, vec3 *ns_out)
+/* The unit normal of the triangle's winding. */
+static inline vec3 face_normal(vec3 p0, vec3 p1, vec3 p2)
 {
-    vec3 ng = v3_norm(v3_cross(v3_sub(p0, p2), v3_sub(p1, p2)));
+    return v3_norm(v3_cross(v3_sub(p0, p2), v3_sub(p1, p2)));
+}
+
+/* triangle_normal's orientation rule applied to face normal ng. */
+static inline vec3 orient_normal(const shape *sh, const uint32_t *idx, vec3 ng, float b1, float b2,
+                                 vec3 *ns_out)
+{
     vec3 ns = ng;
     if (sh->N) {
         float b0 = 1 - b1 - b2;
@@ -33,11 +39,66 @@ static inline vec3 triangle_normal(const shape *sh, const uint32_t *idx, vec3 p0
     return ng;
 }
 
+/* The triangle's texture coordinates ((0,0), (1,0), (1,1) without uv). */
+static inline void tri_uv(const shape *sh, const uint32_t *idx, vec2 uv[3])
+{
+    uv[0] = v2(0, 0), uv[1] = v2(1, 0), uv[2] = v2(1, 1);
+    if (sh->uv)
+        for (int k = 0; k < 3; k++)
+            uv[k] = v2(sh->uv[2 * idx[k]], sh->uv[2 * idx[k] + 1]);
+}
+
+/* dp/du and dp/dv from the uv parameterisation, as pbrt's triangle does. */
+static inline void tri_tangents(vec3 p0, vec3 p1, vec3 p2, const vec2 uv[3], vec3 *dpdu, vec3 *dpdv)
+{
+    float du02 = uv[0].x - uv[2].x, du12 = uv[1].x - uv[2].x;
+    float dv02 = uv[0].y - uv[2].y, dv12 = uv[1].y - uv[2].y;
+    float det = du02 * dv12 - dv02 * du12;
+    if (fabsf(det) > 1e-12f) {
+        vec3 dp02 = v3_sub(p0, p2), dp12 = v3_sub(p1, p2);
+        *dpdu = v3_scale(v3_sub(v3_scale(dp02, dv12), v3_scale(dp12, dv02)), 1.0f / det);
+        *dpdv = v3_scale(v3_sub(v3_scale(dp12, du02), v3_scale(dp02, du12)), 1.0f / det);
+    } else {
+        *dpdu = v3_sub(p1, p0);
+        *dpdv = v3_sub(p2, p0);
+    }
+}
+
+void surface_prepare_mesh(shape *sh)
+{
+    free(sh->tri_frame);
+    sh->tri_frame = NULL;
+    if (sh->kind != SHAPE_MESH || sh->ntris == 0)
+        return;
+    float *f = malloc(sh->ntris * 9 * sizeof(float));
+    if (!f)
+        return; /* computed per hit instead */
+    for (size_t t = 0; t < sh->ntris; t++) {
+        const uint32_t *idx = &sh->indices[3 * t];
+        vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
+        vec2 uv[3];
+        tri_uv(sh, idx, uv);
+        vec3 ng = face_normal(p0, p1, p2), dpdu, dpdv;
+        tri_tangents(p0, p1, p2, uv, &dpdu, &dpdv);
+        float *o = &f[9 * t];
+        o[0] = ng.x, o[1] = ng.y, o[2] = ng.z;
+        o[3] = dpdu.x, o[4] = dpdu.y, o[5] = dpdu.z;
+        o[6] = dpdv.x, o[7] = dpdv.y, o[8] = dpdv.z;
+    }
+    sh->tri_frame = f;
+}
+
 vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3 *ns_out)
 {
     const uint32_t *idx = &sh->indices[3 * t];
-    vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
-    return triangle_normal(sh, idx, p0, p1, p2, b1, b2, ns_out);
+    vec3 ng;
+    if (sh->tri_frame) {
+        ng = vert(sh->tri_frame, (uint32_t)(3 * t));
+    } else {
+        vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
+        ng = face_normal(p0, p1, p2);
+    }
+    return orient_normal(sh, idx, ng, b1, b2, ns_out);
 }
 
 static void mesh_surface(const shape *sh, const hit *h, surface *sf)
@@ -46,27 +107,24 @@ static void mesh_surface(const shape *sh, const hit *h, surface *sf)
     vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
     float b1 = h->u, b2 = h->v, b0 = 1 - b1 - b2;
     sf->p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
-    vec3 ns;
-    sf->ng = triangle_normal(sh, idx, p0, p1, p2, b1, b2, &ns);
-    sf->ns = v3_dot(ns, sf->ng) < 0 ? v3_neg(ns) : ns;
-    vec2 uv0 = v2(0, 0), uv1 = v2(1, 0), uv2 = v2(1, 1);
-    if (sh->uv) {
-        uv0 = v2(sh->uv[2 * idx[0]], sh->uv[2 * idx[0] + 1]);
-        uv1 = v2(sh->uv[2 * idx[1]], sh->uv[2 * idx[1] + 1]);
-        uv2 = v2(sh->uv[2 * idx[2]], sh->uv[2 * idx[2] + 1]);
-    }
-    sf->uv = v2(b0 * uv0.x + b1 * uv1.x + b2 * uv2.x, b0 * uv0.y + b1 * uv1.y + b2 * uv2.y);
-    /* dp/du from the uv parameterisation, as pbrt's triangle does. */
-    float du02 = uv0.x - uv2.x, du12 = uv1.x - uv2.x, dv02 = uv0.y - uv2.y, dv12 = uv1.y - uv2.y;
-    float det = du02 * dv12 - dv02 * du12;
-    if (fabsf(det) > 1e-12f) {
-        vec3 dp02 = v3_sub(p0, p2), dp12 = v3_sub(p1, p2);
-        sf->dpdu = v3_scale(v3_sub(v3_scale(dp02, dv12), v3_scale(dp12, dv02)), 1.0f / det);
-        sf->dpdv = v3_scale(v3_sub(v3_scale(dp12, du02), v3_scale(dp02, du12)), 1.0f / det);
+    vec2 uv[3];
+    tri_uv(sh, idx, uv);
+    sf->uv =
+        v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x, b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
+    vec3 ng;
+    if (sh->tri_frame) {
+        /* The per-hit values, computed once at load (surface_prepare_mesh). */
+        const float *f = &sh->tri_frame[9 * (size_t)h->prim];
+        ng = v3(f[0], f[1], f[2]);
+        sf->dpdu = v3(f[3], f[4], f[5]);
+        sf->dpdv = v3(f[6], f[7], f[8]);
     } else {
-        sf->dpdu = v3_sub(p1, p0);
-        sf->dpdv = v3_sub(p2, p0);
+        ng = face_normal(p0, p1, p2);
+        tri_tangents(p0, p1, p2, uv, &sf->dpdu, &sf->dpdv);
     }
+    vec3 ns;
+    sf->ng = orient_normal(sh, idx, ng, b1, b2, &ns);
+    sf->ns = v3_dot(ns, sf->ng) < 0 ? v3_neg(ns) : ns;
 }
 
 /* full: also uv and dpdv (otherwise left zero: no atan2f or acosf). */

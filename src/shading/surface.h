@@ -36,5 +36,9 @@ ray surface_spawn_inf(const surface *sf, vec3 d, float dist);
  * rule (pbrt-v3: follows interpolated shading normals where given, else the
  * winding flipped by ReverseOrientation), in the mesh's own space. */
 vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3 *ns_out);
+/* Fills sh->tri_frame (mesh shapes, after their vertices are final): the
+ * per-triangle part of surface_from_hit, computed once; it stays NULL if out
+ * of memory (computed per hit then, the same values). */
+void surface_prepare_mesh(shape *sh);
 
 #endif
