@@ -731,11 +731,21 @@ static bool usable_color(vec3 c)
     return v3_is_finite(c) && !v3_is_black(c);
 }
 
+static void lambert_cache(bsdf *b);
+
 void bsdf_add_lambert(bsdf *b, vec3 R)
 {
     bxdf *x;
-    if (usable_color(R) && (x = add_lobe(b, BXDF_LAMBERT)))
-        x->R = R;
+    if (!usable_color(R) || !(x = add_lobe(b, BXDF_LAMBERT)))
+        return;
+    x->R = R;
+    if (b->n == 1) {
+        /* lambert_cache with scale 1 and R finite: f = 0 + R / pi is finite,
+         * so bsdf_f's sanitising is the clamp at 0 that sampling does. */
+        vec3 f = v3_max(v3_add(v3s(0.0f), v3_scale(R, SL_INV_PI)), v3s(0.0f));
+        b->lam_f = b->lam_fs = f;
+        b->lam_ok = !v3_is_black(f);
+    }
 }
 
 void bsdf_add_lambert_transmission(bsdf *b, vec3 T)
@@ -956,6 +966,7 @@ void bsdf_scale_lobes(bsdf *b, int first, vec3 s)
             b->b[out++] = x;
     }
     b->n = out;
+    lambert_cache(b);
 }
 
 float bsdf_roughness_to_alpha(float roughness)
@@ -989,14 +1000,27 @@ static bool only_lambert(const bsdf *b)
     return b->n == 1 && b->b[0].kind == BXDF_LAMBERT;
 }
 
+/* The fast paths' f, computed once per BSDF (it depends on the lobe only)
+ * with the general code's expressions: lam_f as bsdf_f's sum over lobes,
+ * lam_fs as bsdf_sample_f's clamp. */
+static void lambert_cache(bsdf *b)
+{
+    if (!only_lambert(b))
+        return;
+    const bxdf *x = &b->b[0];
+    vec3 f = v3_add(v3s(0.0f), v3_mul(v3_scale(x->R, SL_INV_PI), x->scale));
+    b->lam_f = sanitize3(f);
+    b->lam_fs = v3_max(f, v3s(0.0f));
+    b->lam_ok = v3_is_finite(b->lam_fs) && !v3_is_black(b->lam_fs);
+}
+
 static vec3 lambert_f(const bsdf *b, vec3 wo, vec3 wi)
 {
     if (frame_to_local(&b->shading, wo).z == 0.0f)
         return v3s(0.0f);
     if (!(v3_dot(wi, b->ng) * v3_dot(wo, b->ng) > 0.0f))
         return v3s(0.0f);
-    const bxdf *x = &b->b[0];
-    return sanitize3(v3_add(v3s(0.0f), v3_mul(v3_scale(x->R, SL_INV_PI), x->scale)));
+    return b->lam_f;
 }
 
 vec3 bsdf_f(const bsdf *b, vec3 wo, vec3 wi)
@@ -1039,7 +1063,6 @@ float bsdf_pdf(const bsdf *b, vec3 wo, vec3 wi)
 /* bsdf_sample_f of a lone Lambert lobe (*out already zeroed). */
 static bool lambert_sample(const bsdf *b, vec3 wo, vec2 u, bsdf_sample *out)
 {
-    const bxdf *x = &b->b[0];
     float lz = v3_dot(wo, b->shading.n);
     if (lz == 0.0f)
         return false;
@@ -1053,14 +1076,11 @@ static bool lambert_sample(const bsdf *b, vec3 wo, vec2 u, bsdf_sample *out)
         return false;
     vec3 wi = v3_norm(frame_to_world(&b->shading, li));
     float side = v3_dot(wi, b->ng) * v3_dot(wo, b->ng);
-    vec3 f = v3s(0.0f);
-    if (side > 0.0f)
-        f = v3_add(f, v3_mul(v3_scale(x->R, SL_INV_PI), x->scale));
-    f = v3_max(f, v3s(0.0f));
-    if (!v3_is_finite(f) || v3_is_black(f))
+    /* f is 0 on the other side (no sample), else the lobe's constant. */
+    if (!(side > 0.0f) || !b->lam_ok)
         return false;
     out->wi = wi;
-    out->f = f;
+    out->f = b->lam_fs;
     out->pdf = pdf;
     out->eta_scale = 1.0f;
     return true;

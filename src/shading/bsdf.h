@@ -91,6 +91,11 @@ typedef struct bsdf {
     frame shading;
     vec3 ng;
     int n;
+    /* A lone Lambert lobe's constant f, set where that lobe is added or
+     * scaled: as bsdf_f returns it (lam_f) and as bsdf_sample_f does (lam_fs,
+     * usable if lam_ok). Read only while the BSDF is that one lobe. */
+    vec3 lam_f, lam_fs;
+    bool lam_ok;
     bxdf b[BSDF_MAX_BXDFS];
 } bsdf;
 
