@@ -558,6 +558,68 @@ static void test_reads_uv(void)
     scene_free(&s);
 }
 
+/* Mesh triangles' frames computed once at load (tri_frame) give exactly
+ * the per-hit values: with and without uv and normals, reversed, with
+ * degenerate uv (dp/du from the edges). */
+static const char mesh_scene[] =
+    "WorldBegin\n"
+    "Material \"matte\"\n"
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] "
+    "\"point P\" [-1.3 -1 0 -0.2 -1.1 0.1 -0.1 1 0 -1.2 0.9 -0.1] "
+    "\"normal N\" [0.1 0 1 0 0.2 1 -0.1 0 1 0 -0.3 1] \"float uv\" [0 0 0.7 0 1 1.2 0 1]\n"
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] "
+    "\"point P\" [0.2 -1 0 1.3 -1 0.2 1.2 1.1 0 0.1 1 0.1]\n"
+    "AttributeBegin ReverseOrientation "
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2] "
+    "\"point P\" [1.6 -1 0 2.6 -1 0.1 2.5 1 0] \"float uv\" [0.5 0.5 0.5 0.5 0.5 0.5]\n"
+    "AttributeEnd\n"
+    "WorldEnd\n";
+
+static bool same_surface(const surface *a, const surface *b)
+{
+    return same3(a->p, b->p) && same3(a->ng, b->ng) && same3(a->ns, b->ns) &&
+           same3(a->dpdu, b->dpdu) && same3(a->dpdv, b->dpdv) && a->uv.x == b->uv.x &&
+           a->uv.y == b->uv.y && a->shape == b->shape;
+}
+
+static void test_mesh_frames(void)
+{
+    scene s;
+    accel *a = NULL;
+    if (builder_load_string("mesh.pbrt", mesh_scene, &s) != SL_OK) {
+        CHECK(!"mesh scene loads");
+        return;
+    }
+    CHECK(accel_build(&s, &a) == SL_OK);
+    CHECK(s.nshapes == 3);
+    int hits = 0;
+    for (int i = 0; i < 60 && a; i++) {
+        float x = -1.25f + 3.8f * (float)i / 59.0f,
+              y = -0.9f + 1.7f * (float)((i * 7) % 13) / 12.0f;
+        ray r = {v3(x, y, 3.0f), v3(0.01f * (float)(i % 5), -0.02f, -1.0f), 0.0f, INFINITY};
+        hit h;
+        if (!accel_intersect(a, &r, &h, NULL))
+            continue;
+        hits++;
+        shape *sh = &s.shapes[h.shape];
+        CHECK(sh->tri_frame != NULL);
+        surface cached, direct;
+        surface_from_hit(&s, &r, &h, &cached);
+        vec3 ns_c, ns_d;
+        vec3 ng_c = surface_triangle_normal(sh, h.prim, h.u, h.v, &ns_c);
+        float *keep = sh->tri_frame;
+        sh->tri_frame = NULL;
+        surface_from_hit(&s, &r, &h, &direct);
+        vec3 ng_d = surface_triangle_normal(sh, h.prim, h.u, h.v, &ns_d);
+        sh->tri_frame = keep;
+        CHECK(same_surface(&cached, &direct));
+        CHECK(same3(ng_c, ng_d) && same3(ns_c, ns_d));
+    }
+    CHECK(hits >= 40);
+    accel_free(a);
+    scene_free(&s);
+}
+
 int main(void)
 {
     error_set_quiet(true);
@@ -571,5 +633,6 @@ int main(void)
     test_none_and_unsupported();
     test_textured();
     test_reads_uv();
+    test_mesh_frames();
     return check_done("test_materials");
 }
