@@ -1132,6 +1132,7 @@ static sl_status finish(builder *b)
         if (sh->prototype < 0)
             shape_bounds(s, sh, NULL);
         sh->area = 0;
+        sh->uv_unread = !materials_reads_uv(s, sh->material);
         if (sh->kind == SHAPE_MESH) {
             for (size_t t = 0; t < sh->ntris; t++)
                 sh->area += shapes_triangle_area(sh, t);

@@ -404,7 +404,8 @@ static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng 
             break; /* blackbody reference: the caster takes the path */
         surface sf;
         surface_from_hit_shading(s, &r, &h, &sf);
-        shade_emission(it, pa, &sf, &r, fs);
+        if (sf.light >= 0) /* tested here: the call is not inlined */
+            shade_emission(it, pa, &sf, &r, fs);
         if (pa->depth >= it->maxdepth)
             break;
         bsdf b;

@@ -126,6 +126,9 @@ typedef struct shape {
     /* Per triangle, 9 floats: the unit face normal of its winding, dp/du and dp/dv, exactly
      * as surface.c would compute them per hit (surface_prepare_mesh); NULL: per hit. */
     float *tri_frame;
+    /* Its material reads neither uv nor dp/dv (materials_reads_uv false), set at load: shading
+     * hits skip them. False (computed) in scenes not made by the builder. */
+    bool uv_unread;
     /* SHAPE_SPHERE, SHAPE_DISK: object-to-world (prototype) transform */
     transform xf;
     float radius, inner_radius, height;

@@ -2,7 +2,6 @@
 
 #include <stdlib.h>
 
-#include "shading/materials.h"
 
 static vec3 vert(const float *a, uint32_t i)
 {
@@ -101,24 +100,34 @@ vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3
     return orient_normal(sh, idx, ng, b1, b2, ns_out);
 }
 
-static void mesh_surface(const shape *sh, const hit *h, surface *sf)
+/* full: also uv and dpdv (otherwise left zero when the frames are cached). */
+static void mesh_surface(const shape *sh, const hit *h, bool full, surface *sf)
 {
     const uint32_t *idx = &sh->indices[3 * h->prim];
     vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
     float b1 = h->u, b2 = h->v, b0 = 1 - b1 - b2;
     sf->p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
-    vec2 uv[3];
-    tri_uv(sh, idx, uv);
-    sf->uv =
-        v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x, b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
     vec3 ng;
     if (sh->tri_frame) {
         /* The per-hit values, computed once at load (surface_prepare_mesh). */
         const float *f = &sh->tri_frame[9 * (size_t)h->prim];
         ng = v3(f[0], f[1], f[2]);
         sf->dpdu = v3(f[3], f[4], f[5]);
-        sf->dpdv = v3(f[6], f[7], f[8]);
+        if (full) {
+            vec2 uv[3];
+            tri_uv(sh, idx, uv);
+            sf->uv = v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x,
+                        b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
+            sf->dpdv = v3(f[6], f[7], f[8]);
+        } else {
+            sf->uv = v2(0, 0);
+            sf->dpdv = v3s(0);
+        }
     } else {
+        vec2 uv[3];
+        tri_uv(sh, idx, uv);
+        sf->uv = v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x,
+                    b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
         ng = face_normal(p0, p1, p2);
         tri_tangents(p0, p1, p2, uv, &sf->dpdu, &sf->dpdv);
     }
@@ -188,14 +197,14 @@ static void analytic_surface(const shape *sh, const ray *r, const hit *h, const 
     sf->ns = sf->ng;
 }
 
-/* full: also uv and dpdv of spheres and disks (meshes always have them:
- * they cost a few multiplies there). */
+/* full: also uv and dpdv (spheres and disks: atan2f, acosf; meshes: a few
+ * loads and multiplies). */
 static inline void from_hit(const scene *s, const ray *r, const hit *h, const shape *sh, bool full,
                             surface *sf)
 {
     const transform *inst = h->instance >= 0 ? &s->instances[h->instance].xf : NULL;
     if (sh->kind == SHAPE_MESH) {
-        mesh_surface(sh, h, sf);
+        mesh_surface(sh, h, full, sf);
         if (inst) {
             sf->p = transform_point(inst, sf->p);
             sf->ng = v3_norm(transform_normal(inst, sf->ng));
@@ -224,7 +233,7 @@ void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf)
 void surface_from_hit_shading(const scene *s, const ray *r, const hit *h, surface *sf)
 {
     const shape *sh = &s->shapes[h->shape];
-    from_hit(s, r, h, sh, sh->kind == SHAPE_MESH || materials_reads_uv(s, sh->material), sf);
+    from_hit(s, r, h, sh, !sh->uv_unread, sf);
 }
 
 /* Offsets scale with the magnitude of the coordinates, where float rounding

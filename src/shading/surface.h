@@ -17,10 +17,10 @@ typedef struct surface {
 
 /* Fills *sf for hit h of ray r. */
 void surface_from_hit(const scene *s, const ray *r, const hit *h, surface *sf);
-/* surface_from_hit for shading with the hit's material: a sphere's or disk's
- * uv and dpdv (atan2f, acosf) are computed only where the material reads
- * them (materials_reads_uv), else zero; everything else is as
- * surface_from_hit gives it. */
+/* surface_from_hit for shading with the hit's material: uv and dpdv are
+ * computed only where the material reads them (materials_reads_uv, kept in
+ * shape.uv_unread at load), else zero (meshes: where their frames are
+ * cached); everything else is as surface_from_hit gives it. */
 void surface_from_hit_shading(const scene *s, const ray *r, const hit *h, surface *sf);
 
 /* A ray leaving sf in direction d (unit), its origin offset off the surface on
