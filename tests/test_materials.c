@@ -499,7 +499,7 @@ static void test_textured(void)
     CHECK(!materials_is_specular(&S, g));
 }
 
-/* surface_from_hit_shading skips a sphere's uv and dpdv exactly where the
+/* surface_from_hit_shading skips a sphere's, disk's or mesh's uv and dpdv exactly where the
  * material does not read them, and agrees with surface_from_hit on the rest;
  * materials_reads_uv answers per material kind and input. */
 static const char *uv_scene =
@@ -516,6 +516,12 @@ static const char *uv_scene =
     "Shape \"disk\" AttributeEnd\n"
     "AttributeBegin Translate 9 0 0 Material \"uber\" "
     "Shape \"sphere\" AttributeEnd\n"
+    "AttributeBegin Translate 12 0 0 Material \"matte\" \"rgb Kd\" [0.5 0.4 0.3] "
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] "
+    "\"point P\" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] AttributeEnd\n"
+    "AttributeBegin Translate 15 0 0 Material \"matte\" \"texture Kd\" \"c\" "
+    "Shape \"trianglemesh\" \"integer indices\" [0 1 2 0 2 3] "
+    "\"point P\" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] AttributeEnd\n"
     "WorldEnd\n";
 
 static bool same3(vec3 a, vec3 b)
@@ -533,10 +539,11 @@ static void test_reads_uv(void)
     }
     CHECK(accel_build(&s, &a) == SL_OK);
     /* Expected per shape, in file order: constant matte no; textured matte,
-     * bump-mapped plastic yes; constant glass no; uber (not inspected) yes. */
-    const bool expect[] = {false, true, true, false, true};
-    CHECK(s.nshapes == 5);
-    for (int i = 0; i < s.nshapes && i < 5 && a; i++) {
+     * bump-mapped plastic yes; constant glass no; uber (not inspected) yes;
+     * meshes: constant matte no, textured matte yes. */
+    const bool expect[] = {false, true, true, false, true, false, true};
+    CHECK(s.nshapes == 7);
+    for (int i = 0; i < s.nshapes && i < 7 && a; i++) {
         CHECK(materials_reads_uv(&s, s.shapes[i].material) == expect[i]);
         ray r = {v3(-3.0f + 3.0f * (float)i + 0.3f, 0.2f, 5.0f), v3(0, 0, -1), 0.0f, INFINITY};
         hit h;
