@@ -19,6 +19,7 @@ void camera_init(camera *c, const camera_desc *d, int xres, int yres)
     c->tan_half = tanf(sl_radians(d->fov) * 0.5f);
     c->lens_radius = d->lens_radius;
     c->focal_distance = d->focal_distance;
+    c->origin = transform_point(&c->camera_to_world, v3s(0));
 }
 
 float camera_ray(const camera *c, float x, float y, vec2 u, ray *out)
@@ -26,14 +27,14 @@ float camera_ray(const camera *c, float x, float y, vec2 u, ray *out)
     float sx = c->screen[0] + (x / (float)c->xres) * (c->screen[1] - c->screen[0]);
     float sy = c->screen[3] - (y / (float)c->yres) * (c->screen[3] - c->screen[2]);
     vec3 d = v3(sx * c->tan_half, sy * c->tan_half, 1.0f);
-    vec3 o = v3s(0);
+    out->o = c->origin;
     if (c->lens_radius > 0) {
         vec2 lens = sampling_concentric_disk(u);
-        o = v3(lens.x * c->lens_radius, lens.y * c->lens_radius, 0);
+        vec3 o = v3(lens.x * c->lens_radius, lens.y * c->lens_radius, 0);
         vec3 focus = v3_scale(d, c->focal_distance);
         d = v3_sub(focus, o);
+        out->o = transform_point(&c->camera_to_world, o);
     }
-    out->o = transform_point(&c->camera_to_world, o);
     out->d = v3_norm(transform_vector(&c->camera_to_world, d));
     out->tmin = 0;
     out->tmax = INFINITY;

@@ -12,6 +12,7 @@ typedef struct camera {
     float tan_half;  /* tan(fov / 2) */
     float lens_radius, focal_distance;
     int xres, yres;
+    vec3 origin; /* the camera-space origin in the world (every pinhole ray's) */
 } camera;
 
 /* Prepares the camera for a film of xres x yres (the full image, not the crop). */
