@@ -7,6 +7,7 @@
 #include "shading/lights.h"
 #include "shading/materials.h"
 #include "shading/medium.h"
+#include "shading/surface.h"
 #include "pbrt/params.h"
 #include "pbrt/parser.h"
 #include "scene/ply.h"
@@ -1131,9 +1132,11 @@ static sl_status finish(builder *b)
         if (sh->prototype < 0)
             shape_bounds(s, sh, NULL);
         sh->area = 0;
+        sh->uv_unread = !materials_reads_uv(s, sh->material);
         if (sh->kind == SHAPE_MESH) {
             for (size_t t = 0; t < sh->ntris; t++)
                 sh->area += shapes_triangle_area(sh, t);
+            surface_prepare_mesh(sh);
         } else {
             sh->area = analytic_area(sh);
         }
