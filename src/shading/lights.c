@@ -570,10 +570,10 @@ void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n)
     sample_area_point(s, &s->lights[l], u, p, n);
 }
 
-/* Inlined into lights_sample, which is on every shading point's path. */
 /* lights_area_le and lights_area_pdf with the same operations, sharing the
  * distance and its square root, all in locals before anything is written
- * (stores to *out could alias the scene for the compiler). */
+ * (stores to *out could alias the scene for the compiler). Inlined into
+ * lights_sample, which is on every shading point's path. */
 static inline bool area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, light_sample *out)
 {
     const light *li = &s->lights[l];
