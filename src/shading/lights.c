@@ -478,32 +478,11 @@ sl_status lights_cache_normals(light *l, const shape *sh)
     return SL_OK;
 }
 
-/* sampling.c's clamp of sample values to [0, 1). */
-static inline float clamp_unit(float u)
-{
-    if (!(u >= 0.0f))
-        return 0.0f;
-    return u < 0x1.fffffep-1f ? u : 0x1.fffffep-1f;
-}
-
-/* distrib1d_sample_discrete's triangle and remapped u, the same operations,
- * with the search unrolled for the one- and two-triangle lights (quads). */
-static inline int pick_triangle(const distrib1d *d, float u, float *ur)
-{
-    if (d->n > 2)
-        return distrib1d_sample_discrete(d, u, NULL, ur);
-    u = clamp_unit(u);
-    int o = d->n == 2 && d->cdf[1] <= u;
-    float w = d->cdf[o + 1] - d->cdf[o];
-    *ur = clamp_unit(w > 0.0f ? (u - d->cdf[o]) / w : 0.0f);
-    return o;
-}
-
 /* A point of a packed mesh light (tri_pack): no index or vertex buffer loads. */
 static inline void sample_packed_point(const shape *sh, const light *li, vec2 u, vec3 *p, vec3 *n)
 {
     float ur;
-    int t = pick_triangle(&li->tris, u.x, &ur);
+    int t = distrib1d_sample_discrete(&li->tris, u.x, NULL, &ur);
     vec2 b = sampling_uniform_triangle(v2(ur, u.y));
     const float *q = &li->tri_pack[12 * (size_t)t];
     float b0 = b.x, b1 = b.y, b2 = 1 - b.x - b.y;
@@ -554,15 +533,21 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
         *n = v3_neg(*n);
 }
 
+/* The solid-angle density of a point uniform on a light of this area, seen
+ * along d (either sign) with dist2 = |d|^2 and len = |d|; 0 edge-on. */
+static inline float area_density(float area, vec3 n, vec3 d, float dist2, float len)
+{
+    float cos_l = fabsf(v3_dot(n, d)) / len;
+    if (!(cos_l > 0) || !(area > 0))
+        return 0;
+    return dist2 / (cos_l * area);
+}
+
 float lights_area_pdf(const scene *s, int l, vec3 p, vec3 on, vec3 n)
 {
-    const shape *sh = &s->shapes[s->lights[l].shape];
     vec3 d = v3_sub(on, p);
     float dist2 = v3_len2(d);
-    float cos_l = fabsf(v3_dot(n, d)) / sqrtf(dist2);
-    if (!(cos_l > 0) || !(sh->area > 0))
-        return 0;
-    return dist2 / (cos_l * sh->area);
+    return area_density(s->shapes[s->lights[l].shape].area, n, d, dist2, sqrtf(dist2));
 }
 
 void lights_area_point(const scene *s, int l, vec2 u, vec3 *p, vec3 *n)
@@ -588,11 +573,7 @@ static inline bool area_toward(const scene *s, int l, vec3 at, vec3 p, vec3 n, l
     vec3 L = li->L;
     if (v3_is_black(L))
         return false;
-    float area = s->shapes[li->shape].area;
-    float cos_l = fabsf(v3_dot(n, d)) / len;
-    if (!(cos_l > 0) || !(area > 0))
-        return false;
-    float pdf = dist2 / (cos_l * area);
+    float pdf = area_density(s->shapes[li->shape].area, n, d, dist2, len);
     if (!(pdf > 0) || !isfinite(pdf))
         return false;
     out->wi = wi;
