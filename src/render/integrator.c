@@ -15,8 +15,9 @@ typedef struct path {
     vec3 prev_p;    /* the last scattering point */
     float cone;     /* ray-cone width at the last vertex (world units) */
     shadow_path sl;
-    int medium; /* the medium the current ray travels in, -1 vacuum */
-    rng *mrng;  /* the media's own random stream (unbounded tracking loops) */
+    int medium;                    /* the medium the current ray travels in, -1 vacuum */
+    rng *mrng;                     /* the media's own random stream (unbounded tracking loops) */
+    const integrator_first *first; /* the camera ray's hit if found beforehand, until used */
 } path;
 
 static bool has_media(const integrator *it)
@@ -50,8 +51,12 @@ static bool intersect_closest(const integrator *it, path *pa, const ray *r, hit 
     shadow_filter_data d;
     shadow_path_segment(&pa->sl);
     const accel_filter *pf = shadow_continuation_filter(it->shadow, &pa->sl, &f, &d);
-    if (!accel_intersect(it->a, r, h, pf))
+    const integrator_first *first = pf ? NULL : pa->first;
+    pa->first = NULL;
+    if (first ? !first->found : !accel_intersect(it->a, r, h, pf))
         return false;
+    if (first)
+        *h = first->h;
     switch (
         shadow_path_hit(it->shadow, &pa->sl, h->shape, skip_rng, br->n < MAX_BRANCHES, &pa->beta)) {
     case SHADOW_HIT_SCATTER:
@@ -436,8 +441,8 @@ static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng 
     }
 }
 
-void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
-                      film_sample *fs, integrator_stats *st)
+void integrator_trace(const integrator *it, ray r, float w, const integrator_first *first,
+                      sampler *smp, rng *skip_rng, film_sample *fs, integrator_stats *st)
 {
     path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
     shadow_path_init(&pa.sl);
@@ -448,6 +453,7 @@ void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *s
         rng_seed(&mrng, skip_rng->inc ^ 0x6d656469756d73ull, skip_rng->state);
     pa.medium = it->s->camera_medium;
     pa.mrng = &mrng;
+    pa.first = has_media(it) ? NULL : first;
     st->paths++;
     branches br;
     br.n = 0;

@@ -32,9 +32,17 @@ typedef struct integrator_stats {
     unsigned long long length_hist[INTEGRATOR_LENGTH_BINS];
 } integrator_stats;
 
+/* A camera ray's closest hit, found beforehand (with others, as a packet). */
+typedef struct integrator_first {
+    hit h;
+    bool found;
+} integrator_first;
+
 /* Traces one camera path with camera weight w, adding its contributions to fs.
- * skip_rng is the shadow layers' own random stream. */
-void integrator_trace(const integrator *it, ray r, float w, sampler *smp, rng *skip_rng,
-                      film_sample *fs, integrator_stats *st);
+ * skip_rng is the shadow layers' own random stream. first, if not NULL, is the
+ * camera ray's closest hit as accel_intersect finds it without a filter; it
+ * is used where the path would trace just that (not in scenes with media). */
+void integrator_trace(const integrator *it, ray r, float w, const integrator_first *first,
+                      sampler *smp, rng *skip_rng, film_sample *fs, integrator_stats *st);
 
 #endif

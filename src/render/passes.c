@@ -22,30 +22,94 @@ static double now_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* A pixel sample up to its camera ray. */
+typedef struct camera_sample {
+    sampler smp;
+    rng skip;
+    ray r;
+    float fw, cw; /* filter and camera weights */
+} camera_sample;
+
+/* Camera rays traced as one packet: up to this many samples of a pixel. */
+#define RUN_MAX 16
+
 /* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
+static void start_sample(passes_job *jb, int x, int y, uint32_t i, camera_sample *cs)
+{
+    int px = x + jb->x0, py = y + jb->y0;
+    sampler_start(&cs->smp, &jb->sd, px, py, i);
+    rng_seed(&cs->skip, rng_hash4(jb->sd.seed, (uint64_t)px, (uint64_t)py, i), 0x5eedu);
+    vec2 uf = sampler_2d(&cs->smp);
+    vec2 ul = sampler_2d(&cs->smp);
+    float dx, dy;
+    cs->fw = filter_sample(&jb->filter, uf, &dx, &dy);
+    cs->cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &cs->r);
+}
+
+static bool traced(const camera_sample *cs)
+{
+    return cs->fw > 0 && cs->cw > 0;
+}
+
+/* The sample's paths from its camera ray (whose hit is first, if not NULL). */
+static void finish_sample(passes_job *jb, int x, int y, camera_sample *cs,
+                          const integrator_first *first, film_sample *fs, bdpt_scratch *bs,
+                          integrator_stats *st)
+{
+    if (traced(cs) && jb->bidirectional)
+        bdpt_trace(&jb->bd, cs->r, cs->cw, &cs->smp, &cs->skip, fs, bs, st);
+    else if (traced(cs))
+        integrator_trace(&jb->it, cs->r, cs->cw, first, &cs->smp, &cs->skip, fs, st);
+    film_commit(jb->film, x, y, cs->fw, fs);
+}
+
 static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample *fs,
                           bdpt_scratch *bs, integrator_stats *st)
 {
-    int px = x + jb->x0, py = y + jb->y0;
-    sampler smp;
-    sampler_start(&smp, &jb->sd, px, py, i);
-    rng skip;
-    rng_seed(&skip, rng_hash4(jb->sd.seed, (uint64_t)px, (uint64_t)py, i), 0x5eedu);
-    vec2 uf = sampler_2d(&smp);
-    vec2 ul = sampler_2d(&smp);
-    float dx, dy;
-    float fw = filter_sample(&jb->filter, uf, &dx, &dy);
-    ray r;
-    float cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &r);
-    if (fw > 0 && cw > 0 && jb->bidirectional)
-        bdpt_trace(&jb->bd, r, cw, &smp, &skip, fs, bs, st);
-    else if (fw > 0 && cw > 0)
-        integrator_trace(&jb->it, r, cw, &smp, &skip, fs, st);
-    film_commit(jb->film, x, y, fw, fs);
+    camera_sample cs;
+    start_sample(jb, x, y, i, &cs);
+    finish_sample(jb, x, y, &cs, NULL, fs, bs, st);
+}
+
+/* Samples i .. i + n - 1 of pixel (x, y), n <= RUN_MAX, with their camera
+ * rays traced as one packet (coherent rays: Embree traces them faster
+ * together); then each sample's paths in order, as render_sample would. */
+static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, film_sample *fs,
+                       bdpt_scratch *bs, integrator_stats *st)
+{
+    camera_sample cs[RUN_MAX];
+    ray rays[RUN_MAX];
+    int which[RUN_MAX], m = 0;
+    for (uint32_t j = 0; j < n; j++) {
+        start_sample(jb, x, y, i + j, &cs[j]);
+        if (traced(&cs[j])) {
+            rays[m] = cs[j].r;
+            which[m++] = (int)j;
+        }
+    }
+    hit h[RUN_MAX];
+    bool found[RUN_MAX];
+    integrator_first first[RUN_MAX];
+    if (m > 0)
+        accel_intersect_packet(jb->it.a, rays, m, h, found);
+    for (int k = 0; k < m; k++)
+        first[which[k]] = (integrator_first){h[k], found[k]};
+    for (uint32_t j = 0; j < n; j++)
+        finish_sample(jb, x, y, &cs[j], traced(&cs[j]) ? &first[j] : NULL, fs, bs, st);
+}
+
+/* How many samples from count c render_pixel takes as one run: with packets
+ * up to RUN_MAX, never past the pass's limit nor the next decision. */
+static uint32_t run_length(const passes_job *jb, uint32_t c, uint32_t limit, uint32_t decide)
+{
+    if (!jb->packets)
+        return 1;
+    uint32_t n = limit - c < RUN_MAX ? limit - c : RUN_MAX;
+    return decide > c && decide - c < n ? decide - c : n;
 }
 
 /* Brings pixel (x, y) up to the pass target, deciding at the fixed counts.
- * A stop request is honoured between samples. Returns the samples taken. */
+ * A stop request is honoured between runs. Returns the samples taken. */
 static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, film_sample *fs,
                              bdpt_scratch *bs, integrator_stats *st)
 {
@@ -58,8 +122,12 @@ static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, film
     uint32_t decide = pol->on ? adaptive_next_decision(pol, c) : UINT32_MAX;
     bool done = false;
     while (c < limit && !*jb->stop) {
-        render_sample(jb, x, y, jb->sample_base + c, fs, bs, st);
-        c++;
+        uint32_t n = run_length(jb, c, limit, decide);
+        if (n > 1)
+            render_run(jb, x, y, jb->sample_base + c, n, fs, bs, st);
+        else
+            render_sample(jb, x, y, jb->sample_base + c, fs, bs, st);
+        c += n;
         if (c == decide) {
             if (adaptive_converged(pol, jb->film, x, y, c)) {
                 done = true;

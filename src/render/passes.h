@@ -23,6 +23,7 @@ typedef struct passes_job {
     /* Set up by the caller. */
     integrator it;
     bool bidirectional; /* bdpt instead of the path tracer */
+    bool packets;       /* camera rays of a pixel's samples traced as packets */
     bdpt_ctx bd;
     camera cam;
     sampler_desc sd;

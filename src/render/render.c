@@ -238,6 +238,7 @@ static sl_status setup_integrator(const scene *s, const render_options *o, rende
 {
     jb->it.s = s;
     jb->it.a = a;
+    jb->packets = !jb->bidirectional && s->nmedia == 0 && accel_packets_ok(a);
     /* Without casters the bookkeeping has nothing to do: keep it out entirely. */
     jb->it.shadow = out->has_shadow && out->shadow.ncasters > 0 ? &out->shadow : NULL;
     jb->it.maxdepth = s->integrator.maxdepth;

@@ -143,8 +143,69 @@ static int analytic_candidates(const shape *sh, const struct RTCRay *rr, double 
     return 1;
 }
 
+/* Embree's RTCRayHitK (and RTCRayHitN) laid out as its fields, each an
+ * array of K lanes: the ray's 12 (org x y z, tnear, dir x y z, time, tfar,
+ * mask, id, flags), then the hit's 8 (Ng x y z, u, v, primID, geomID,
+ * instID[0]). */
+enum {
+    PK_MAX = 16,
+    PK_TNEAR = 3,
+    PK_TFAR = 8,
+    PK_MASK = 9,
+    PK_NG = 12,
+    PK_U = 15,
+    PK_PRIM = 17,
+    PK_FIELDS = 20
+};
+
+typedef union packet {
+    float f[PK_FIELDS * PK_MAX];
+    unsigned u[PK_FIELDS * PK_MAX];
+} packet;
+
+/* The lanes of a packet query (accel_intersect_packet, which has no
+ * filters: the nearer root in range is the hit, as analytic_intersect finds). */
+static void analytic_intersect_lanes(const struct RTCIntersectFunctionNArguments *args)
+{
+    const alpha_ctx *gc = args->geometryUserPtr;
+    const shape *sh = &gc->a->s->shapes[gc->shape];
+    unsigned n = args->N;
+    float *f = (float *)args->rayhit;
+    unsigned *u = (unsigned *)args->rayhit;
+    for (unsigned i = 0; i < n; i++) {
+        if (!args->valid[i])
+            continue;
+        struct RTCRay rr = {.org_x = f[i],
+                            .org_y = f[n + i],
+                            .org_z = f[2 * n + i],
+                            .tnear = f[PK_TNEAR * n + i],
+                            .dir_x = f[4 * n + i],
+                            .dir_y = f[5 * n + i],
+                            .dir_z = f[6 * n + i],
+                            .tfar = f[PK_TFAR * n + i]};
+        double t[2];
+        int nt = analytic_candidates(sh, &rr, t);
+        for (int k = 0; k < nt; k++) {
+            if (!(t[k] > (double)rr.tnear && t[k] < (double)rr.tfar))
+                continue;
+            f[PK_TFAR * n + i] = (float)t[k];
+            f[PK_NG * n + i] = f[(PK_NG + 1) * n + i] = 0;
+            f[(PK_NG + 2) * n + i] = 1;
+            f[PK_U * n + i] = f[(PK_U + 1) * n + i] = 0;
+            u[PK_PRIM * n + i] = args->primID;
+            u[(PK_PRIM + 1) * n + i] = args->geomID;
+            u[(PK_PRIM + 2) * n + i] = args->context->instID[0];
+            break;
+        }
+    }
+}
+
 static void analytic_intersect(const struct RTCIntersectFunctionNArguments *args)
 {
+    if (args->N > 1) {
+        analytic_intersect_lanes(args);
+        return;
+    }
     if (!args->valid[0])
         return;
     const alpha_ctx *gc = args->geometryUserPtr;
@@ -542,4 +603,54 @@ bool accel_occluded(const accel *a, const ray *r, const accel_filter *filter)
     to_rtc_ray(r, &rr);
     rtcOccluded1(a->world, &q.rtc, &rr);
     return rr.tfar == -INFINITY;
+}
+
+/* ---- packets ---- */
+
+bool accel_packets_ok(const accel *a)
+{
+    if (a->boundaries || a->s->ninstances > 0)
+        return false;
+    for (int i = 0; i < a->s->nshapes; i++) {
+        const shape *sh = &a->s->shapes[i];
+        if (sh->alpha >= 0 || sh->shadow_alpha >= 0)
+            return false;
+    }
+    return true;
+}
+
+void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *found)
+{
+    int k = n <= 4 ? 4 : n <= 8 ? 8 : 16;
+    _Alignas(64) packet p;
+    int valid[PK_MAX];
+    for (int i = 0; i < k; i++) {
+        const ray *q = &r[i < n ? i : 0];
+        float v[PK_TFAR + 1] = {q->o.x, q->o.y, q->o.z, q->tmin, q->d.x,
+                                q->d.y, q->d.z, 0,      q->tmax};
+        for (int f = 0; f <= PK_TFAR; f++)
+            p.f[f * k + i] = v[f];
+        p.u[PK_MASK * k + i] = 0xFFFFFFFFu;
+        p.u[(PK_MASK + 1) * k + i] = 0;
+        p.u[(PK_MASK + 2) * k + i] = 0;
+        p.u[(PK_PRIM + 1) * k + i] = RTC_INVALID_GEOMETRY_ID;
+        p.u[(PK_PRIM + 2) * k + i] = RTC_INVALID_GEOMETRY_ID;
+        valid[i] = i < n ? -1 : 0;
+    }
+    query_ctx q;
+    init_ctx(&q, a, NULL);
+    q.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    if (k == 4)
+        rtcIntersect4(valid, a->world, &q.rtc, (struct RTCRayHit4 *)&p);
+    else if (k == 8)
+        rtcIntersect8(valid, a->world, &q.rtc, (struct RTCRayHit8 *)&p);
+    else
+        rtcIntersect16(valid, a->world, &q.rtc, (struct RTCRayHit16 *)&p);
+    for (int i = 0; i < n; i++) {
+        unsigned geom = p.u[(PK_PRIM + 1) * k + i];
+        found[i] = geom != RTC_INVALID_GEOMETRY_ID;
+        if (found[i])
+            h[i] = (hit){p.f[PK_TFAR * k + i], a->world_geom[geom], -1,
+                         p.u[PK_PRIM * k + i], p.f[PK_U * k + i],   p.f[(PK_U + 1) * k + i]};
+    }
 }

@@ -44,4 +44,11 @@ bool accel_has_boundaries(const accel *a);
 bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter);
 bool accel_intersect_boundary(const accel *a, const ray *r, hit *h);
 
+/* Packets: the closest hits of n <= 16 rays at once (no filter), for
+ * coherent rays; found[i] false where ray i hit nothing. Only for scenes
+ * where accel_packets_ok: no alpha textures, no instances, no medium
+ * boundaries (hits are then bitwise those of accel_intersect). */
+bool accel_packets_ok(const accel *a);
+void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *found);
+
 #endif
