@@ -623,7 +623,7 @@ void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *f
 {
     int k = n <= 4 ? 4 : n <= 8 ? 8 : 16;
     _Alignas(64) packet p;
-    int valid[PK_MAX];
+    _Alignas(64) int valid[PK_MAX]; /* Embree loads the mask aligned as the packet */
     for (int i = 0; i < k; i++) {
         const ray *q = &r[i < n ? i : 0];
         float v[PK_TFAR + 1] = {q->o.x, q->o.y, q->o.z, q->tmin, q->d.x,
