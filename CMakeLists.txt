@@ -36,6 +36,34 @@ if(SL_FUZZ)
 endif()
 set(CMAKE_C_FLAGS_RELEASE "-O3 -DNDEBUG -march=x86-64-v2")
 
+# Profile-guided optimisation of the release build; `make build` runs both
+# steps (tools/pgo-train.sh). SL_PGO=generate: the binary writes branch and
+# call counts to SL_PGO_DIR when it runs; SL_PGO=use: the compiler lays out
+# and inlines the code by them. Floating-point semantics do not change, so
+# images are identical with and without. The counts' file names are taken
+# relative to the build directory, so the training build's profile applies
+# to the release build. Code the training does not run keeps its usual -O3.
+set(SL_PGO "" CACHE STRING "Profile-guided optimisation (release, gcc): empty, generate or use")
+set(SL_PGO_DIR "${CMAKE_BINARY_DIR}/pgo-profile" CACHE PATH "Directory of the PGO counts")
+if(SL_PGO AND NOT SL_PGO MATCHES "^(generate|use)$")
+  message(FATAL_ERROR "SL_PGO must be empty, generate or use, not '${SL_PGO}'")
+endif()
+if(SL_PGO AND NOT (CMAKE_BUILD_TYPE STREQUAL "Release" AND CMAKE_C_COMPILER_ID STREQUAL "GNU"))
+  message(FATAL_ERROR "SL_PGO needs a Release build with gcc")
+endif()
+set(SL_PGO_FLAGS "-fprofile-dir=${SL_PGO_DIR}" "-fprofile-prefix-path=${CMAKE_BINARY_DIR}")
+if(SL_PGO STREQUAL "generate")
+  add_compile_options(-fprofile-generate -fprofile-update=prefer-atomic ${SL_PGO_FLAGS})
+  add_link_options(-fprofile-generate)
+elseif(SL_PGO STREQUAL "use")
+  # Sources the training never reaches (tests, tools) have no counts; a
+  # source edited since the training (cmake --build without make) keeps the
+  # counts that still match and compiles, less well tuned, instead of failing.
+  add_compile_options(-fprofile-use -fprofile-partial-training -Wno-missing-profile
+                      -Wno-coverage-mismatch ${SL_PGO_FLAGS})
+  add_link_options(-fprofile-use -fprofile-partial-training)
+endif()
+
 file(GLOB SL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.c)
 list(REMOVE_ITEM SL_SOURCES ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 add_library(slcore STATIC ${SL_SOURCES})
@@ -46,8 +74,10 @@ add_executable(shadowlayers ${CMAKE_SOURCE_DIR}/src/cli/main.c)
 target_link_libraries(shadowlayers PRIVATE slcore)
 # The release binary is optimised across modules (link-time optimisation: the
 # hot path crosses sampler, shading and integrator files). The library's
-# objects stay fat, so the unit tests link them without LTO, as before.
-if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT SL_FUZZ)
+# objects stay fat, so the unit tests link them without LTO, as before. The
+# PGO training build skips it: counts are taken before inlining, so they
+# are the same with or without.
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT SL_FUZZ AND NOT SL_PGO STREQUAL "generate")
   target_compile_options(slcore PRIVATE -flto=auto -ffat-lto-objects)
   target_compile_options(shadowlayers PRIVATE -flto=auto)
   target_link_options(shadowlayers PRIVATE -flto=auto)

@@ -8,9 +8,24 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 all: build
 
+# The release build is profile-guided: an instrumented binary (build-pgo/)
+# renders the project's own scenes (tools/pgo-train.sh), then build/ is
+# compiled with those counts. PGO=0 builds without it.
+PGO ?= 1
+ifeq ($(PGO),0)
 build:
-	@cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+	@cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSL_PGO= >/dev/null
 	@cmake --build build -j $(JOBS)
+else
+build:
+	@cmake -S . -B build-pgo -DCMAKE_BUILD_TYPE=Release -DSL_PGO=generate \
+	    -DSL_PGO_DIR=$(CURDIR)/build-pgo/profile >/dev/null
+	@cmake --build build-pgo -j $(JOBS) --target shadowlayers
+	@sh tools/pgo-train.sh build-pgo/shadowlayers $(CURDIR)/build-pgo/profile
+	@cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSL_PGO=use \
+	    -DSL_PGO_DIR=$(CURDIR)/build-pgo/profile >/dev/null
+	@cmake --build build -j $(JOBS)
+endif
 
 deps:
 	@sh tools/deps.sh $(PACKAGES)
@@ -53,4 +68,4 @@ format:
 	clang-format -i src/*/*.c src/*/*.h tests/*.c tests/*.h bench/*.c fuzz/*.c fuzz/*.h
 
 clean:
-	rm -rf build build-sanitize build-fuzz out
+	rm -rf build build-pgo build-sanitize build-fuzz out
