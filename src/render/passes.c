@@ -31,7 +31,22 @@ typedef struct camera_sample {
 } camera_sample;
 
 /* Camera rays traced as one packet: up to this many samples of a pixel. */
-#define RUN_MAX 16
+#define RUN_MAX INTEGRATOR_RUN_MAX
+
+/* A worker's film samples: one per sample of a run (fs[0] for single samples). */
+static sl_status init_film_samples(film_sample *fs, const film *f)
+{
+    for (int j = 0; j < RUN_MAX; j++)
+        if (film_sample_init(&fs[j], f) != SL_OK)
+            return SL_ERROR;
+    return SL_OK;
+}
+
+static void free_film_samples(film_sample *fs)
+{
+    for (int j = 0; j < RUN_MAX; j++)
+        film_sample_free(&fs[j]);
+}
 
 /* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
 static void start_sample(passes_job *jb, int x, int y, uint32_t i, camera_sample *cs)
@@ -71,9 +86,26 @@ static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample 
     finish_sample(jb, x, y, &cs, NULL, fs, bs, st);
 }
 
+/* The run's paths with their first shadow rays as one packet, each into its
+ * own film sample (fs[j]), committed in order. */
+static void finish_run(passes_job *jb, int x, int y, camera_sample *cs, uint32_t n,
+                       const integrator_first *first, film_sample *fs, integrator_stats *st)
+{
+    integrator_sample sm[RUN_MAX];
+    int m = 0;
+    for (uint32_t j = 0; j < n; j++)
+        if (traced(&cs[j]))
+            sm[m++] =
+                (integrator_sample){cs[j].r, cs[j].cw, &first[j], &cs[j].smp, &cs[j].skip, &fs[j]};
+    integrator_trace_run(&jb->it, sm, m, st);
+    for (uint32_t j = 0; j < n; j++)
+        film_commit(jb->film, x, y, cs[j].fw, &fs[j]);
+}
+
 /* Samples i .. i + n - 1 of pixel (x, y), n <= RUN_MAX, with their camera
  * rays traced as one packet (coherent rays: Embree traces them faster
- * together); then each sample's paths in order, as render_sample would. */
+ * together); then each sample's paths in order, as render_sample would.
+ * fs holds RUN_MAX film samples. */
 static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, film_sample *fs,
                        bdpt_scratch *bs, integrator_stats *st)
 {
@@ -94,6 +126,10 @@ static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, fil
         accel_intersect_packet(jb->it.a, rays, m, h, found);
     for (int k = 0; k < m; k++)
         first[which[k]] = (integrator_first){h[k], found[k]};
+    if (jb->shadow_runs) {
+        finish_run(jb, x, y, cs, n, first, fs, st);
+        return;
+    }
     for (uint32_t j = 0; j < n; j++)
         finish_sample(jb, x, y, &cs[j], traced(&cs[j]) ? &first[j] : NULL, fs, bs, st);
 }
@@ -159,11 +195,11 @@ static void *worker(void *arg)
     passes_job *jb = arg;
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
-    film_sample fs;
+    film_sample fs[RUN_MAX] = {0};
     bdpt_scratch bs = {0};
-    if (film_sample_init(&fs, jb->film) != SL_OK ||
+    if (init_film_samples(fs, jb->film) != SL_OK ||
         (jb->bidirectional && bdpt_scratch_init(&bs, jb->it.maxdepth) != SL_OK)) {
-        film_sample_free(&fs);
+        free_film_samples(fs);
         atomic_store(&jb->status, SL_ERROR);
         return NULL;
     }
@@ -181,11 +217,11 @@ static void *worker(void *arg)
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
             for (int x = tx; x < xe; x++)
-                n += render_pixel(jb, x, y, jb->target, &fs, &bs, &st);
+                n += render_pixel(jb, x, y, jb->target, fs, &bs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
     add_stats(jb, &st);
-    film_sample_free(&fs);
+    free_film_samples(fs);
     bdpt_scratch_free(&bs);
     return NULL;
 }
@@ -194,7 +230,7 @@ static void *worker(void *arg)
  * pixels' counts (u32), decisions (u8) and film sums (floats), row by row. */
 
 struct passes_remote {
-    film_sample fs;
+    film_sample fs[RUN_MAX];
     bdpt_scratch bs;
     integrator_stats st;
 };
@@ -271,7 +307,7 @@ static sl_status remote_begin(void *ctx, int thread)
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
     struct passes_remote *rt = &jb->remote[thread];
     memset(rt, 0, sizeof *rt);
-    if (film_sample_init(&rt->fs, jb->film) != SL_OK ||
+    if (init_film_samples(rt->fs, jb->film) != SL_OK ||
         (jb->bidirectional && bdpt_scratch_init(&rt->bs, jb->it.maxdepth) != SL_OK))
         return SL_ERROR;
     return SL_OK;
@@ -281,7 +317,7 @@ static void remote_end(void *ctx, int thread)
 {
     passes_job *jb = ctx;
     add_stats(jb, &jb->remote[thread].st);
-    film_sample_free(&jb->remote[thread].fs);
+    free_film_samples(jb->remote[thread].fs);
     bdpt_scratch_free(&jb->remote[thread].bs);
 }
 
@@ -300,7 +336,7 @@ static unsigned long long remote_render(void *ctx, int thread, int t, uint32_t t
     struct passes_remote *rt = &jb->remote[thread];
     for (int y = y0; y < y1; y++)
         for (int x = x0; x < x1; x++)
-            samples += render_pixel(jb, x, y, target, &rt->fs, &rt->bs, &rt->st);
+            samples += render_pixel(jb, x, y, target, rt->fs, &rt->bs, &rt->st);
     tile_copy(jb, t, buf, true);
     return samples;
 }

@@ -242,8 +242,41 @@ static void analytic_intersect(const struct RTCIntersectFunctionNArguments *args
     }
 }
 
+/* The lanes of a packet occlusion query (accel_occluded_packet, no filters):
+ * any root in range occludes, as analytic_occluded finds. */
+static void analytic_occluded_lanes(const struct RTCOccludedFunctionNArguments *args)
+{
+    const alpha_ctx *gc = args->geometryUserPtr;
+    const shape *sh = &gc->a->s->shapes[gc->shape];
+    unsigned n = args->N;
+    float *f = (float *)args->ray;
+    for (unsigned i = 0; i < n; i++) {
+        if (!args->valid[i])
+            continue;
+        struct RTCRay rr = {.org_x = f[i],
+                            .org_y = f[n + i],
+                            .org_z = f[2 * n + i],
+                            .tnear = f[PK_TNEAR * n + i],
+                            .dir_x = f[4 * n + i],
+                            .dir_y = f[5 * n + i],
+                            .dir_z = f[6 * n + i],
+                            .tfar = f[PK_TFAR * n + i]};
+        double t[2];
+        int nt = analytic_candidates(sh, &rr, t);
+        for (int k = 0; k < nt; k++)
+            if (t[k] > (double)rr.tnear && t[k] < (double)rr.tfar) {
+                f[PK_TFAR * n + i] = -INFINITY;
+                break;
+            }
+    }
+}
+
 static void analytic_occluded(const struct RTCOccludedFunctionNArguments *args)
 {
+    if (args->N > 1) {
+        analytic_occluded_lanes(args);
+        return;
+    }
     if (!args->valid[0])
         return;
     const alpha_ctx *gc = args->geometryUserPtr;
@@ -653,4 +686,33 @@ void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *f
             h[i] = (hit){p.f[PK_TFAR * k + i], a->world_geom[geom], -1,
                          p.u[PK_PRIM * k + i], p.f[PK_U * k + i],   p.f[(PK_U + 1) * k + i]};
     }
+}
+
+void accel_occluded_packet(const accel *a, const ray *r, int n, bool *occluded)
+{
+    int k = n <= 4 ? 4 : n <= 8 ? 8 : 16;
+    _Alignas(64) packet p;
+    _Alignas(64) int valid[PK_MAX];
+    for (int i = 0; i < k; i++) {
+        const ray *q = &r[i < n ? i : 0];
+        float v[PK_TFAR + 1] = {q->o.x, q->o.y, q->o.z, q->tmin, q->d.x,
+                                q->d.y, q->d.z, 0,      q->tmax};
+        for (int f = 0; f <= PK_TFAR; f++)
+            p.f[f * k + i] = v[f];
+        p.u[PK_MASK * k + i] = 0xFFFFFFFFu;
+        p.u[(PK_MASK + 1) * k + i] = 0;
+        p.u[(PK_MASK + 2) * k + i] = 0;
+        valid[i] = i < n ? -1 : 0;
+    }
+    query_ctx q;
+    init_ctx(&q, a, NULL);
+    q.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    if (k == 4)
+        rtcOccluded4(valid, a->world, &q.rtc, (struct RTCRay4 *)&p);
+    else if (k == 8)
+        rtcOccluded8(valid, a->world, &q.rtc, (struct RTCRay8 *)&p);
+    else
+        rtcOccluded16(valid, a->world, &q.rtc, (struct RTCRay16 *)&p);
+    for (int i = 0; i < n; i++)
+        occluded[i] = p.f[PK_TFAR * k + i] == -INFINITY;
 }

@@ -50,5 +50,7 @@ bool accel_intersect_boundary(const accel *a, const ray *r, hit *h);
  * boundaries (hits are then bitwise those of accel_intersect). */
 bool accel_packets_ok(const accel *a);
 void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *found);
+/* The same for occlusion: occluded[i] as accel_occluded(a, &r[i], NULL). */
+void accel_occluded_packet(const accel *a, const ray *r, int n, bool *occluded);
 
 #endif
