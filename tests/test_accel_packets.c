@@ -1,7 +1,8 @@
-/* Tests of accel_intersect_packet: for every packet size 1..16 and rays that
- * are coherent (a pixel's camera rays) or not (any origin and direction,
- * misses, bounded segments), the hits are bitwise those of accel_intersect
- * on meshes, whole and partial spheres and disks; and accel_packets_ok
+/* Tests of accel_intersect_packet and accel_occluded_packet: for every packet
+ * size 1..16 and rays that are coherent (a pixel's camera rays) or not (any
+ * origin and direction, misses, bounded segments), the hits are bitwise those
+ * of accel_intersect and the answers those of accel_occluded, on meshes,
+ * whole and partial spheres and disks; and accel_packets_ok
  * refuses the scenes the packet path does not handle. */
 #include <math.h>
 #include <string.h>
@@ -100,6 +101,47 @@ static void test_identical(void)
     scene_free(&s);
 }
 
+/* Occlusion packets: each answer as accel_occluded's, with the spheres and
+ * disks (lane by lane) among the occluders. */
+static void test_occluded(void)
+{
+    scene s;
+    accel *a = NULL;
+    if (builder_load_string("packets.pbrt", shapes_scene, &s) != SL_OK) {
+        CHECK(!"the scene loads");
+        return;
+    }
+    CHECK(accel_build(&s, &a) == SL_OK);
+    if (!a) {
+        scene_free(&s);
+        return;
+    }
+    rng r;
+    rng_seed(&r, 23, 9);
+    int rays = 0, occluded = 0, bad = 0, by_analytic = 0;
+    for (int round = 0; round < 400; round++) {
+        for (int n = 1; n <= 16; n++) {
+            ray q[16];
+            make_rays(&r, round & 1, q, n);
+            bool op[16];
+            accel_occluded_packet(a, q, n, op);
+            for (int i = 0; i < n; i++) {
+                bool o1 = accel_occluded(a, &q[i], NULL);
+                bad += o1 != op[i];
+                rays++;
+                occluded += o1;
+                hit h;
+                by_analytic += o1 && accel_intersect(a, &q[i], &h, NULL) && h.shape >= 2;
+            }
+        }
+    }
+    CHECK(bad == 0);
+    CHECK(occluded > rays / 4 && occluded < rays);
+    CHECK(by_analytic > 100);
+    accel_free(a);
+    scene_free(&s);
+}
+
 static bool packets_ok(const char *text)
 {
     scene s;
@@ -129,6 +171,7 @@ int main(void)
 {
     error_set_quiet(true);
     test_identical();
+    test_occluded();
     test_refused();
     return check_done("test_accel_packets");
 }
