@@ -71,31 +71,53 @@ static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample 
     finish_sample(jb, x, y, &cs, NULL, fs, bs, st);
 }
 
-/* Samples i .. i + n - 1 of pixel (x, y), n <= RUN_MAX, with their camera
- * rays traced as one packet (coherent rays: Embree traces them faster
- * together); then each sample's paths in order, as render_sample would. */
-static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, film_sample *fs,
-                       bdpt_scratch *bs, integrator_stats *st)
-{
+/* Camera samples whose rays are traced together, and their first hits. */
+typedef struct run {
     camera_sample cs[RUN_MAX];
+    integrator_first first[RUN_MAX];
+    uint32_t n;
+} run;
+
+/* The camera rays of the run's samples as one packet (coherent rays:
+ * Embree traces them faster together). */
+static void trace_run(const passes_job *jb, run *ru)
+{
     ray rays[RUN_MAX];
     int which[RUN_MAX], m = 0;
-    for (uint32_t j = 0; j < n; j++) {
-        start_sample(jb, x, y, i + j, &cs[j]);
-        if (traced(&cs[j])) {
-            rays[m] = cs[j].r;
+    for (uint32_t j = 0; j < ru->n; j++) {
+        if (traced(&ru->cs[j])) {
+            rays[m] = ru->cs[j].r;
             which[m++] = (int)j;
         }
     }
+    if (m == 0)
+        return;
     hit h[RUN_MAX];
     bool found[RUN_MAX];
-    integrator_first first[RUN_MAX];
-    if (m > 0)
-        accel_intersect_packet(jb->it.a, rays, m, h, found);
+    accel_intersect_packet(jb->it.a, rays, m, h, found);
     for (int k = 0; k < m; k++)
-        first[which[k]] = (integrator_first){h[k], found[k]};
+        ru->first[which[k]] = (integrator_first){h[k], found[k]};
+}
+
+/* Samples from .. from + n - 1 of the run, all of pixel (x, y): each one's
+ * paths in order from its first hit, as render_sample would. */
+static void finish_run(passes_job *jb, int x, int y, run *ru, uint32_t from, uint32_t n,
+                       film_sample *fs, bdpt_scratch *bs, integrator_stats *st)
+{
+    for (uint32_t j = from; j < from + n; j++)
+        finish_sample(jb, x, y, &ru->cs[j], traced(&ru->cs[j]) ? &ru->first[j] : NULL, fs, bs, st);
+}
+
+/* Samples i .. i + n - 1 of pixel (x, y), n <= RUN_MAX, as one run. */
+static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, film_sample *fs,
+                       bdpt_scratch *bs, integrator_stats *st)
+{
+    run ru;
+    ru.n = n;
     for (uint32_t j = 0; j < n; j++)
-        finish_sample(jb, x, y, &cs[j], traced(&cs[j]) ? &first[j] : NULL, fs, bs, st);
+        start_sample(jb, x, y, i + j, &ru.cs[j]);
+    trace_run(jb, &ru);
+    finish_run(jb, x, y, &ru, 0, n, fs, bs, st);
 }
 
 /* How many samples from count c render_pixel takes as one run: with packets
@@ -108,25 +130,50 @@ static uint32_t run_length(const passes_job *jb, uint32_t c, uint32_t limit, uin
     return decide > c && decide - c < n ? decide - c : n;
 }
 
-/* Brings pixel (x, y) up to the pass target, deciding at the fixed counts.
- * A stop request is honoured between runs. Returns the samples taken. */
-static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, film_sample *fs,
-                             bdpt_scratch *bs, integrator_stats *st)
+/* Where pixel (x, y) stands in a pass: its count, the pass's limit for it
+ * and its next decision count. False if the pixel is done. */
+typedef struct pixel_plan {
+    size_t idx;
+    uint32_t c, limit, decide;
+} pixel_plan;
+
+static bool plan_pixel(const passes_job *jb, int x, int y, uint32_t target, pixel_plan *pp)
 {
     const adaptive *pol = &jb->policy;
-    size_t idx = (size_t)y * (size_t)jb->film->width + (size_t)x;
-    if (jb->done[idx])
+    pp->idx = (size_t)y * (size_t)jb->film->width + (size_t)x;
+    pp->c = jb->counts[pp->idx];
+    pp->limit = target < pol->cap ? target : pol->cap;
+    pp->decide = pol->on ? adaptive_next_decision(pol, pp->c) : UINT32_MAX;
+    return !jb->done[pp->idx];
+}
+
+/* A pixel's first run of a pass, started and traced with other pixels'. */
+typedef struct head {
+    run *ru;
+    uint32_t from, n;
+} head;
+
+/* Brings pixel (x, y) up to the pass target, deciding at the fixed counts;
+ * its first run is hd's if hd is not NULL. A stop request is honoured
+ * between runs. Returns the samples taken. */
+static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, const head *hd,
+                             film_sample *fs, bdpt_scratch *bs, integrator_stats *st)
+{
+    const adaptive *pol = &jb->policy;
+    pixel_plan pp;
+    if (!plan_pixel(jb, x, y, target, &pp))
         return 0;
-    uint32_t c0 = jb->counts[idx], c = c0;
-    uint32_t limit = target < pol->cap ? target : pol->cap;
-    uint32_t decide = pol->on ? adaptive_next_decision(pol, c) : UINT32_MAX;
+    uint32_t c0 = pp.c, c = c0, decide = pp.decide;
     bool done = false;
-    while (c < limit && !*jb->stop) {
-        uint32_t n = run_length(jb, c, limit, decide);
-        if (n > 1)
+    while (c < pp.limit && !*jb->stop) {
+        uint32_t n = run_length(jb, c, pp.limit, decide);
+        if (hd) /* made with the same count, limit and decision: n == hd->n */
+            finish_run(jb, x, y, hd->ru, hd->from, hd->n, fs, bs, st);
+        else if (n > 1)
             render_run(jb, x, y, jb->sample_base + c, n, fs, bs, st);
         else
             render_sample(jb, x, y, jb->sample_base + c, fs, bs, st);
+        hd = NULL;
         c += n;
         if (c == decide) {
             if (adaptive_converged(pol, jb->film, x, y, c)) {
@@ -137,11 +184,57 @@ static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, film
         }
     }
     if (done || c >= pol->cap) {
-        jb->done[idx] = 1;
+        jb->done[pp.idx] = 1;
         atomic_fetch_add(&jb->pixels_done, 1);
     }
-    jb->counts[idx] = c;
+    jb->counts[pp.idx] = c;
     return c - c0;
+}
+
+/* Starts the first runs of the pass of pixels x, x + 1, ... (< x1) of row y
+ * while they fit one packet together, and traces it; returns how many
+ * pixels, each with its head. */
+static int group_heads(passes_job *jb, int x, int x1, int y, uint32_t target, run *ru, head *heads)
+{
+    ru->n = 0;
+    int np = 0;
+    for (int p = x; p < x1 && np < RUN_MAX; p++) {
+        pixel_plan pp;
+        bool active = plan_pixel(jb, p, y, target, &pp) && pp.c < pp.limit;
+        uint32_t n = active ? run_length(jb, pp.c, pp.limit, pp.decide) : 0;
+        if (ru->n + n > RUN_MAX)
+            break;
+        for (uint32_t j = 0; j < n; j++)
+            start_sample(jb, p, y, jb->sample_base + pp.c + j, &ru->cs[ru->n + j]);
+        heads[np++] = (head){ru, ru->n, n};
+        ru->n += n;
+    }
+    trace_run(jb, ru);
+    return np;
+}
+
+/* Pixels x0 .. x1 - 1 of row y up to the pass target. With packets, pixels
+ * whose first run is short (the first passes take 1, 1, 2, 4 ... samples)
+ * share a packet with their neighbours' first runs; each pixel's samples
+ * are still rendered and committed in order. Returns the samples taken. */
+static unsigned long long render_row(passes_job *jb, int x0, int x1, int y, uint32_t target,
+                                     film_sample *fs, bdpt_scratch *bs, integrator_stats *st)
+{
+    unsigned long long n = 0;
+    if (!jb->packets) {
+        for (int x = x0; x < x1; x++)
+            n += render_pixel(jb, x, y, target, NULL, fs, bs, st);
+        return n;
+    }
+    run ru;
+    head heads[RUN_MAX];
+    for (int x = x0; x < x1;) {
+        int np = group_heads(jb, x, x1, y, target, &ru, heads);
+        for (int k = 0; k < np; k++)
+            n += render_pixel(jb, x + k, y, target, &heads[k], fs, bs, st);
+        x += np;
+    }
+    return n;
 }
 
 static void add_stats(passes_job *jb, const integrator_stats *st)
@@ -180,8 +273,7 @@ static void *worker(void *arg)
         int ye = ty + TILE < jb->film->height ? ty + TILE : jb->film->height;
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
-            for (int x = tx; x < xe; x++)
-                n += render_pixel(jb, x, y, jb->target, &fs, &bs, &st);
+            n += render_row(jb, tx, xe, y, jb->target, &fs, &bs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
     add_stats(jb, &st);
@@ -299,8 +391,7 @@ static unsigned long long remote_render(void *ctx, int thread, int t, uint32_t t
     unsigned long long samples = 0;
     struct passes_remote *rt = &jb->remote[thread];
     for (int y = y0; y < y1; y++)
-        for (int x = x0; x < x1; x++)
-            samples += render_pixel(jb, x, y, target, &rt->fs, &rt->bs, &rt->st);
+        samples += render_row(jb, x0, x1, y, target, &rt->fs, &rt->bs, &rt->st);
     tile_copy(jb, t, buf, true);
     return samples;
 }
