@@ -148,8 +148,9 @@ int main(int argc, char **argv)
     sampler_desc sd = s.sampler;
     sampler_desc_set_spp(&sd, spp);
     sd.seed = 0;
-    static const int layouts[][3] = {{1, 1, 4},  {1, 1, 8}, {1, 1, 16}, {2, 2, 4}, {2, 2, 8},
-                                     {2, 2, 16}, {4, 2, 8}, {4, 2, 16}, {4, 4, 16}};
+    static const int layouts[][3] = {{1, 1, 4},  {1, 1, 8},  {1, 1, 16}, {2, 2, 4},
+                                     {2, 2, 8},  {2, 2, 16}, {4, 2, 8},  {4, 2, 16},
+                                     {4, 4, 16}, {4, 1, 4},  {8, 1, 8},  {16, 1, 16}};
     for (size_t i = 0; i < sizeof layouts / sizeof layouts[0]; i++)
         if ((uint32_t)(layouts[i][2] / (layouts[i][0] * layouts[i][1])) <= spp)
             run(a, &s, &sd, w, h, layouts[i][0], layouts[i][1], layouts[i][2], repeats);
