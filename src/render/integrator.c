@@ -135,66 +135,40 @@ static void shade_emission(const integrator *it, const path *pa, const surface *
                  found_emission(it, pa, v3_scale(v3_mul(pa->beta, L), w)));
 }
 
-/* A light connection drawn, its shadow ray waiting to be traced. */
-typedef struct connection {
-    light_sample ls;
-    vec3 f;    /* BSDF times cosine */
-    float sel; /* the light's selection pdf */
-    int l;
-} connection;
-
-/* Stage: next-event estimation's draws, one light chosen for the shading
- * point (light_grid); false where there is nothing to connect. */
-static inline bool sample_connection(const integrator *it, const surface *sf, const bsdf *b,
-                                     vec3 wo, sampler *smp, connection *c, integrator_stats *st)
-{
-    const scene *s = it->s;
-    float ul = sampler_1d(smp);
-    vec2 u = sampler_2d(smp);
-    c->l = light_grid_select(it->lights, s, sf->p, ul, &c->sel);
-    if (c->l < 0 || !(c->sel > 0))
-        return false;
-    if (!lights_sample(s, c->l, sf, u, &c->ls))
-        return false;
-    c->f = v3_scale(bsdf_f(b, wo, c->ls.wi), v3_absdot(c->ls.wi, sf->ns));
-    if (v3_is_black(c->f))
-        return false;
-    st->shadow_rays++;
-    return true;
-}
-
-/* Stage: the connection's contribution, with MIS, to the layer its shadow
- * ray found (dest). */
-static inline void add_connection(const integrator *it, const path *pa, const surface *sf,
-                                  const bsdf *b, vec3 wo, const connection *c, shadow_dest dest,
-                                  film_sample *fs, integrator_stats *st)
-{
-    const scene *s = it->s;
-    if (dest.layer == SL_NONE) {
-        st->zero_connections++;
-        return;
-    }
-    const light_sample *ls = &c->ls;
-    float w = 1;
-    if (!ls->delta && !it->direct_only)
-        w = sampling_power_heuristic(1, ls->pdf * c->sel, 1, bsdf_pdf(b, wo, ls->wi));
-    vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, c->f), ls->L), w / (ls->pdf * c->sel));
-    if (has_media(it))
-        route_through_media(it, pa, volume_medium_after(s, sf, ls->wi, pa->medium), &ls->shadow, fs,
-                            dest, s->lights[c->l].index, L);
-    else
-        shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[c->l].index, L);
-}
-
-/* Stage: next-event estimation with MIS, its shadow ray traced here. */
+/* Stage: next-event estimation, one light chosen for the shading point
+ * (light_grid), with MIS. */
 static inline void shade_direct(const integrator *it, const path *pa, const surface *sf,
                                 const bsdf *b, vec3 wo, sampler *smp, film_sample *fs,
                                 integrator_stats *st)
 {
-    connection c;
-    if (sample_connection(it, sf, b, wo, smp, &c, st))
-        add_connection(it, pa, sf, b, wo, &c,
-                       shadow_connection_dest(it->shadow, &pa->sl, it->a, &c.ls.shadow), fs, st);
+    const scene *s = it->s;
+    float ul = sampler_1d(smp);
+    vec2 u = sampler_2d(smp);
+    float sel;
+    int l = light_grid_select(it->lights, s, sf->p, ul, &sel);
+    if (l < 0 || !(sel > 0))
+        return;
+    light_sample ls;
+    if (!lights_sample(s, l, sf, u, &ls))
+        return;
+    vec3 f = v3_scale(bsdf_f(b, wo, ls.wi), v3_absdot(ls.wi, sf->ns));
+    if (v3_is_black(f))
+        return;
+    st->shadow_rays++;
+    shadow_dest dest = shadow_connection_dest(it->shadow, &pa->sl, it->a, &ls.shadow);
+    if (dest.layer == SL_NONE) {
+        st->zero_connections++;
+        return;
+    }
+    float w = 1;
+    if (!ls.delta && !it->direct_only)
+        w = sampling_power_heuristic(1, ls.pdf * sel, 1, bsdf_pdf(b, wo, ls.wi));
+    vec3 L = v3_scale(v3_mul(v3_mul(pa->beta, f), ls.L), w / (ls.pdf * sel));
+    if (has_media(it))
+        route_through_media(it, pa, volume_medium_after(s, sf, ls.wi, pa->medium), &ls.shadow, fs,
+                            dest, s->lights[l].index, L);
+    else
+        shadow_route(it->shadow, &pa->sl, fs, dest, s->lights[l].index, L);
 }
 
 /* Stage: the next direction, by BSDF sampling; false ends the path. */
@@ -420,184 +394,78 @@ static void trace_volume_path(const integrator *it, path *pa, ray r, sampler *sm
     }
 }
 
-/* A surface vertex of a path (no media), up to its light connection. */
-typedef struct vertex {
-    surface sf;
-    bsdf b;
-    vec3 wo;
-    bool connect; /* c holds a connection whose shadow ray is to be traced */
-    connection c;
-} vertex;
-
-/* Stage: from ray r to the next scattering vertex (crossing surfaces without
- * material), its emission and its light connection drawn; false where the
- * path ends first. */
-static bool reach_vertex(const integrator *it, path *pa, ray *r, vertex *v, sampler *smp,
-                         rng *skip_rng, branches *br, int *passes, film_sample *fs,
-                         integrator_stats *st)
-{
-    const scene *s = it->s;
-    for (;;) {
-        hit h;
-        if (!intersect_closest(it, pa, r, &h, smp, skip_rng, br, st)) {
-            shade_background(it, pa, r, fs);
-            return false;
-        }
-        if (shadow_path_absorbed(&pa->sl))
-            return false; /* blackbody reference: the caster takes the path */
-        surface *sf = &v->sf;
-        surface_from_hit_shading(s, r, &h, sf);
-        if (sf->light >= 0) /* tested here: the call is not inlined */
-            shade_emission(it, pa, sf, r, fs);
-        if (pa->depth >= it->maxdepth)
-            return false;
-        v->wo = v3_neg(r->d);
-        /* A ray cone grows by the pixel's spread along every segment; enough for
-         * texture filtering without full ray differentials. */
-        pa->cone += it->pixel_spread * h.t;
-        surface_ctx sc = {sf->p, sf->ng, sf->ns, sf->dpdu, sf->uv, sf->dpdv, pa->cone};
-        if (materials_bsdf(s, sf->material, &sc, &v->b))
-            break;
-        if (++*passes > MAX_PASSTHROUGH)
-            return false;
-        *r = surface_spawn(sf, r->d);
-    }
-    shadow_path_vertex(it->shadow, &pa->sl, v->sf.shape);
-    v->connect =
-        bsdf_has_nonspecular(&v->b) && sample_connection(it, &v->sf, &v->b, v->wo, smp, &v->c, st);
-    return true;
-}
-
-/* Stage: the vertex's connection added (its shadow ray found dest), then the
- * next direction into r; false where the path ends. */
-static bool leave_vertex(const integrator *it, path *pa, const vertex *v, shadow_dest dest,
-                         sampler *smp, ray *r, film_sample *fs, integrator_stats *st)
-{
-    if (v->connect)
-        add_connection(it, pa, &v->sf, &v->b, v->wo, &v->c, dest, fs, st);
-    if (!sample_continuation(it, pa, &v->sf, &v->b, v->wo, smp, r))
-        return false;
-    pa->depth++;
-    return survive_roulette(it, pa, smp);
-}
-
-/* Where the vertex's shadow ray, traced now, sends its light. */
-static shadow_dest connection_dest(const integrator *it, const path *pa, const vertex *v)
-{
-    if (!v->connect)
-        return (shadow_dest){SL_NONE, false};
-    return shadow_connection_dest(it->shadow, &pa->sl, it->a, &v->c.ls.shadow);
-}
-
-/* The vertices of a path (no media) from ray r, passes surfaces without
- * material crossed so far. */
-static void trace_surfaces(const integrator *it, path *pa, ray r, int passes, sampler *smp,
-                           rng *skip_rng, branches *br, film_sample *fs, integrator_stats *st)
-{
-    vertex v;
-    while (reach_vertex(it, pa, &r, &v, smp, skip_rng, br, &passes, fs, st) &&
-           leave_vertex(it, pa, &v, connection_dest(it, pa, &v), smp, &r, fs, st))
-        ;
-}
-
 /* Follows one path (the camera's or a skip branch) to its end. */
 static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng *skip_rng,
                        branches *br, film_sample *fs, integrator_stats *st)
 {
-    if (has_media(it))
+    if (has_media(it)) {
         trace_volume_path(it, pa, r, smp, skip_rng, br, fs, st);
-    else
-        trace_surfaces(it, pa, r, 0, smp, skip_rng, br, fs, st);
-}
-
-/* A camera path at its start, with camera weight w. */
-static path start_path(const integrator *it, float w, const integrator_first *first,
-                       const rng *skip_rng, rng *mrng, integrator_stats *st)
-{
-    path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
-    shadow_path_init(&pa.sl);
-    /* The media's stream is seeded from the skip stream's state without
-     * advancing it, on a sequence of its own. */
-    *mrng = (rng){0, 1};
-    if (has_media(it))
-        rng_seed(mrng, skip_rng->inc ^ 0x6d656469756d73ull, skip_rng->state);
-    pa.medium = it->s->camera_medium;
-    pa.mrng = mrng;
-    pa.first = has_media(it) ? NULL : first;
-    st->paths++;
-    return pa;
-}
-
-/* The camera path's length counted, then its skip branches traced, last
- * first; they may not branch again (they have a caster assigned), so this ends. */
-static void end_path(const integrator *it, const path *pa, branches *br, rng *skip_rng,
-                     film_sample *fs, integrator_stats *st)
-{
-    st->length_hist[pa->depth < INTEGRATOR_LENGTH_BINS - 1 ? pa->depth
-                                                           : INTEGRATOR_LENGTH_BINS - 1]++;
-    while (br->n > 0) {
-        branch *b = &br->b[--br->n];
-        path bp = b->pa;
-        sampler bs = b->smp;
-        trace_path(it, &bp, b->r, &bs, skip_rng, br, fs, st);
+        return;
+    }
+    const scene *s = it->s;
+    int passes = 0; /* surfaces without material crossed */
+    for (;;) {
+        hit h;
+        if (!intersect_closest(it, pa, &r, &h, smp, skip_rng, br, st)) {
+            shade_background(it, pa, &r, fs);
+            break;
+        }
+        if (shadow_path_absorbed(&pa->sl))
+            break; /* blackbody reference: the caster takes the path */
+        surface sf;
+        surface_from_hit_shading(s, &r, &h, &sf);
+        if (sf.light >= 0) /* tested here: the call is not inlined */
+            shade_emission(it, pa, &sf, &r, fs);
+        if (pa->depth >= it->maxdepth)
+            break;
+        bsdf b;
+        vec3 wo = v3_neg(r.d);
+        /* A ray cone grows by the pixel's spread along every segment; enough for
+         * texture filtering without full ray differentials. */
+        pa->cone += it->pixel_spread * h.t;
+        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
+        if (!materials_bsdf(s, sf.material, &sc, &b)) {
+            if (++passes > MAX_PASSTHROUGH)
+                break;
+            r = surface_spawn(&sf, r.d);
+            continue;
+        }
+        shadow_path_vertex(it->shadow, &pa->sl, sf.shape);
+        if (bsdf_has_nonspecular(&b))
+            shade_direct(it, pa, &sf, &b, wo, smp, fs, st);
+        if (!sample_continuation(it, pa, &sf, &b, wo, smp, &r))
+            break;
+        pa->depth++;
+        if (!survive_roulette(it, pa, smp))
+            break;
     }
 }
 
 void integrator_trace(const integrator *it, ray r, float w, const integrator_first *first,
                       sampler *smp, rng *skip_rng, film_sample *fs, integrator_stats *st)
 {
-    rng mrng;
-    path pa = start_path(it, w, first, skip_rng, &mrng, st);
+    path pa = {.beta = v3s(w), .depth = 0, .specular = false, .bsdf_pdf = 0};
+    shadow_path_init(&pa.sl);
+    /* The media's stream is seeded from the skip stream's state without
+     * advancing it, on a sequence of its own. */
+    rng mrng = {0, 1};
+    if (has_media(it))
+        rng_seed(&mrng, skip_rng->inc ^ 0x6d656469756d73ull, skip_rng->state);
+    pa.medium = it->s->camera_medium;
+    pa.mrng = &mrng;
+    pa.first = has_media(it) ? NULL : first;
+    st->paths++;
     branches br;
     br.n = 0;
     trace_path(it, &pa, r, smp, skip_rng, &br, fs, st);
-    end_path(it, &pa, &br, skip_rng, fs, st);
-}
-
-bool integrator_runs_ok(const integrator *it)
-{
-    return !it->shadow && !has_media(it);
-}
-
-/* A run's camera path between its first vertex and the rest. */
-typedef struct pending {
-    path pa;
-    ray r;
-    vertex v;
-    int passes;
-    bool live; /* reached its first vertex */
-} pending;
-
-void integrator_trace_run(const integrator *it, integrator_sample *sm, int n, integrator_stats *st)
-{
-    pending q[INTEGRATOR_RUN_MAX];
-    ray rays[INTEGRATOR_RUN_MAX];
-    bool occluded[INTEGRATOR_RUN_MAX];
-    int which[INTEGRATOR_RUN_MAX], m = 0;
-    rng mrng;
-    branches br; /* never filled: no shadow layers */
-    br.n = 0;
-    for (int j = 0; j < n; j++) {
-        pending *p = &q[j];
-        p->pa = start_path(it, sm[j].w, sm[j].first, sm[j].skip_rng, &mrng, st);
-        p->r = sm[j].r;
-        p->passes = 0;
-        p->live = reach_vertex(it, &p->pa, &p->r, &p->v, sm[j].smp, sm[j].skip_rng, &br, &p->passes,
-                               sm[j].fs, st);
-        if (p->live && p->v.connect) {
-            rays[m] = p->v.c.ls.shadow;
-            which[j] = m++;
-        }
-    }
-    if (m > 0)
-        accel_occluded_packet(it->a, rays, m, occluded);
-    for (int j = 0; j < n; j++) {
-        pending *p = &q[j];
-        bool open = p->live && p->v.connect && !occluded[which[j]];
-        shadow_dest dest = {open ? SL_MAIN : SL_NONE, false};
-        if (p->live && leave_vertex(it, &p->pa, &p->v, dest, sm[j].smp, &p->r, sm[j].fs, st))
-            trace_surfaces(it, &p->pa, p->r, p->passes, sm[j].smp, sm[j].skip_rng, &br, sm[j].fs,
-                           st);
-        end_path(it, &p->pa, &br, sm[j].skip_rng, sm[j].fs, st);
+    st->length_hist[pa.depth < INTEGRATOR_LENGTH_BINS - 1 ? pa.depth
+                                                          : INTEGRATOR_LENGTH_BINS - 1]++;
+    /* Skip branches, last first; they may not branch again (they have a caster
+     * assigned), so this ends. */
+    while (br.n > 0) {
+        branch *b = &br.b[--br.n];
+        path bp = b->pa;
+        sampler bs = b->smp;
+        trace_path(it, &bp, b->r, &bs, skip_rng, &br, fs, st);
     }
 }

@@ -45,23 +45,4 @@ typedef struct integrator_first {
 void integrator_trace(const integrator *it, ray r, float w, const integrator_first *first,
                       sampler *smp, rng *skip_rng, film_sample *fs, integrator_stats *st);
 
-/* Runs: camera paths of one pixel traced together, their first vertices'
- * shadow rays as one packet (coherent: they start in one pixel's footprint
- * and often aim at one light). Each path's contributions go to its own fs,
- * exactly as integrator_trace would add them. Only where integrator_runs_ok
- * (no shadow layers, no media) and accel_packets_ok. */
-#define INTEGRATOR_RUN_MAX 16
-
-typedef struct integrator_sample {
-    ray r;
-    float w;
-    const integrator_first *first;
-    sampler *smp;
-    rng *skip_rng;
-    film_sample *fs;
-} integrator_sample;
-
-bool integrator_runs_ok(const integrator *it);
-void integrator_trace_run(const integrator *it, integrator_sample *sm, int n, integrator_stats *st);
-
 #endif

@@ -31,22 +31,7 @@ typedef struct camera_sample {
 } camera_sample;
 
 /* Camera rays traced as one packet: up to this many samples of a pixel. */
-#define RUN_MAX INTEGRATOR_RUN_MAX
-
-/* A worker's film samples: one per sample of a run (fs[0] for single samples). */
-static sl_status init_film_samples(film_sample *fs, const film *f)
-{
-    for (int j = 0; j < RUN_MAX; j++)
-        if (film_sample_init(&fs[j], f) != SL_OK)
-            return SL_ERROR;
-    return SL_OK;
-}
-
-static void free_film_samples(film_sample *fs)
-{
-    for (int j = 0; j < RUN_MAX; j++)
-        film_sample_free(&fs[j]);
-}
+#define RUN_MAX 16
 
 /* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
 static void start_sample(passes_job *jb, int x, int y, uint32_t i, camera_sample *cs)
@@ -114,34 +99,11 @@ static void trace_run(const passes_job *jb, run *ru)
         ru->first[which[k]] = (integrator_first){h[k], found[k]};
 }
 
-/* The samples' paths with their first shadow rays as one packet, each into
- * its own film sample (fs[j - from]), committed in order. */
-static void finish_run_together(passes_job *jb, int x, int y, run *ru, uint32_t from, uint32_t n,
-                                film_sample *fs, integrator_stats *st)
-{
-    integrator_sample sm[RUN_MAX];
-    int m = 0;
-    for (uint32_t j = from; j < from + n; j++) {
-        camera_sample *cs = &ru->cs[j];
-        if (traced(cs))
-            sm[m++] = (integrator_sample){cs->r,    cs->cw,    &ru->first[j],
-                                          &cs->smp, &cs->skip, &fs[j - from]};
-    }
-    integrator_trace_run(&jb->it, sm, m, st);
-    for (uint32_t j = from; j < from + n; j++)
-        film_commit(jb->film, x, y, ru->cs[j].fw, &fs[j - from]);
-}
-
 /* Samples from .. from + n - 1 of the run, all of pixel (x, y): each one's
- * paths in order from its first hit, as render_sample would. fs holds
- * RUN_MAX film samples. */
+ * paths in order from its first hit, as render_sample would. */
 static void finish_run(passes_job *jb, int x, int y, run *ru, uint32_t from, uint32_t n,
                        film_sample *fs, bdpt_scratch *bs, integrator_stats *st)
 {
-    if (jb->shadow_runs && n > 1) {
-        finish_run_together(jb, x, y, ru, from, n, fs, st);
-        return;
-    }
     for (uint32_t j = from; j < from + n; j++)
         finish_sample(jb, x, y, &ru->cs[j], traced(&ru->cs[j]) ? &ru->first[j] : NULL, fs, bs, st);
 }
@@ -290,11 +252,11 @@ static void *worker(void *arg)
     passes_job *jb = arg;
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
-    film_sample fs[RUN_MAX] = {0};
+    film_sample fs;
     bdpt_scratch bs = {0};
-    if (init_film_samples(fs, jb->film) != SL_OK ||
+    if (film_sample_init(&fs, jb->film) != SL_OK ||
         (jb->bidirectional && bdpt_scratch_init(&bs, jb->it.maxdepth) != SL_OK)) {
-        free_film_samples(fs);
+        film_sample_free(&fs);
         atomic_store(&jb->status, SL_ERROR);
         return NULL;
     }
@@ -311,11 +273,11 @@ static void *worker(void *arg)
         int ye = ty + TILE < jb->film->height ? ty + TILE : jb->film->height;
         unsigned long long n = 0;
         for (int y = ty; y < ye; y++)
-            n += render_row(jb, tx, xe, y, jb->target, fs, &bs, &st);
+            n += render_row(jb, tx, xe, y, jb->target, &fs, &bs, &st);
         atomic_fetch_add(&jb->samples_done, n);
     }
     add_stats(jb, &st);
-    free_film_samples(fs);
+    film_sample_free(&fs);
     bdpt_scratch_free(&bs);
     return NULL;
 }
@@ -324,7 +286,7 @@ static void *worker(void *arg)
  * pixels' counts (u32), decisions (u8) and film sums (floats), row by row. */
 
 struct passes_remote {
-    film_sample fs[RUN_MAX];
+    film_sample fs;
     bdpt_scratch bs;
     integrator_stats st;
 };
@@ -401,7 +363,7 @@ static sl_status remote_begin(void *ctx, int thread)
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
     struct passes_remote *rt = &jb->remote[thread];
     memset(rt, 0, sizeof *rt);
-    if (init_film_samples(rt->fs, jb->film) != SL_OK ||
+    if (film_sample_init(&rt->fs, jb->film) != SL_OK ||
         (jb->bidirectional && bdpt_scratch_init(&rt->bs, jb->it.maxdepth) != SL_OK))
         return SL_ERROR;
     return SL_OK;
@@ -411,7 +373,7 @@ static void remote_end(void *ctx, int thread)
 {
     passes_job *jb = ctx;
     add_stats(jb, &jb->remote[thread].st);
-    free_film_samples(jb->remote[thread].fs);
+    film_sample_free(&jb->remote[thread].fs);
     bdpt_scratch_free(&jb->remote[thread].bs);
 }
 
@@ -429,7 +391,7 @@ static unsigned long long remote_render(void *ctx, int thread, int t, uint32_t t
     unsigned long long samples = 0;
     struct passes_remote *rt = &jb->remote[thread];
     for (int y = y0; y < y1; y++)
-        samples += render_row(jb, x0, x1, y, target, rt->fs, &rt->bs, &rt->st);
+        samples += render_row(jb, x0, x1, y, target, &rt->fs, &rt->bs, &rt->st);
     tile_copy(jb, t, buf, true);
     return samples;
 }

@@ -24,7 +24,6 @@ typedef struct passes_job {
     integrator it;
     bool bidirectional; /* bdpt instead of the path tracer */
     bool packets;       /* camera rays of a pixel's samples traced as packets */
-    bool shadow_runs;   /* and their first shadow rays too (integrator_trace_run) */
     bdpt_ctx bd;
     camera cam;
     sampler_desc sd;

@@ -244,7 +244,6 @@ static sl_status setup_integrator(const scene *s, const render_options *o, rende
     jb->it.maxdepth = s->integrator.maxdepth;
     jb->it.rrthreshold = s->integrator.rrthreshold;
     jb->it.direct_only = s->integrator.kind == INTEGRATOR_DIRECT;
-    jb->shadow_runs = jb->packets && integrator_runs_ok(&jb->it);
     jb->it.pixel_spread = jb->cam.tan_half * (jb->cam.screen[3] - jb->cam.screen[2]) / (float)H;
     if (!jb->bidirectional)
         return render_light_power(s, o) ? SL_OK : light_grid_create(s, &jb->it.lights);
