@@ -19,7 +19,8 @@ run() {
 }
 demo=$root/scenes/demo.pbrt
 run "$demo" --width 160 --height 90 --spp 16
-run "$demo" --width 320 --height 180 --spp 16 --plain
+# 32 spp: the passes reach full runs of 16 samples (camera-ray packets).
+run "$demo" --width 192 --height 108 --spp 32 --plain
 run "$demo" --width 96 --height 54 --spp 4 --integrator bdpt
 run "$demo" --width 96 --height 54 --target-noise 0.05 --min-spp 4 --max-spp 32 --plain
 run "$root/scenes/fog.pbrt" --width 96 --height 54 --spp 4
