@@ -23,7 +23,7 @@
  * own with 1 thread. Prints
  * "replay rays N closest C anyhit A boundary B filtered F decisions D mismatches M",
  * "replay threads N M_rays_per_s R seconds S" (medians), and
- * "replay subset camera|bounce|shadow|boundary rays N threads 1 M_rays_per_s R"
+ * "replay subset camera|bounce|shadow|boundary rays N threads 1 M_rays_per_s R hitfrac F"
  * (camera: closest rays from the first query's origin, a pinhole's eye).
  */
 #define _POSIX_C_SOURCE 200809L
@@ -342,8 +342,10 @@ static void *replay_worker(void *p)
     return NULL;
 }
 
-/* Seconds to trace the log (or a subset of it) once with n threads. */
-static double replay_once(const accel *a, const replay_log *L, const unsigned char *subset, int n)
+/* Seconds to trace the log (or a subset of it) once with n threads; *hits
+ * (if not NULL) counts the queries that found a surface. */
+static double replay_once(const accel *a, const replay_log *L, const unsigned char *subset, int n,
+                          long *hits)
 {
     replay_job j = {.a = a, .L = L, .subset = subset};
     atomic_init(&j.next, 0);
@@ -357,7 +359,10 @@ static double replay_once(const accel *a, const replay_log *L, const unsigned ch
         replay_worker(&j);
     for (int k = 0; k < started; k++)
         pthread_join(tid[k], NULL);
-    return now() - t0;
+    double t = now() - t0;
+    if (hits)
+        *hits = atomic_load(&j.hits);
+    return t;
 }
 
 static double median_of(double *v, int n)
@@ -394,10 +399,11 @@ static void replay_subsets(const accel *a, const replay_log *L, int repeats)
         if (cnt == 0)
             continue;
         double sec[64];
+        long hits = 0;
         for (int r = 0; r < repeats; r++)
-            sec[r] = replay_once(a, L, sub, 1);
-        printf("replay subset %s rays %zu threads 1 M_rays_per_s %.3f\n", names[s], cnt,
-               1e-6 * (double)cnt / median_of(sec, repeats));
+            sec[r] = replay_once(a, L, sub, 1, &hits);
+        printf("replay subset %s rays %zu threads 1 M_rays_per_s %.3f hitfrac %.3f\n", names[s],
+               cnt, 1e-6 * (double)cnt / median_of(sec, repeats), (double)hits / (double)cnt);
         fflush(stdout);
     }
     free(sub);
@@ -452,7 +458,7 @@ static int replay_main(const scene *s, const accel *a, const replay_opts *o)
     double sec[64][64];
     for (int r = 0; r < o->repeats; r++)
         for (int n = 1; n <= o->maxt; n++)
-            sec[n - 1][r] = replay_once(a, &L, NULL, n);
+            sec[n - 1][r] = replay_once(a, &L, NULL, n, NULL);
     for (int n = 1; n <= o->maxt; n++) {
         double m = median_of(sec[n - 1], o->repeats);
         printf("replay threads %d M_rays_per_s %.3f seconds %.4f\n", n, 1e-6 * (double)L.n / m, m);

@@ -61,6 +61,9 @@ for t in embree_raw exrmse pixelnoise exrerr medianerr firsthit; do
     gcc $CFLAGS "bench/$t.c" $LIBS -o "$WORK/$t" 2>"$WORK/$t.log" ||
         say "bench: could not build bench/$t.c: $(head -3 "$WORK/$t.log")"
 done
+# The ray recorder, preloaded into the renderer (section 3).
+gcc $CFLAGS -shared -fPIC bench/raylog.c -ldl -lpthread -o "$WORK/raylog.so" 2>"$WORK/raylog.log" ||
+    say "bench: could not build bench/raylog.c: $(head -3 "$WORK/raylog.log")"
 
 # ---- one render, its figures appended to $WORK/results ----
 # run_render TAG REPEAT ARGS...: TAG names the configuration; the line holds
@@ -408,6 +411,55 @@ EOF
 }
 
 # ======================= 3. against the hardware =======================
+# record TAG ARGS...: the Embree queries of a 1-thread render into $WORK/rays_TAG.bin,
+# and its --stats into $WORK/rec_TAG.json.
+record() {
+    local tag=$1
+    shift
+    RAYLOG=$WORK/rays_$tag.bin LD_PRELOAD=$WORK/raylog.so "$BIN" render "$@" --threads 1 \
+        --no-preview --stats "$WORK/rec_$tag.json" -o "$WORK/o.exr" >/dev/null 2>"$WORK/render.log" ||
+        say "bench: recording failed ($tag): $(tail -2 "$WORK/render.log")"
+}
+# replay TAG REPEAT SCENE: one timing of the recorded rays at 1 and 2 threads (the
+# first repeat also checks every answer); lines "REPEAT TAG replay ..." in $WORK/replay.
+replay() {
+    [ -s "$WORK/rays_$1.bin" ] || return 0
+    local chk=--no-check
+    [ "$2" = 1 ] && chk=
+    "$WORK/embree_raw" "$3" --replay "$WORK/rays_$1.bin" 2 1 $chk | sed "s/^/$2 $1 /" >>"$WORK/replay"
+}
+# rep TAG THREADS: median M rays/s of the replay
+rep() { awk -v k="$1" -v t="$2" '$2 == k && $4 == "threads" && $5 == t { print $7 }' "$WORK/replay" | median; }
+# rec_line TAG: the count of rays recorded, against the render's --stats count, and the check
+rec_line() {
+    local n st bad
+    n=$(awk -v k="$1" '$1 == 1 && $2 == k && $4 == "rays" { print $5 }' "$WORK/replay")
+    bad=$(awk -v k="$1" '$1 == 1 && $2 == k && $4 == "rays" { print $NF }' "$WORK/replay")
+    st=$(jnum rays "$WORK/rec_$1.json" 2>/dev/null)
+    [ -n "$n" ] || { echo "n/a"; return; }
+    printf '%s (the render'"'"'s --stats: %s; replayed answers differing from the render'"'"'s: %s)' \
+        "$n" "${st:-n/a}" "$bad"
+}
+
+# The Cornell box's rays, replayed as shadow.pbrt's above; "share of traversal" is the
+# replay's time over the render's for the same rays (= the fraction of replay).
+section_rays_cornell() {
+    md "Cornell box (\`cornell-box/scene.pbrt\`), ${CBW}x${CBW}, $CBSPP spp, \`--plain\`; rays recorded: $(rec_line cb)."
+    md ""
+    md "| threads | render M rays/s | shadow-ray share | raw mix M rays/s | fraction of raw | replay M rays/s | fraction of replay (share of traversal) |"
+    md "|---|---:|---:|---:|---:|---:|---:|"
+    local t
+    for t in 1 2; do
+        local rr f mix rp
+        rr=$(med "cb$t" 5)
+        f=$(awk -v a="$(med "cb$t" 7)" -v b="$(med "cb$t" 6)" 'BEGIN { if (b > 0) print a / b }')
+        mix=$(rmix "$f" $t "$WORK/raw_cb")
+        rp=$(rep cb $t)
+        md "| $t | $(fmt "$rr" %.0f | awk '{ printf "%.2f", $1 / 1e6 }') | $(fmt "$f" %.2f) | $(fmt "$mix" %.2f) | $(awk -v a="$rr" -v m="$mix" 'BEGIN { if (m > 0) printf "%.2f", a / 1e6 / m; else print "n/a" }') | $(fmt "$rp" %.2f) | $(awk -v a="$rr" -v m="$rp" 'BEGIN { if (m > 0) printf "%.2f", a / 1e6 / m; else print "n/a" }') |"
+    done
+    md ""
+}
+
 section_rays() {
     md "## 3. Rays per second against Embree's raw rate"
     md ""
@@ -415,19 +467,41 @@ section_rays() {
     local scn=$SHADOW W=$SW H=$SH r t
     local secs=1
     [ "$QUICK" = 1 ] && secs=0.4
+    local cbox=$SCENES/cornell-box/scene.pbrt CBW=160 CBSPP=16
+    [ "$QUICK" = 1 ] && CBW=80
+    local casters="--casters Glass,Mirror,Plastic"
+    # The render's own rays, recorded once per configuration at 1 thread (a
+    # deterministic order) by bench/raylog.c preloaded into the renderer.
+    : >"$WORK/replay"
+    if [ -s "$WORK/raylog.so" ]; then
+        record rp "$scn" --plain --width $W --height $H --spp $SSPP
+        record r3 "$scn" $casters --width $W --height $H --spp $SSPP
+        record cb "$cbox" --plain --width $CBW --height $CBW --spp $CBSPP
+    fi
     : >"$WORK/raw"
+    : >"$WORK/raw_cb"
     for r in $(seq "$REPEATS"); do
         say "bench 3: repeat $r/$REPEATS"
         "$WORK/embree_raw" "$scn" $secs 2 | sed "s/^/$r /" >>"$WORK/raw"
+        "$WORK/embree_raw" "$cbox" $secs 2 | sed "s/^/$r /" >>"$WORK/raw_cb"
         for t in 1 2; do
             run_render "rp$t" "$r" "$scn" --plain --width $W --height $H --spp $SSPP --threads $t \
                 -o "$WORK/o.exr"
-            run_render "r3$t" "$r" "$scn" --casters Glass,Mirror,Plastic --width $W --height $H \
+            run_render "r3$t" "$r" "$scn" $casters --width $W --height $H \
                 --spp $SSPP --threads $t -o "$WORK/o.exr"
+            run_render "cb$t" "$r" "$cbox" --plain --width $CBW --height $CBW --spp $CBSPP \
+                --threads $t -o "$WORK/o.exr"
         done
+        replay rp "$r" "$scn"
+        replay r3 "$r" "$scn"
+        replay cb "$r" "$cbox"
     done
-    # raw KIND THREADS COLUMN(closest|occluded)
-    raw() { awk -v k="$1" -v t="$2" -v c="$3" '$3 == k && $5 == t { print (c == "closest" ? $7 : $9) }' "$WORK/raw" | median; }
+    rm -f "$WORK"/rays_*.bin
+    # raw KIND THREADS COLUMN(closest|occluded) [FILE]
+    raw() { awk -v k="$1" -v t="$2" -v c="$3" '$3 == k && $5 == t { print (c == "closest" ? $7 : $9) }' "${4:-$WORK/raw}" | median; }
+    # rmix SHADOW_SHARE THREADS [FILE]: the random secondary rays in that proportion of any-hit rays
+    rmix() { awk -v f="$1" -v c="$(raw secondary "$2" closest "${3:-}")" -v o="$(raw secondary "$2" occluded "${3:-}")" \
+        'BEGIN { if (f != "" && c > 0 && o > 0) print 1 / ((1 - f) / c + f / o) }'; }
     md "shadow.pbrt, ${W}x${H}, $SSPP spp. Raw: \`bench/embree_raw\` casts random rays through the"
     md "renderer's own accel (same Embree scenes, flags and exact spheres): \"box\" rays start"
     md "anywhere in the scene bounds, \"secondary\" rays at the points camera rays see, both in"
@@ -442,21 +516,31 @@ section_rays() {
     md "The render's rate (all rays: camera, bounce and light connections) against the raw rate"
     md "of secondary rays mixed in the render's own proportion of any-hit (shadow) rays:"
     md ""
-    md "| render | threads | M rays/s | shadow-ray share | raw mix M rays/s | fraction of raw |"
-    md "|---|---|---:|---:|---:|---:|"
+    md "The replay columns trace the render's own rays instead: every Embree query of a 1-thread"
+    md "render of the same image, recorded by \`bench/raylog.c\` (preloaded into the unchanged"
+    md "renderer), traced by \`embree_raw --replay\` in the recorded order with the recorded kind"
+    md "(closest or any-hit, the recorded tnear/tfar) and no shading; for 3 casters the replay's"
+    md "context filter gives the recorded decisions, so the traversal is the render's. 2 threads"
+    md "take 4096-ray chunks of the order in turn. Replayed answers are checked against the render's."
+    md ""
+    md "| render | threads | M rays/s | shadow-ray share | raw mix M rays/s | fraction of raw | replay M rays/s | fraction of replay |"
+    md "|---|---|---:|---:|---:|---:|---:|---:|"
     local tag frac
     for tag in rp r3; do
         for t in 1 2; do
-            local rr f mix
+            local rr f mix rp rfrac
             rr=$(med "$tag$t" 5)
             f=$(awk -v a="$(med "$tag$t" 7)" -v b="$(med "$tag$t" 6)" 'BEGIN { if (b > 0) print a / b }')
-            mix=$(awk -v f="$f" -v c="$(raw secondary $t closest)" -v o="$(raw secondary $t occluded)" \
-                'BEGIN { if (c > 0 && o > 0) print 1 / ((1 - f) / c + f / o) }')
+            mix=$(rmix "$f" $t)
             frac=$(awk -v a="$rr" -v m="$mix" 'BEGIN { if (m > 0) print a / 1e6 / m }')
-            eval "FR_$tag$t=\$frac"
-            md "| $([ $tag = rp ] && echo "\`--plain\`" || echo "3 casters") | $t | $(fmt "$rr" %.0f | awk '{ printf "%.2f", $1 / 1e6 }') | $(fmt "$f" %.2f) | $(fmt "$mix" %.2f) | $(fmt "$frac" %.2f) |"
+            rp=$(rep "$tag" $t)
+            rfrac=$(awk -v a="$rr" -v m="$rp" 'BEGIN { if (m > 0) print a / 1e6 / m }')
+            eval "FR_$tag$t=\$frac RF_$tag$t=\$rfrac"
+            md "| $([ $tag = rp ] && echo "\`--plain\`" || echo "3 casters") | $t | $(fmt "$rr" %.0f | awk '{ printf "%.2f", $1 / 1e6 }') | $(fmt "$f" %.2f) | $(fmt "$mix" %.2f) | $(fmt "$frac" %.2f) | $(fmt "$rp" %.2f) | $(fmt "$rfrac" %.2f) |"
         done
     done
+    md ""
+    md "Rays recorded: $(rec_line rp) (\`--plain\`), $(rec_line r3) (3 casters)."
     md ""
     local sc_r sc_raw
     sc_r=$(ratio_med rp1 rp2)
@@ -466,6 +550,11 @@ section_rays() {
     md "Goal: at least 60% of the raw rate: \`--plain\` at 2 threads $(fmt "${FR_rp2:-}" %.2f),"
     md "$(goal "${FR_rp2:-}" 0.6 ">="); 3 casters $(fmt "${FR_r32:-}" %.2f), $(goal "${FR_r32:-}" 0.6 ">=")."
     md ""
+    md "Against the replay of the render's own rays (the goal's \"same ray mix\"): \`--plain\` at"
+    md "2 threads $(fmt "${RF_rp2:-}" %.2f), $(goal "${RF_rp2:-}" 0.6 ">="); 3 casters $(fmt "${RF_r32:-}" %.2f), $(goal "${RF_r32:-}" 0.6 ">=")"
+    md "(1 thread: $(fmt "${RF_rp1:-}" %.2f) and $(fmt "${RF_r31:-}" %.2f))."
+    md ""
+    section_rays_cornell
     section_noise
 }
 
