@@ -20,7 +20,7 @@
  * against the recorded one (unless --no-check); then all rays are traced
  * REPEATS times (default 5) with 1..MAX_THREADS threads (default 2) taking
  * chunks of the recorded order in turn, and with --subsets each subset on its
- * own with 1 thread. Prints
+ * own with 1 thread (--shuffle: in a random order, after the check). Prints
  * "replay rays N closest C anyhit A boundary B filtered F decisions D mismatches M",
  * "replay threads N M_rays_per_s R seconds S" (medians), and
  * "replay subset camera|bounce|shadow|boundary rays N threads 1 M_rays_per_s R hitfrac F"
@@ -412,8 +412,25 @@ static void replay_subsets(const accel *a, const replay_log *L, int repeats)
 typedef struct replay_opts {
     const char *path;
     int maxt, repeats;
-    bool check, subsets;
+    bool check, subsets, shuffle;
 } replay_opts;
+
+/* The same queries in a random order (logs without filter decisions): what
+ * the render's order is worth to Embree (coherence, caches). */
+static void log_shuffle(replay_log *L)
+{
+    rng r;
+    rng_seed(&r, 99u, 3u);
+    for (size_t i = L->n - 1; i > 0; i--) {
+        size_t k = (size_t)(rng_float(&r) * (float)(i + 1));
+        if (k > i)
+            k = i;
+        ray tr = L->rays[i];
+        L->rays[i] = L->rays[k], L->rays[k] = tr;
+        unsigned char tk = L->kind[i];
+        L->kind[i] = L->kind[k], L->kind[k] = tk;
+    }
+}
 
 /* The arguments after --replay RAYLOG: numbers in order, flags anywhere. */
 static bool replay_args(int argc, char **argv, replay_opts *o)
@@ -424,6 +441,8 @@ static bool replay_args(int argc, char **argv, replay_opts *o)
             o->check = false;
         else if (strcmp(argv[i], "--subsets") == 0)
             o->subsets = true;
+        else if (strcmp(argv[i], "--shuffle") == 0)
+            o->shuffle = true;
         else if (pos == 0 && (o->maxt = atoi(argv[i])) >= 1 && o->maxt <= 64)
             pos++;
         else if (pos == 1 && (o->repeats = atoi(argv[i])) >= 1 && o->repeats <= 64)
@@ -455,6 +474,10 @@ static int replay_main(const scene *s, const accel *a, const replay_opts *o)
     else
         printf("unchecked\n");
     fflush(stdout);
+    if (o->shuffle && L.ndec == 0 && nf == 0) {
+        log_shuffle(&L);
+        printf("replay shuffled\n");
+    }
     double sec[64][64];
     for (int r = 0; r < o->repeats; r++)
         for (int n = 1; n <= o->maxt; n++)
@@ -477,7 +500,7 @@ int main(int argc, char **argv)
     if (argc < 2 || (replay && !replay_args(argc - 4, argv + 4, &ro))) {
         fprintf(stderr, "usage: embree_raw SCENE.pbrt [SECONDS] [MAX_THREADS]\n"
                         "       embree_raw SCENE.pbrt --replay RAYLOG [MAX_THREADS [REPEATS]] "
-                        "[--no-check] [--subsets]\n");
+                        "[--no-check] [--subsets] [--shuffle]\n");
         return 2;
     }
     ro.path = replay ? argv[3] : NULL;
