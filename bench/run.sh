@@ -516,13 +516,6 @@ section_rays() {
     md "The render's rate (all rays: camera, bounce and light connections) against the raw rate"
     md "of secondary rays mixed in the render's own proportion of any-hit (shadow) rays:"
     md ""
-    md "The replay columns trace the render's own rays instead: every Embree query of a 1-thread"
-    md "render of the same image, recorded by \`bench/raylog.c\` (preloaded into the unchanged"
-    md "renderer), traced by \`embree_raw --replay\` in the recorded order with the recorded kind"
-    md "(closest or any-hit, the recorded tnear/tfar) and no shading; for 3 casters the replay's"
-    md "context filter gives the recorded decisions, so the traversal is the render's. 2 threads"
-    md "take 4096-ray chunks of the order in turn. Replayed answers are checked against the render's."
-    md ""
     md "| render | threads | M rays/s | shadow-ray share | raw mix M rays/s | fraction of raw | replay M rays/s | fraction of replay |"
     md "|---|---|---:|---:|---:|---:|---:|---:|"
     local tag frac
@@ -540,6 +533,12 @@ section_rays() {
         done
     done
     md ""
+    md "The replay columns trace the render's own rays: every Embree query of a 1-thread"
+    md "render of the same image, recorded by \`bench/raylog.c\` (preloaded into the unchanged"
+    md "renderer), traced by \`embree_raw --replay\` in the recorded order with the recorded kind"
+    md "(closest or any-hit, the recorded tnear/tfar) and no shading; for 3 casters the replay's"
+    md "context filter gives the recorded decisions, so the traversal is the render's. 2 threads"
+    md "take 4096-ray chunks of the order in turn. Replayed answers are checked against the render's."
     md "Rays recorded: $(rec_line rp) (\`--plain\`), $(rec_line r3) (3 casters)."
     md ""
     local sc_r sc_raw
