@@ -12,16 +12,19 @@
  * prints lines "rays box|secondary threads N closest M_rays_per_s occluded M_rays_per_s hitfrac F"
  *
  * Replay (the render's own ray mix):
- *   embree_raw SCENE.pbrt --replay FILE [MAX_THREADS [REPEATS]] [--no-check] [--subsets]
+ *   embree_raw SCENE.pbrt --replay FILE [MAX_THREADS [REPEATS]]
+ *              [--no-check] [--subsets] [--shuffle]
  * traces the queries a render made, recorded by bench/raylog.c, in their
- * order, with their kind (closest, any-hit, medium boundary) and, where the
- * render's query had a context filter, a filter that gives the recorded
- * decisions (so the traversal is the render's). First every answer is checked
- * against the recorded one (unless --no-check); then all rays are traced
- * REPEATS times (default 5) with 1..MAX_THREADS threads (default 2) taking
- * chunks of the recorded order in turn, and with --subsets each subset on its
- * own with 1 thread (--shuffle: in a random order, after the check). Prints
- * "replay rays N closest C anyhit A boundary B filtered F decisions D mismatches M",
+ * order, with their kind (closest, any-hit, medium boundary, packet) and,
+ * where the render's query had a context filter, a filter that gives the
+ * recorded decisions (so the traversal is the render's). First every answer
+ * is checked against the recorded one (unless --no-check); then all rays are
+ * traced REPEATS times (default 5) with 1..MAX_THREADS threads (default 2)
+ * taking chunks of the recorded order in turn, and with --subsets each subset
+ * on its own with 1 thread (--shuffle: in a random order, after the check;
+ * not for logs with packets or filter decisions). Prints
+ * "replay rays N closest C anyhit A boundary B packets P lanes L filtered F decisions D
+ * mismatches M" (packets: camera rays the render traced as Embree packets, replayed as such),
  * "replay threads N M_rays_per_s R seconds S" (medians), and
  * "replay subset camera|bounce|shadow|boundary rays N threads 1 M_rays_per_s R hitfrac F"
  * (camera: closest rays from the first query's origin, a pinhole's eye).
@@ -142,12 +145,15 @@ static double measure(const accel *a, ray *const *rays, int n, int occluded, dou
 
 /* ---- replay of recorded render rays ---- */
 
-enum { K_CLOSEST, K_ANY, K_BOUNDARY, K_CAMERA, K_FILTER = 4, CHUNK = 4096 };
+/* Kinds of query; a packet is traced at its first lane (K_PACKET), its other
+ * lanes (K_LANE) follow it in the log. */
+enum { K_CLOSEST, K_ANY, K_BOUNDARY, K_FILTER = 4, K_PACKET = 8, K_LANE = 16, CHUNK = 4096 };
 
 typedef struct replay_log {
     size_t n, cap;
     ray *rays;
-    unsigned char *kind; /* K_CLOSEST..K_BOUNDARY, | K_FILTER */
+    unsigned char *kind;  /* K_CLOSEST..K_BOUNDARY, | K_FILTER, K_PACKET, K_LANE */
+    unsigned char *lanes; /* a packet's lanes, at its first */
     float *t_out;
     unsigned *prim_out, *geom_out;
     size_t *dec_off; /* n + 1 offsets into dec */
@@ -159,6 +165,7 @@ static void log_free(replay_log *L)
 {
     free(L->rays);
     free(L->kind);
+    free(L->lanes);
     free(L->t_out);
     free(L->prim_out);
     free(L->geom_out);
@@ -169,8 +176,9 @@ static void log_free(replay_log *L)
 static bool log_grow(replay_log *L)
 {
     size_t cap = L->cap ? 2 * L->cap : 1 << 16;
-    void *p[6] = {realloc(L->rays, cap * sizeof *L->rays),
+    void *p[7] = {realloc(L->rays, cap * sizeof *L->rays),
                   realloc(L->kind, cap),
+                  realloc(L->lanes, cap),
                   realloc(L->t_out, cap * sizeof *L->t_out),
                   realloc(L->prim_out, cap * sizeof *L->prim_out),
                   realloc(L->geom_out, cap * sizeof *L->geom_out),
@@ -181,14 +189,16 @@ static bool log_grow(replay_log *L)
     if (p[1])
         L->kind = p[1];
     if (p[2])
-        L->t_out = p[2];
+        L->lanes = p[2];
     if (p[3])
-        L->prim_out = p[3];
+        L->t_out = p[3];
     if (p[4])
-        L->geom_out = p[4];
+        L->prim_out = p[4];
     if (p[5])
-        L->dec_off = p[5];
-    for (int k = 0; k < 6; k++)
+        L->geom_out = p[5];
+    if (p[6])
+        L->dec_off = p[6];
+    for (int k = 0; k < 7; k++)
         if (!p[k])
             return false;
     L->cap = cap;
@@ -228,6 +238,7 @@ static bool log_read(const char *path, unsigned world, unsigned boundaries, repl
     }
     raylog_rec rc;
     bool ok = true;
+    unsigned lanes_left = 0; /* of the packet being read */
     while (ok && fread(&rc, sizeof rc, 1, f) == 1) {
         if (L->n == L->cap && !log_grow(L)) {
             ok = false;
@@ -235,13 +246,20 @@ static bool log_read(const char *path, unsigned world, unsigned boundaries, repl
         }
         unsigned sc = rc.flags >> RAYLOG_SCENE_SHIFT;
         unsigned char k = rc.flags & RAYLOG_ANY ? K_ANY : sc == world ? K_CLOSEST : K_BOUNDARY;
-        if ((sc != world && sc != boundaries) || (k == K_BOUNDARY && (rc.flags & RAYLOG_FILTER))) {
-            fprintf(stderr, "embree_raw: query %zu asks scene %u, not the world (%u)\n", L->n, sc,
-                    world);
+        unsigned lanes = rc.flags >> RAYLOG_LANES_SHIFT & RAYLOG_LANES_MASK;
+        bool pk = rc.flags & RAYLOG_PACKET;
+        if ((sc != world && sc != boundaries) || (k == K_BOUNDARY && (rc.flags & RAYLOG_FILTER)) ||
+            (pk && (k != K_CLOSEST || (rc.flags & RAYLOG_FILTER) || lanes < 1 || lanes > 16))) {
+            fprintf(stderr, "embree_raw: query %zu (scene %u, world %u, flags %x) not replayed\n",
+                    L->n, sc, world, rc.flags);
             ok = false;
             break;
         }
+        if (pk)
+            k |= lanes_left ? K_LANE : K_PACKET;
+        lanes_left = pk ? (lanes_left ? lanes_left : lanes) - 1 : 0;
         size_t i = L->n++;
+        L->lanes[i] = (unsigned char)lanes;
         L->rays[i] = (ray){v3(rc.org[0], rc.org[1], rc.org[2]), v3(rc.dir[0], rc.dir[1], rc.dir[2]),
                            rc.tnear, rc.tfar};
         L->kind[i] = (unsigned char)(k | (rc.flags & RAYLOG_FILTER ? K_FILTER : 0));
@@ -271,7 +289,9 @@ static bool accept_recorded(void *user, int shape_idx, int inst_idx, float t)
     return c->k < c->end ? c->d[c->k++] != 0 : true;
 }
 
-static bool trace_one(const accel *a, const replay_log *L, size_t i, hit *h, cursor *c)
+/* Traces query i, a whole packet at its first lane; returns how many of its
+ * rays found a surface, with h[] and found[] (16 each) per ray. */
+static int trace_one(const accel *a, const replay_log *L, size_t i, hit *h, bool *found, cursor *c)
 {
     accel_filter f = {accept_recorded, c};
     const accel_filter *pf = NULL;
@@ -279,14 +299,24 @@ static bool trace_one(const accel *a, const replay_log *L, size_t i, hit *h, cur
         *c = (cursor){L->dec, L->dec_off[i], L->dec_off[i + 1]};
         pf = &f;
     }
+    if (L->kind[i] & K_PACKET) {
+        int n = L->lanes[i], hits = 0;
+        accel_intersect_packet(a, &L->rays[i], n, h, found);
+        for (int k = 0; k < n; k++)
+            hits += found[k];
+        return hits;
+    }
     switch (L->kind[i] & 3) {
     case K_ANY:
-        return accel_occluded(a, &L->rays[i], pf);
+        found[0] = accel_occluded(a, &L->rays[i], pf);
+        break;
     case K_CLOSEST:
-        return accel_intersect_surface(a, &L->rays[i], h, pf);
+        found[0] = accel_intersect_surface(a, &L->rays[i], h, pf);
+        break;
     default:
-        return accel_intersect_boundary(a, &L->rays[i], h);
+        found[0] = accel_intersect_boundary(a, &L->rays[i], h);
     }
+    return found[0];
 }
 
 /* Queries whose answer differs from the recorded one (hit or not, t and
@@ -295,18 +325,26 @@ static size_t log_check(const accel *a, const replay_log *L)
 {
     size_t bad = 0;
     for (size_t i = 0; i < L->n; i++) {
-        hit h;
+        if (L->kind[i] & K_LANE)
+            continue;
+        hit h[16];
+        bool found[16];
         cursor c = {0};
-        bool found = trace_one(a, L, i, &h, &c);
-        bool same = c.k == c.end;
-        if ((L->kind[i] & 3) == K_ANY)
-            same = same && found == (L->t_out[i] == -INFINITY);
-        else if (found)
-            same = same && L->geom_out[i] != RAYLOG_NO_HIT &&
-                   memcmp(&h.t, &L->t_out[i], sizeof h.t) == 0 && h.prim == L->prim_out[i];
-        else
-            same = same && L->geom_out[i] == RAYLOG_NO_HIT;
-        bad += !same;
+        trace_one(a, L, i, h, found, &c);
+        int n = L->kind[i] & K_PACKET ? L->lanes[i] : 1;
+        for (int k = 0; k < n; k++) {
+            size_t q = i + (size_t)k;
+            bool same = c.k == c.end;
+            if ((L->kind[q] & 3) == K_ANY)
+                same = same && found[k] == (L->t_out[q] == -INFINITY);
+            else if (found[k])
+                same = same && L->geom_out[q] != RAYLOG_NO_HIT &&
+                       memcmp(&h[k].t, &L->t_out[q], sizeof h[k].t) == 0 &&
+                       h[k].prim == L->prim_out[q];
+            else
+                same = same && L->geom_out[q] == RAYLOG_NO_HIT;
+            bad += !same;
+        }
     }
     return bad;
 }
@@ -331,11 +369,12 @@ static void *replay_worker(void *p)
             break;
         size_t e = b + CHUNK < L->n ? b + CHUNK : L->n;
         for (size_t i = b; i < e; i++) {
-            if (j->subset && !j->subset[i])
+            if ((L->kind[i] & K_LANE) || (j->subset && !j->subset[i]))
                 continue;
-            hit h;
+            hit h[16];
+            bool found[16];
             cursor c;
-            hits += trace_one(j->a, L, i, &h, &c);
+            hits += trace_one(j->a, L, i, h, found, &c);
         }
     }
     atomic_fetch_add(&j->hits, hits);
@@ -461,20 +500,22 @@ static int replay_main(const scene *s, const accel *a, const replay_opts *o)
         log_free(&L);
         return 1;
     }
-    size_t cnt[3] = {0}, nf = 0;
+    size_t cnt[3] = {0}, nf = 0, npk = 0, nlanes = 0;
     for (size_t i = 0; i < L.n; i++) {
         cnt[L.kind[i] & 3]++;
         nf += (L.kind[i] & K_FILTER) != 0;
+        npk += (L.kind[i] & K_PACKET) != 0;
+        nlanes += (L.kind[i] & (K_PACKET | K_LANE)) != 0;
     }
-    printf("replay rays %zu closest %zu anyhit %zu boundary %zu filtered %zu decisions %zu "
-           "mismatches ",
-           L.n, cnt[K_CLOSEST], cnt[K_ANY], cnt[K_BOUNDARY], nf, L.ndec);
+    printf("replay rays %zu closest %zu anyhit %zu boundary %zu packets %zu lanes %zu filtered %zu "
+           "decisions %zu mismatches ",
+           L.n, cnt[K_CLOSEST], cnt[K_ANY], cnt[K_BOUNDARY], npk, nlanes, nf, L.ndec);
     if (o->check)
         printf("%zu\n", log_check(a, &L));
     else
         printf("unchecked\n");
     fflush(stdout);
-    if (o->shuffle && L.ndec == 0 && nf == 0) {
+    if (o->shuffle && L.ndec == 0 && nf == 0 && npk == 0) {
         log_shuffle(&L);
         printf("replay shuffled\n");
     }

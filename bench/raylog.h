@@ -1,8 +1,9 @@
 /* raylog: the file format of recorded Embree queries (bench/raylog.c writes
  * it, `embree_raw --replay` reads it).
  *
- * A header, then per query one record followed by its context-filter
- * decisions, one byte each (1 kept, 0 passed through), in the order Embree
+ * A header, then per query one record (a packet query: one per valid lane)
+ * followed by its context-filter decisions (single-ray queries only), one
+ * byte each (1 kept, 0 passed through), in the order Embree
  * asked for them; a replay that gives the same answers in the same order
  * takes the same traversal. */
 #ifndef SL_BENCH_RAYLOG_H
@@ -14,8 +15,11 @@
 #define RAYLOG_NO_HIT 0xffffffffu /* geom_out of a miss: Embree's RTC_INVALID_GEOMETRY_ID */
 
 enum {
-    RAYLOG_ANY = 1,        /* rtcOccluded1; else rtcIntersect1 */
-    RAYLOG_FILTER = 2,     /* the query's context had a filter */
+    RAYLOG_ANY = 1,         /* rtcOccluded1; else rtcIntersect1 (or a packet's lane) */
+    RAYLOG_FILTER = 2,      /* the query's context had a filter */
+    RAYLOG_PACKET = 4,      /* a lane of rtcIntersect4/8/16: the valid lanes are */
+    RAYLOG_LANES_SHIFT = 3, /* consecutive records, bits 3..7 their count */
+    RAYLOG_LANES_MASK = 0x1f,
     RAYLOG_SCENE_SHIFT = 8 /* bits 8..: the scene, in rtcNewScene order from 0 */
 };
 
