@@ -510,10 +510,15 @@ static int replay_main(const scene *s, const accel *a, const replay_opts *o)
     printf("replay rays %zu closest %zu anyhit %zu boundary %zu packets %zu lanes %zu filtered %zu "
            "decisions %zu mismatches ",
            L.n, cnt[K_CLOSEST], cnt[K_ANY], cnt[K_BOUNDARY], npk, nlanes, nf, L.ndec);
-    if (o->check)
+    /* The check is also the warm-up: a first pass right after loading ran
+     * 1.3-1.9x slower than the next ones (shadow.pbrt, Cornell box, 1 thread),
+     * so without the check an untimed pass takes its place. */
+    if (o->check) {
         printf("%zu\n", log_check(a, &L));
-    else
+    } else {
         printf("unchecked\n");
+        replay_once(a, &L, NULL, 1, NULL);
+    }
     fflush(stdout);
     if (o->shuffle && L.ndec == 0 && nf == 0 && npk == 0) {
         log_shuffle(&L);
