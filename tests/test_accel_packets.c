@@ -58,19 +58,26 @@ static void make_rays(rng *r, int kind, ray *out, int n)
     }
 }
 
+/* The shapes scene and its accel; NULL (with a failed check) if either fails. */
+static accel *load_shapes(scene *s)
+{
+    accel *a = NULL;
+    if (builder_load_string("packets.pbrt", shapes_scene, s) != SL_OK) {
+        CHECK(!"the scene loads");
+        return NULL;
+    }
+    CHECK(accel_build(s, &a) == SL_OK);
+    if (!a)
+        scene_free(s);
+    return a;
+}
+
 static void test_identical(void)
 {
     scene s;
-    accel *a = NULL;
-    if (builder_load_string("packets.pbrt", shapes_scene, &s) != SL_OK) {
-        CHECK(!"the scene loads");
+    accel *a = load_shapes(&s);
+    if (!a)
         return;
-    }
-    CHECK(accel_build(&s, &a) == SL_OK);
-    if (!a) {
-        scene_free(&s);
-        return;
-    }
     CHECK(accel_packets_ok(a));
     rng r;
     rng_seed(&r, 17, 5);
@@ -106,16 +113,9 @@ static void test_identical(void)
 static void test_occluded(void)
 {
     scene s;
-    accel *a = NULL;
-    if (builder_load_string("packets.pbrt", shapes_scene, &s) != SL_OK) {
-        CHECK(!"the scene loads");
+    accel *a = load_shapes(&s);
+    if (!a)
         return;
-    }
-    CHECK(accel_build(&s, &a) == SL_OK);
-    if (!a) {
-        scene_free(&s);
-        return;
-    }
     rng r;
     rng_seed(&r, 23, 9);
     int rays = 0, occluded = 0, bad = 0, by_analytic = 0;

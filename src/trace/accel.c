@@ -163,6 +163,20 @@ typedef union packet {
     unsigned u[PK_FIELDS * PK_MAX];
 } packet;
 
+/* Lane i of a packet of n rays, as a single ray (the fields the analytic
+ * shapes read). */
+static struct RTCRay lane_ray(const float *f, unsigned n, unsigned i)
+{
+    return (struct RTCRay){.org_x = f[i],
+                           .org_y = f[n + i],
+                           .org_z = f[2 * n + i],
+                           .tnear = f[PK_TNEAR * n + i],
+                           .dir_x = f[4 * n + i],
+                           .dir_y = f[5 * n + i],
+                           .dir_z = f[6 * n + i],
+                           .tfar = f[PK_TFAR * n + i]};
+}
+
 /* The lanes of a packet query (accel_intersect_packet, which has no
  * filters: the nearer root in range is the hit, as analytic_intersect finds). */
 static void analytic_intersect_lanes(const struct RTCIntersectFunctionNArguments *args)
@@ -175,14 +189,7 @@ static void analytic_intersect_lanes(const struct RTCIntersectFunctionNArguments
     for (unsigned i = 0; i < n; i++) {
         if (!args->valid[i])
             continue;
-        struct RTCRay rr = {.org_x = f[i],
-                            .org_y = f[n + i],
-                            .org_z = f[2 * n + i],
-                            .tnear = f[PK_TNEAR * n + i],
-                            .dir_x = f[4 * n + i],
-                            .dir_y = f[5 * n + i],
-                            .dir_z = f[6 * n + i],
-                            .tfar = f[PK_TFAR * n + i]};
+        struct RTCRay rr = lane_ray(f, n, i);
         double t[2];
         int nt = analytic_candidates(sh, &rr, t);
         for (int k = 0; k < nt; k++) {
@@ -253,14 +260,7 @@ static void analytic_occluded_lanes(const struct RTCOccludedFunctionNArguments *
     for (unsigned i = 0; i < n; i++) {
         if (!args->valid[i])
             continue;
-        struct RTCRay rr = {.org_x = f[i],
-                            .org_y = f[n + i],
-                            .org_z = f[2 * n + i],
-                            .tnear = f[PK_TNEAR * n + i],
-                            .dir_x = f[4 * n + i],
-                            .dir_y = f[5 * n + i],
-                            .dir_z = f[6 * n + i],
-                            .tfar = f[PK_TFAR * n + i]};
+        struct RTCRay rr = lane_ray(f, n, i);
         double t[2];
         int nt = analytic_candidates(sh, &rr, t);
         for (int k = 0; k < nt; k++)
@@ -652,24 +652,32 @@ bool accel_packets_ok(const accel *a)
     return true;
 }
 
-void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *found)
+/* Rays r[0 .. n - 1] (n <= 16) as a packet of the smallest width k in
+ * 4, 8, 16 that holds them, the other lanes invalid; returns k. */
+static int fill_packet(packet *p, int *valid, const ray *r, int n)
 {
     int k = n <= 4 ? 4 : n <= 8 ? 8 : 16;
-    _Alignas(64) packet p;
-    _Alignas(64) int valid[PK_MAX]; /* Embree loads the mask aligned as the packet */
     for (int i = 0; i < k; i++) {
         const ray *q = &r[i < n ? i : 0];
         float v[PK_TFAR + 1] = {q->o.x, q->o.y, q->o.z, q->tmin, q->d.x,
                                 q->d.y, q->d.z, 0,      q->tmax};
         for (int f = 0; f <= PK_TFAR; f++)
-            p.f[f * k + i] = v[f];
-        p.u[PK_MASK * k + i] = 0xFFFFFFFFu;
-        p.u[(PK_MASK + 1) * k + i] = 0;
-        p.u[(PK_MASK + 2) * k + i] = 0;
-        p.u[(PK_PRIM + 1) * k + i] = RTC_INVALID_GEOMETRY_ID;
-        p.u[(PK_PRIM + 2) * k + i] = RTC_INVALID_GEOMETRY_ID;
+            p->f[f * k + i] = v[f];
+        p->u[PK_MASK * k + i] = 0xFFFFFFFFu;
+        p->u[(PK_MASK + 1) * k + i] = 0;
+        p->u[(PK_MASK + 2) * k + i] = 0;
+        p->u[(PK_PRIM + 1) * k + i] = RTC_INVALID_GEOMETRY_ID;
+        p->u[(PK_PRIM + 2) * k + i] = RTC_INVALID_GEOMETRY_ID;
         valid[i] = i < n ? -1 : 0;
     }
+    return k;
+}
+
+void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *found)
+{
+    _Alignas(64) packet p;
+    _Alignas(64) int valid[PK_MAX]; /* Embree loads the mask aligned as the packet */
+    int k = fill_packet(&p, valid, r, n);
     query_ctx q;
     init_ctx(&q, a, NULL);
     q.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -690,20 +698,9 @@ void accel_intersect_packet(const accel *a, const ray *r, int n, hit *h, bool *f
 
 void accel_occluded_packet(const accel *a, const ray *r, int n, bool *occluded)
 {
-    int k = n <= 4 ? 4 : n <= 8 ? 8 : 16;
-    _Alignas(64) packet p;
+    _Alignas(64) packet p; /* an RTCRayHitK: its ray part is an RTCRayK */
     _Alignas(64) int valid[PK_MAX];
-    for (int i = 0; i < k; i++) {
-        const ray *q = &r[i < n ? i : 0];
-        float v[PK_TFAR + 1] = {q->o.x, q->o.y, q->o.z, q->tmin, q->d.x,
-                                q->d.y, q->d.z, 0,      q->tmax};
-        for (int f = 0; f <= PK_TFAR; f++)
-            p.f[f * k + i] = v[f];
-        p.u[PK_MASK * k + i] = 0xFFFFFFFFu;
-        p.u[(PK_MASK + 1) * k + i] = 0;
-        p.u[(PK_MASK + 2) * k + i] = 0;
-        valid[i] = i < n ? -1 : 0;
-    }
+    int k = fill_packet(&p, valid, r, n);
     query_ctx q;
     init_ctx(&q, a, NULL);
     q.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
