@@ -372,8 +372,7 @@ static void trace_volume_path(const integrator *it, path *pa, ray r, sampler *sm
         pa->cone += it->pixel_spread * h.t;
         bsdf b;
         vec3 wo = v3_neg(r.d);
-        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
-        if (!materials_bsdf(s, sf.material, &sc, &b)) {
+        if (!materials_bsdf_at(s, &sf, pa->cone, &b)) {
             if (++passes > MAX_PASSTHROUGH)
                 break;
             pa->medium = volume_medium_after(s, &sf, r.d, pa->medium);
@@ -423,8 +422,7 @@ static void trace_path(const integrator *it, path *pa, ray r, sampler *smp, rng 
         /* A ray cone grows by the pixel's spread along every segment; enough for
          * texture filtering without full ray differentials. */
         pa->cone += it->pixel_spread * h.t;
-        surface_ctx sc = {sf.p, sf.ng, sf.ns, sf.dpdu, sf.uv, sf.dpdv, pa->cone};
-        if (!materials_bsdf(s, sf.material, &sc, &b)) {
+        if (!materials_bsdf_at(s, &sf, pa->cone, &b)) {
             if (++passes > MAX_PASSTHROUGH)
                 break;
             r = surface_spawn(&sf, r.d);

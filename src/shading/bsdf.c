@@ -1066,8 +1066,7 @@ static bool lambert_sample(const bsdf *b, vec3 wo, vec2 u, bsdf_sample *out)
     float lz = v3_dot(wo, b->shading.n);
     if (lz == 0.0f)
         return false;
-    u.x = sl_clampf(u.x == u.x ? u.x : 0.0f, 0.0f, 0x1.fffffep-1f);
-    u.y = sl_clampf(u.y == u.y ? u.y : 0.0f, 0.0f, 0x1.fffffep-1f);
+    /* The general path's clamp of u to [0, 1) is the disk map's own. */
     vec3 li = sampling_cosine_hemisphere(u);
     if (lz < 0.0f)
         li.z = -li.z;
@@ -1086,13 +1085,12 @@ static bool lambert_sample(const bsdf *b, vec3 wo, vec2 u, bsdf_sample *out)
     return true;
 }
 
-bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *out)
+/* bsdf_sample_f of two or more lobes, or one that is not Lambert (*out
+ * already zeroed); kept out of line so that the lone Lambert's path does
+ * not carry its register saves and stack frame. */
+static __attribute__((noinline)) bool sample_lobes(const bsdf *b, vec3 wo, float u_lobe, vec2 u,
+                                                   bsdf_sample *out)
 {
-    memset(out, 0, sizeof *out);
-    if (b->n == 0)
-        return false;
-    if (only_lambert(b))
-        return lambert_sample(b, wo, u, out);
     int comp = u_lobe >= 0.0f ? (int)sl_minf(u_lobe * (float)b->n, (float)(b->n - 1)) : 0;
     const bxdf *x = &b->b[comp];
     vec3 lo = frame_to_local(&b->shading, wo);
@@ -1140,6 +1138,16 @@ bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *ou
         out->eta_scale = (ei * ei) / (et * et);
     }
     return true;
+}
+
+bool bsdf_sample_f(const bsdf *b, vec3 wo, float u_lobe, vec2 u, bsdf_sample *out)
+{
+    memset(out, 0, sizeof *out);
+    if (b->n == 0)
+        return false;
+    if (only_lambert(b))
+        return lambert_sample(b, wo, u, out);
+    return sample_lobes(b, wo, u_lobe, u, out);
 }
 
 bool bsdf_has_nonspecular(const bsdf *b)

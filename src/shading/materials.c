@@ -693,29 +693,56 @@ static void add_lobes(const scene *s, int m, const surface_ctx *sc, bsdf *b, int
     }
 }
 
-bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
+/* materials_bsdf's constant matte without bump map (the most common case,
+ * without add_lobes' recursion and framing, not even a texture context):
+ * true if m is one and b was built. */
+static bool const_matte_bsdf(const scene *s, int m, bsdf *b)
 {
-    bsdf_init(b, sc->ns, sc->dpdu, sc->ng);
-    if (!mat_valid(s, m) || s->materials[m].kind == MAT_NONE)
+    const material *mt = &s->materials[m];
+    if (mt->kind != MAT_MATTE || mt->bump >= 0 || !input_const(s, mt->Kd) ||
+        !input_const(s, mt->sigma))
         return false;
+    add_matte_const(s, mt, b);
+    return true;
+}
+
+/* materials_bsdf past the frame and the constant matte. */
+static void add_material(const scene *s, int m, const surface_ctx *sc, bsdf *b)
+{
     const material *mt = &s->materials[m];
     if (mt->kind == MAT_MATTE && mt->bump < 0) {
-        /* The most common case, without add_lobes' recursion and framing;
-         * with constant inputs not even a texture context. */
-        if (input_const(s, mt->Kd) && input_const(s, mt->sigma)) {
-            add_matte_const(s, mt, b);
-            return true;
-        }
         texture_ctx tc = {.uv = sc->uv,
                           .p = sc->p,
                           .dpdu = sc->dpdu,
                           .dpdv = sc->dpdv,
                           .footprint = sc->footprint};
         add_matte(s, mt, &tc, b);
-        return true;
+        return;
     }
     bool framed = false;
     add_lobes(s, m, sc, b, 0, &framed);
+}
+
+bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b)
+{
+    bsdf_init(b, sc->ns, sc->dpdu, sc->ng);
+    if (!mat_valid(s, m) || s->materials[m].kind == MAT_NONE)
+        return false;
+    if (!const_matte_bsdf(s, m, b))
+        add_material(s, m, sc, b);
+    return true;
+}
+
+bool materials_bsdf_at(const scene *s, const surface *sf, float footprint, bsdf *b)
+{
+    int m = sf->material;
+    bsdf_init(b, sf->ns, sf->dpdu, sf->ng);
+    if (!mat_valid(s, m) || s->materials[m].kind == MAT_NONE)
+        return false;
+    if (!const_matte_bsdf(s, m, b)) {
+        surface_ctx sc = {sf->p, sf->ng, sf->ns, sf->dpdu, sf->uv, sf->dpdv, footprint};
+        add_material(s, m, &sc, b);
+    }
     return true;
 }
 

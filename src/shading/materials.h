@@ -11,6 +11,7 @@
 
 #include "shading/bsdf.h"
 #include "scene/scene.h"
+#include "shading/surface.h"
 #include "shading/textures.h"
 
 /* How materials_create_ex finds the materials a "mix" names: the index in
@@ -95,6 +96,11 @@ typedef struct surface_ctx {
  * A material whose colours are black returns true with no lobes (a black
  * surface). Thread-safe (reads s only). */
 bool materials_bsdf(const scene *s, int m, const surface_ctx *sc, bsdf *b);
+/* materials_bsdf for the hit sf of material sf->material, with the ray
+ * cone's footprint there: the same BSDF, and a surface_ctx is built only for
+ * materials that read more than the frame (the integrator's hot path: a
+ * copy of the context at every vertex was 1% of a matte render). */
+bool materials_bsdf_at(const scene *s, const surface *sf, float footprint, bsdf *b);
 
 /* False if materials_bsdf for m reads neither sc->uv nor sc->dpdv (its
  * inputs are constants and it has no bump map), so the surface need not
