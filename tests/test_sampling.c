@@ -145,6 +145,52 @@ static void test_disk(void)
     CHECK_NEAR(e.y, 0.0, 1e-6);
 }
 
+/* ulps of x from exact e, in units of the float spacing at e. */
+static double ulps_from(float x, double e)
+{
+    float fe = (float)e;
+    float up = nextafterf(fabsf(fe), INFINITY), down = nextafterf(fabsf(fe), 0.0f);
+    double spacing = fabs((double)x) > fabs(e) ? up - fabsf(fe) : fabsf(fe) - down;
+    return fabs((double)x - e) / spacing;
+}
+
+/* The worst ulps so far of the polynomials at a and -a (exactly odd and
+ * even: a mismatch counts as huge). */
+static void sincos_ulps(float a, double *ws, double *wc)
+{
+    float s, c, ns, nc;
+    sampling_sincos_quarter(a, &s, &c);
+    sampling_sincos_quarter(-a, &ns, &nc);
+    if (ns != -s || nc != c)
+        *ws = 1e9;
+    if (a > 0.0f)
+        *ws = fmax(*ws, ulps_from(s, sin((double)a)));
+    *wc = fmax(*wc, ulps_from(c, cos((double)a)));
+}
+
+/* The concentric map's sine and cosine over every 97th float of [0, pi/4]
+ * and its end: within the documented 0.81 / 1.14 ulp (the maxima over every
+ * float of the range, found exhaustively when the coefficients were fitted). */
+static void test_sincos_quarter(void)
+{
+    const float end = SL_PI / 4.0f;
+    uint32_t last;
+    memcpy(&last, &end, sizeof last);
+    double ws = 0.0, wc = 0.0;
+    for (uint32_t i = 0; i < last; i += 97) {
+        float a;
+        memcpy(&a, &i, sizeof a);
+        sincos_ulps(a, &ws, &wc);
+    }
+    sincos_ulps(end, &ws, &wc);
+    CHECK(ws <= 0.81);
+    CHECK(wc <= 1.14);
+    float s0, c0;
+    sampling_sincos_quarter(0.0f, &s0, &c0);
+    CHECK(s0 == 0.0f && c0 == 1.0f);
+    CHECK(ulps_from(sinf(0.5f), sin(0.5)) <= 0.5); /* the measure itself */
+}
+
 static void test_triangle(void)
 {
     /* Grid cells of side 1/K in (b0, b1): cells under the diagonal have area
@@ -409,6 +455,7 @@ int main(void)
     error_set_quiet(true);
     test_direction_warps();
     test_disk();
+    test_sincos_quarter();
     test_triangle();
     test_power_heuristic();
     test_distrib1d();

@@ -17,20 +17,37 @@ static float clamp_unit(float u)
     return u < ONE_MINUS_EPS ? u : ONE_MINUS_EPS;
 }
 
+/* Minimax coefficients of (sin a - a) / a^3 and (cos a - 1 + a^2 / 2) / a^4
+ * as polynomials in a^2 on [0, pi/4], fitted for this range (weighted least
+ * squares iterated towards equal relative error, then rounded to float). */
+#define SIN_C0 -0x1.555546p-3f
+#define SIN_C1 0x1.11073ap-7f
+#define SIN_C2 -0x1.9943e2p-13f
+#define COS_C0 0x1.55554ap-5f
+#define COS_C1 -0x1.6c0c34p-10f
+#define COS_C2 0x1.99eb9cp-16f
+
+void sampling_sincos_quarter(float a, float *s, float *c)
+{
+    float t = a * a;
+    *s = a + a * (t * (SIN_C0 + t * (SIN_C1 + t * SIN_C2)));
+    *c = 1.0f + t * (-0.5f + t * (COS_C0 + t * (COS_C1 + t * COS_C2)));
+}
+
 vec2 sampling_concentric_disk(vec2 u)
 {
     float ox = 2.0f * clamp_unit(u.x) - 1.0f, oy = 2.0f * clamp_unit(u.y) - 1.0f;
     if (ox == 0.0f && oy == 0.0f)
         return v2(0.0f, 0.0f);
-    float r, theta;
+    /* The angle is a = (pi/4) q with |q| <= 1 from the axis of the larger
+     * coordinate; for the y axis, theta = pi/2 - a swaps sine and cosine. */
+    float s, c;
     if (fabsf(ox) > fabsf(oy)) {
-        r = ox;
-        theta = (SL_PI / 4.0f) * (oy / ox);
-    } else {
-        r = oy;
-        theta = SL_PI / 2.0f - (SL_PI / 4.0f) * (ox / oy);
+        sampling_sincos_quarter((SL_PI / 4.0f) * (oy / ox), &s, &c);
+        return v2(ox * c, ox * s);
     }
-    return v2(r * cosf(theta), r * sinf(theta));
+    sampling_sincos_quarter((SL_PI / 4.0f) * (ox / oy), &s, &c);
+    return v2(oy * s, oy * c);
 }
 
 vec3 sampling_cosine_hemisphere(vec2 u)
