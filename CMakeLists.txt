@@ -59,8 +59,12 @@ elseif(SL_PGO STREQUAL "use")
   # Sources the training never reaches (tests, tools) have no counts; a
   # source edited since the training (cmake --build without make) keeps the
   # counts that still match and compiles, less well tuned, instead of failing.
+  # GCC's note on a stale profile, "Missing counts for called function", has
+  # no -W option of its own, so this build does not make warnings errors: the
+  # same sources are compiled with -Werror by the training build (build-pgo)
+  # and the sanitizer build, which make test runs.
   add_compile_options(-fprofile-use -fprofile-partial-training -Wno-missing-profile
-                      -Wno-coverage-mismatch ${SL_PGO_FLAGS})
+                      -Wno-coverage-mismatch -Wno-error ${SL_PGO_FLAGS})
   add_link_options(-fprofile-use -fprofile-partial-training)
 endif()
 

@@ -40,6 +40,10 @@ static int nwaiting, cap_waiting;
 static int released; /* threads of other ranks sent their release */
 static int threads_remote;
 static int *rank_threads, *rank_released; /* per rank */
+/* Rank 0: when each rank's last message came. Once ranks go silent, the lost
+ * one is taken to be the one silent longest: a rank that is only slow (on a
+ * loaded machine) still sent its results after the other one died. */
+static double *rank_heard;
 /* Rank 0: tiles out, as (rank, thread, tile). */
 static int (*outs)[3];
 static int nouts, cap_outs;
@@ -86,10 +90,12 @@ void cluster_end(void)
     free(outs);
     free(rank_threads);
     free(rank_released);
+    free(rank_heard);
     free(sums_got);
     waiting = NULL;
     outs = NULL;
     rank_threads = rank_released = NULL;
+    rank_heard = NULL;
     sums_got = NULL;
     MPI_Finalize();
     active = false;
@@ -112,6 +118,13 @@ void cluster_abort(int code)
     exit(code);
 }
 
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total)
 {
     *threads_total = 0;
@@ -132,7 +145,8 @@ bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total)
         rank_threads = calloc((size_t)size, sizeof *rank_threads);
         rank_released = calloc((size_t)size, sizeof *rank_released);
         sums_got = calloc((size_t)size, sizeof *sums_got);
-        if (!rank_threads || !rank_released || !sums_got) {
+        rank_heard = calloc((size_t)size, sizeof *rank_heard);
+        if (!rank_threads || !rank_released || !sums_got || !rank_heard) {
             error_msg("out of memory");
             cluster_abort(1);
         }
@@ -146,14 +160,12 @@ bool cluster_frame_ok(bool ok, uint64_t shape, int threads, int *threads_total)
         memset(rank_released, 0, (size_t)size * sizeof *rank_released);
     lost_rank = lost_tile = -1;
     stop_sent = false;
+    if (rank_heard) {
+        double t0 = now();
+        for (int r = 0; r < size; r++)
+            rank_heard[r] = t0;
+    }
     return all == 1;
-}
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static sl_status push_waiting(int src, int thread)
@@ -232,6 +244,7 @@ static sl_status receive_one(const cluster_tiles *ct, unsigned char *buf,
     if (!flag)
         return SL_OK;
     heard = now();
+    rank_heard[st.MPI_SOURCE] = heard;
     if (st.MPI_TAG == TAG_REQUEST) {
         int thread;
         MPI_Recv(&thread, 1, MPI_INT, st.MPI_SOURCE, TAG_REQUEST, MPI_COMM_WORLD,
@@ -349,8 +362,12 @@ sl_status cluster_serve_pass(const cluster_tiles *ct, atomic_int *next, uint32_t
         if (nouts == 0 && (*stop || atomic_load(next) >= ct->ntiles))
             break;
         if (silent(stop)) {
-            lost_rank = outs[0][0];
-            lost_tile = outs[0][2];
+            int o = 0;
+            for (int i = 1; i < nouts; i++)
+                if (rank_heard[outs[i][0]] < rank_heard[outs[o][0]])
+                    o = i;
+            lost_rank = outs[o][0];
+            lost_tile = outs[o][2];
             status = SL_ERROR;
             break;
         }
@@ -412,9 +429,11 @@ sl_status cluster_sync_sums(const cluster_tiles *ct, volatile sig_atomic_t *stop
         for (int r = 1; r < size; r++)
             left += sums_got[r] < ct->nsums;
         if (!got && left > 0 && silent(stop)) {
-            for (int r = size - 1; r >= 1; r--)
-                if (sums_got[r] < ct->nsums)
-                    lost_rank = r;
+            int blame = -1;
+            for (int r = 1; r < size; r++)
+                if (sums_got[r] < ct->nsums && (blame < 0 || rank_heard[r] < rank_heard[blame]))
+                    blame = r;
+            lost_rank = blame;
             status = SL_ERROR;
         } else if (!got) {
             idle();
@@ -449,9 +468,12 @@ static sl_status release_all(int reduce, int code, volatile sig_atomic_t *stop)
         MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
         if (!flag) {
             if (silent(stop)) {
-                for (int r = size - 1; r >= 1; r--)
-                    if (rank_released[r] < rank_threads[r])
-                        lost_rank = r;
+                int blame = -1;
+                for (int r = 1; r < size; r++)
+                    if (rank_released[r] < rank_threads[r] &&
+                        (blame < 0 || rank_heard[r] < rank_heard[blame]))
+                        blame = r;
+                lost_rank = blame;
                 free(buf);
                 return SL_ERROR;
             }
@@ -459,6 +481,7 @@ static sl_status release_all(int reduce, int code, volatile sig_atomic_t *stop)
             continue;
         }
         heard = now();
+        rank_heard[st.MPI_SOURCE] = heard;
         int n = 0;
         MPI_Get_count(&st, MPI_BYTE, &n);
         if (st.MPI_TAG == TAG_REQUEST) {
