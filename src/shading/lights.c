@@ -492,14 +492,12 @@ static inline void sample_packed_point(const shape *sh, const light *li, vec2 u,
                       : surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
 }
 
-/* A point on an area light, uniform by area, with its outside normal. */
-static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
+/* sample_area_point for lights without packed triangles: large meshes,
+ * spheres and disks. */
+__attribute__((noinline)) static void sample_area_point_other(const scene *s, const light *li,
+                                                              vec2 u, vec3 *p, vec3 *n)
 {
     const shape *sh = &s->shapes[li->shape];
-    if (li->tri_pack) {
-        sample_packed_point(sh, li, u, p, n);
-        return;
-    }
     if (sh->kind == SHAPE_MESH) {
         float ur;
         int t = distrib1d_sample_discrete(&li->tris, u.x, NULL, &ur);
@@ -531,6 +529,17 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
     *n = v3_norm(transform_normal(&sh->xf, no));
     if (sh->flip)
         *n = v3_neg(*n);
+}
+
+/* A point on an area light, uniform by area, with its outside normal. The
+ * packed case is inline (it is on every light sample's path of the usual
+ * scenes), the rest a call. */
+static inline void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
+{
+    if (li->tri_pack)
+        sample_packed_point(&s->shapes[li->shape], li, u, p, n);
+    else
+        sample_area_point_other(s, li, u, p, n);
 }
 
 /* The solid-angle density of a point uniform on a light of this area, seen

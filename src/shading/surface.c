@@ -2,10 +2,13 @@
 
 #include <stdlib.h>
 
-
+/* Element i of an array of float triples. The offset is computed in size_t
+ * once, so the three loads share one address (in uint32_t each would need
+ * its own wrapped index). */
 static vec3 vert(const float *a, uint32_t i)
 {
-    return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
+    const float *e = a + 3 * (size_t)i;
+    return v3(e[0], e[1], e[2]);
 }
 
 /* The unit normal of the triangle's winding. */
@@ -14,16 +17,18 @@ static inline vec3 face_normal(vec3 p0, vec3 p1, vec3 p2)
     return v3_norm(v3_cross(v3_sub(p0, p2), v3_sub(p1, p2)));
 }
 
-/* triangle_normal's orientation rule applied to face normal ng. */
-static inline vec3 orient_normal(const shape *sh, const uint32_t *idx, vec3 ng, float b1, float b2,
-                                 vec3 *ns_out)
+/* triangle_normal's orientation rule applied to face normal ng of the
+ * triangle with vertices i0, i1, i2. The shading normal is always on ng's
+ * side afterwards: faceforward turns ng to ns, and where ns = ng, dot(ns, ns)
+ * is not negative. */
+static inline vec3 orient_normal(const shape *sh, uint32_t i0, uint32_t i1, uint32_t i2, vec3 ng,
+                                 float b1, float b2, vec3 *ns_out)
 {
     vec3 ns = ng;
     if (sh->N) {
         float b0 = 1 - b1 - b2;
-        vec3 n =
-            v3_add(v3_add(v3_scale(vert(sh->N, idx[0]), b0), v3_scale(vert(sh->N, idx[1]), b1)),
-                   v3_scale(vert(sh->N, idx[2]), b2));
+        vec3 n = v3_add(v3_add(v3_scale(vert(sh->N, i0), b0), v3_scale(vert(sh->N, i1), b1)),
+                        v3_scale(vert(sh->N, i2), b2));
         if (v3_len2(n) > 0) {
             ns = v3_norm(n);
             ng = v3_faceforward(ng, ns);
@@ -97,43 +102,62 @@ vec3 surface_triangle_normal(const shape *sh, size_t t, float b1, float b2, vec3
         vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
         ng = face_normal(p0, p1, p2);
     }
-    return orient_normal(sh, idx, ng, b1, b2, ns_out);
+    return orient_normal(sh, idx[0], idx[1], idx[2], ng, b1, b2, ns_out);
 }
 
-/* full: also uv and dpdv (otherwise left zero when the frames are cached). */
-static void mesh_surface(const shape *sh, const hit *h, bool full, surface *sf)
+/* A mesh hit without cached frames (out of memory at load), everything per hit. */
+__attribute__((noinline)) static void mesh_surface_direct(const shape *sh, const hit *h,
+                                                          surface *sf)
 {
     const uint32_t *idx = &sh->indices[3 * h->prim];
     vec3 p0 = vert(sh->P, idx[0]), p1 = vert(sh->P, idx[1]), p2 = vert(sh->P, idx[2]);
     float b1 = h->u, b2 = h->v, b0 = 1 - b1 - b2;
     sf->p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
-    vec3 ng;
-    if (sh->tri_frame) {
-        /* The per-hit values, computed once at load (surface_prepare_mesh). */
-        const float *f = &sh->tri_frame[9 * (size_t)h->prim];
-        ng = v3(f[0], f[1], f[2]);
-        sf->dpdu = v3(f[3], f[4], f[5]);
-        if (full) {
-            vec2 uv[3];
-            tri_uv(sh, idx, uv);
-            sf->uv = v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x,
-                        b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
-            sf->dpdv = v3(f[6], f[7], f[8]);
-        } else {
-            sf->uv = v2(0, 0);
-            sf->dpdv = v3s(0);
+    vec2 uv[3];
+    tri_uv(sh, idx, uv);
+    sf->uv =
+        v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x, b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
+    tri_tangents(p0, p1, p2, uv, &sf->dpdu, &sf->dpdv);
+    sf->ng = orient_normal(sh, idx[0], idx[1], idx[2], face_normal(p0, p1, p2), b1, b2, &sf->ns);
+}
+
+/* full: also uv and dpdv (otherwise left zero when the frames are cached).
+ * Every load comes before the first store: stores to *sf could alias the
+ * mesh for the compiler, which would then load the indices again. */
+static inline void mesh_surface(const shape *sh, const hit *h, bool full, surface *sf)
+{
+    if (!sh->tri_frame) {
+        mesh_surface_direct(sh, h, sf);
+        return;
+    }
+    size_t t = h->prim;
+    const uint32_t *idx = &sh->indices[3 * t];
+    uint32_t i0 = idx[0], i1 = idx[1], i2 = idx[2];
+    float b1 = h->u, b2 = h->v, b0 = 1 - b1 - b2;
+    vec3 p = v3_add(v3_add(v3_scale(vert(sh->P, i0), b0), v3_scale(vert(sh->P, i1), b1)),
+                    v3_scale(vert(sh->P, i2), b2));
+    /* The per-hit values, computed once at load (surface_prepare_mesh). */
+    const float *f = &sh->tri_frame[9 * t];
+    vec3 ng = v3(f[0], f[1], f[2]), dpdu = v3(f[3], f[4], f[5]), dpdv = v3s(0);
+    vec2 uv = v2(0, 0);
+    if (full) {
+        vec2 t0 = v2(0, 0), t1 = v2(1, 0), t2 = v2(1, 1);
+        if (sh->uv) {
+            t0 = v2(sh->uv[2 * i0], sh->uv[2 * i0 + 1]);
+            t1 = v2(sh->uv[2 * i1], sh->uv[2 * i1 + 1]);
+            t2 = v2(sh->uv[2 * i2], sh->uv[2 * i2 + 1]);
         }
-    } else {
-        vec2 uv[3];
-        tri_uv(sh, idx, uv);
-        sf->uv = v2(b0 * uv[0].x + b1 * uv[1].x + b2 * uv[2].x,
-                    b0 * uv[0].y + b1 * uv[1].y + b2 * uv[2].y);
-        ng = face_normal(p0, p1, p2);
-        tri_tangents(p0, p1, p2, uv, &sf->dpdu, &sf->dpdv);
+        uv = v2(b0 * t0.x + b1 * t1.x + b2 * t2.x, b0 * t0.y + b1 * t1.y + b2 * t2.y);
+        dpdv = v3(f[6], f[7], f[8]);
     }
     vec3 ns;
-    sf->ng = orient_normal(sh, idx, ng, b1, b2, &ns);
-    sf->ns = v3_dot(ns, sf->ng) < 0 ? v3_neg(ns) : ns;
+    ng = orient_normal(sh, i0, i1, i2, ng, b1, b2, &ns);
+    sf->p = p;
+    sf->ng = ng;
+    sf->ns = ns;
+    sf->dpdu = dpdu;
+    sf->dpdv = dpdv;
+    sf->uv = uv;
 }
 
 /* full: also uv and dpdv (otherwise left zero: no atan2f or acosf). */
