@@ -20,7 +20,9 @@
  * - sampling without a shadow ray (light selection by position builds on it):
  *   lights_sample_unshadowed, lights_area_point + lights_area_toward and
  *   lights_area_weight_sum give lights_sample's values bit for bit, for every
- *   light kind and points in front of, beside and behind one-sided lights.
+ *   light kind and points in front of, beside and behind one-sided lights;
+ *   the weight sum over many points (four at a time with SSE2) equals the
+ *   ordered sum of the single-point weights bit for bit.
  * - one light: lights_select returns it with probability exactly 1.
  *
  * Statistical tolerances are 4.5 standard errors estimated from the samples. */
@@ -545,6 +547,13 @@ static void test_unshadowed(void)
     rng r;
     rng_seed(&r, 7, 3);
     int area = 0, nonzero = 0, zero = 0;
+    /* Per light, the points and weights so far: lights_area_weight_sum over
+     * many points at once (four at a time where SSE2 is) must equal the sum
+     * of its single-point weights in order. */
+    enum { NPTS = 403 };
+    static vec3 at_l[5][NPTS], p_l[5][NPTS], n_l[5][NPTS];
+    static double want_l[5][NPTS];
+    int np_l[5] = {0};
     for (int k = 0; k < 2000; k++) {
         int l = k % s.nlights;
         /* Points below, level with and above the one-sided ceiling panel. */
@@ -576,8 +585,23 @@ static void test_unshadowed(void)
         CHECK(same_bits(&w, &want, sizeof w));
         nonzero += w > 0;
         zero += w == 0;
+        if (np_l[l] < NPTS) {
+            int i = np_l[l]++;
+            at_l[l][i] = at, p_l[l][i] = p, n_l[l][i] = n, want_l[l][i] = want;
+        }
     }
     CHECK(area == 800 && nonzero > 100 && zero > 100);
+    int blocks = 0;
+    for (int l = 0; l < s.nlights; l++)
+        for (int count = 1; count <= np_l[l]; count += count < 9 ? 1 : 37) {
+            double want = 0;
+            for (int i = 0; i < count; i++)
+                want += want_l[l][i];
+            double w = lights_area_weight_sum(&s, l, at_l[l], p_l[l], n_l[l], count);
+            CHECK(same_bits(&w, &want, sizeof w));
+            blocks++;
+        }
+    CHECK(blocks > 30);
     free_scene(&s);
 
     CHECK(load("LightSource \"point\" \"point from\" [0 3 0] \"rgb I\" [1 2 3]\n", &s) == SL_OK);

@@ -3,6 +3,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "io/image.h"
 #include "base/fileio.h"
@@ -618,11 +621,71 @@ static inline double area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
     return (double)v3_avg(li->L) / (double)pdf;
 }
 
+#if defined(__SSE2__)
+/* area_weight for the four points i..i+3: the float part with the same
+ * operations in the same order per lane (SSE's are correctly rounded like the
+ * scalar ones, under the same MXCSR), then each weight in double in order of
+ * i. Lights whose radiance is black or area not positive never get here. */
+static inline double area_weight4(const light *li, float area, double avg, const vec3 *at,
+                                  const vec3 *p, const vec3 *n, double sum)
+{
+    __m128 dx = _mm_sub_ps(_mm_setr_ps(p[0].x, p[1].x, p[2].x, p[3].x),
+                           _mm_setr_ps(at[0].x, at[1].x, at[2].x, at[3].x));
+    __m128 dy = _mm_sub_ps(_mm_setr_ps(p[0].y, p[1].y, p[2].y, p[3].y),
+                           _mm_setr_ps(at[0].y, at[1].y, at[2].y, at[3].y));
+    __m128 dz = _mm_sub_ps(_mm_setr_ps(p[0].z, p[1].z, p[2].z, p[3].z),
+                           _mm_setr_ps(at[0].z, at[1].z, at[2].z, at[3].z));
+    __m128 nx = _mm_setr_ps(n[0].x, n[1].x, n[2].x, n[3].x);
+    __m128 ny = _mm_setr_ps(n[0].y, n[1].y, n[2].y, n[3].y);
+    __m128 nz = _mm_setr_ps(n[0].z, n[1].z, n[2].z, n[3].z);
+    __m128 zero = _mm_setzero_ps();
+    __m128 dist2 =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    __m128 ok = _mm_cmpgt_ps(dist2, zero);
+    __m128 len = _mm_sqrt_ps(dist2);
+    if (!li->twosided) {
+        __m128 r = _mm_div_ps(_mm_set1_ps(1.0f), len), sign = _mm_set1_ps(-0.0f);
+        __m128 wx = _mm_xor_ps(_mm_mul_ps(dx, r), sign), wy = _mm_xor_ps(_mm_mul_ps(dy, r), sign),
+               wz = _mm_xor_ps(_mm_mul_ps(dz, r), sign);
+        __m128 facing =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, wx), _mm_mul_ps(ny, wy)), _mm_mul_ps(nz, wz));
+        ok = _mm_and_ps(ok, _mm_cmpgt_ps(facing, zero));
+    }
+    __m128 nd = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, dx), _mm_mul_ps(ny, dy)), _mm_mul_ps(nz, dz));
+    __m128 cos_l = _mm_div_ps(_mm_andnot_ps(_mm_set1_ps(-0.0f), nd), len);
+    __m128 pdf = _mm_div_ps(dist2, _mm_mul_ps(cos_l, _mm_set1_ps(area)));
+    ok = _mm_and_ps(ok, _mm_cmpgt_ps(cos_l, zero));
+    ok = _mm_and_ps(ok,
+                    _mm_and_ps(_mm_cmpgt_ps(pdf, zero), _mm_cmplt_ps(pdf, _mm_set1_ps(INFINITY))));
+    int mask = _mm_movemask_ps(ok);
+    float q[4];
+    _mm_storeu_ps(q, pdf);
+    for (int k = 0; k < 4; k++) {
+        if (!(mask & (1 << k)))
+            continue;
+        double v = avg / (double)q[k];
+        if (isfinite(v) && v > 0)
+            sum += v;
+    }
+    return sum;
+}
+#endif
+
 double lights_area_weight_sum(const scene *s, int l, const vec3 *at, const vec3 *p, const vec3 *n,
                               int count)
 {
     double sum = 0;
-    for (int i = 0; i < count; i++) {
+    int i = 0;
+#if defined(__SSE2__)
+    const light *li = &s->lights[l];
+    float area = s->shapes[li->shape].area;
+    if (v3_is_black(li->L) || !(area > 0))
+        return 0; /* area_weight is 0 for every point */
+    double avg = (double)v3_avg(li->L);
+    for (; i + 4 <= count; i += 4)
+        sum = area_weight4(li, area, avg, &at[i], &p[i], &n[i], sum);
+#endif
+    for (; i < count; i++) {
         double v = area_weight(s, l, at[i], p[i], n[i]);
         if (isfinite(v) && v > 0)
             sum += v;
