@@ -1,6 +1,9 @@
 #include "shading/surface.h"
 
 #include <stdlib.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 /* Element i of an array of float triples. The offset is computed in size_t
  * once, so the three loads share one address (in uint32_t each would need
@@ -267,11 +270,23 @@ static float offset_scale(vec3 p)
     /* max(1, |x|, |y|, |z|) ignoring NaN components, as sl_maxf would, but
      * without its branches: "b > m ? b : m" is one maxss and keeps m (never
      * NaN) when b is NaN. */
+#if defined(__SSE2__)
+    /* The same, written as maxss (a > b ? a : b) and andps: the compiler had
+     * made the first comparison a branch and moved the values through
+     * integer registers. */
+    __m128 abs = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+    __m128 m = _mm_set_ss(1.0f);
+    m = _mm_max_ss(_mm_and_ps(_mm_set_ss(p.x), abs), m);
+    m = _mm_max_ss(_mm_and_ps(_mm_set_ss(p.y), abs), m);
+    m = _mm_max_ss(_mm_and_ps(_mm_set_ss(p.z), abs), m);
+    return 2e-5f * _mm_cvtss_f32(m);
+#else
     float m = 1.0f, ax = fabsf(p.x), ay = fabsf(p.y), az = fabsf(p.z);
     m = ax > m ? ax : m;
     m = ay > m ? ay : m;
     m = az > m ? az : m;
     return 2e-5f * m;
+#endif
 }
 
 static vec3 offset_point(vec3 p, vec3 n, vec3 d)
