@@ -622,29 +622,61 @@ static inline double area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
 }
 
 #if defined(__SSE2__)
-/* area_weight for the four points i..i+3: the float part with the same
- * operations in the same order per lane (SSE's are correctly rounded like the
- * scalar ones, under the same MXCSR), then each weight in double in order of
- * i. Lights whose radiance is black or area not positive never get here. */
+/* Four consecutive vec3 (12 floats) as their x, y and z lanes. */
+static inline void load_transposed(const vec3 *v, __m128 *x, __m128 *y, __m128 *z)
+{
+    _Static_assert(sizeof(vec3) == 3 * sizeof(float), "vec3 is three packed floats");
+    const float *f = &v[0].x;
+    __m128 a = _mm_loadu_ps(f), b = _mm_loadu_ps(f + 4), c = _mm_loadu_ps(f + 8);
+    /* a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3 */
+    __m128 xa = _mm_shuffle_ps(a, a, _MM_SHUFFLE(3, 3, 0, 0)),
+           xb = _mm_shuffle_ps(b, c, _MM_SHUFFLE(1, 1, 2, 2));
+    __m128 ya = _mm_shuffle_ps(a, b, _MM_SHUFFLE(0, 0, 1, 1)),
+           yb = _mm_shuffle_ps(b, c, _MM_SHUFFLE(2, 2, 3, 3));
+    __m128 za = _mm_shuffle_ps(a, b, _MM_SHUFFLE(1, 1, 2, 2)),
+           zb = _mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 3, 0, 0));
+    *x = _mm_shuffle_ps(xa, xb, _MM_SHUFFLE(2, 0, 2, 0));
+    *y = _mm_shuffle_ps(ya, yb, _MM_SHUFFLE(2, 0, 2, 0));
+    *z = _mm_shuffle_ps(za, zb, _MM_SHUFFLE(2, 0, 2, 0));
+}
+
+/* sum plus the weights of lanes lo (0, 1) then hi (2, 3) where ok; the others
+ * add +0, which leaves the sum (never -0) as it is. */
+static inline double add_weights(double sum, __m128d lo, __m128d hi, __m128 ok)
+{
+    __m128d inf = _mm_set1_pd(INFINITY), zero = _mm_setzero_pd();
+    __m128d ok_lo = _mm_castps_pd(_mm_unpacklo_ps(ok, ok)),
+            ok_hi = _mm_castps_pd(_mm_unpackhi_ps(ok, ok));
+    ok_lo = _mm_and_pd(ok_lo, _mm_and_pd(_mm_cmpgt_pd(lo, zero), _mm_cmplt_pd(lo, inf)));
+    ok_hi = _mm_and_pd(ok_hi, _mm_and_pd(_mm_cmpgt_pd(hi, zero), _mm_cmplt_pd(hi, inf)));
+    lo = _mm_and_pd(lo, ok_lo);
+    hi = _mm_and_pd(hi, ok_hi);
+    sum += _mm_cvtsd_f64(lo);
+    sum += _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo));
+    sum += _mm_cvtsd_f64(hi);
+    sum += _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
+    return sum;
+}
+
+/* area_weight for the four points i..i+3 added to sum in order of i: the
+ * same operations in the same order per lane (SSE's are correctly rounded
+ * like the scalar ones, under the same MXCSR), the weights in double. Lights
+ * whose radiance is black or area not positive never get here. */
 static inline double area_weight4(const light *li, float area, double avg, const vec3 *at,
                                   const vec3 *p, const vec3 *n, double sum)
 {
-    __m128 dx = _mm_sub_ps(_mm_setr_ps(p[0].x, p[1].x, p[2].x, p[3].x),
-                           _mm_setr_ps(at[0].x, at[1].x, at[2].x, at[3].x));
-    __m128 dy = _mm_sub_ps(_mm_setr_ps(p[0].y, p[1].y, p[2].y, p[3].y),
-                           _mm_setr_ps(at[0].y, at[1].y, at[2].y, at[3].y));
-    __m128 dz = _mm_sub_ps(_mm_setr_ps(p[0].z, p[1].z, p[2].z, p[3].z),
-                           _mm_setr_ps(at[0].z, at[1].z, at[2].z, at[3].z));
-    __m128 nx = _mm_setr_ps(n[0].x, n[1].x, n[2].x, n[3].x);
-    __m128 ny = _mm_setr_ps(n[0].y, n[1].y, n[2].y, n[3].y);
-    __m128 nz = _mm_setr_ps(n[0].z, n[1].z, n[2].z, n[3].z);
-    __m128 zero = _mm_setzero_ps();
+    __m128 ax, ay, az, px, py, pz, nx, ny, nz;
+    load_transposed(at, &ax, &ay, &az);
+    load_transposed(p, &px, &py, &pz);
+    load_transposed(n, &nx, &ny, &nz);
+    __m128 dx = _mm_sub_ps(px, ax), dy = _mm_sub_ps(py, ay), dz = _mm_sub_ps(pz, az);
+    __m128 zero = _mm_setzero_ps(), sign = _mm_set1_ps(-0.0f);
     __m128 dist2 =
         _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
     __m128 ok = _mm_cmpgt_ps(dist2, zero);
     __m128 len = _mm_sqrt_ps(dist2);
     if (!li->twosided) {
-        __m128 r = _mm_div_ps(_mm_set1_ps(1.0f), len), sign = _mm_set1_ps(-0.0f);
+        __m128 r = _mm_div_ps(_mm_set1_ps(1.0f), len);
         __m128 wx = _mm_xor_ps(_mm_mul_ps(dx, r), sign), wy = _mm_xor_ps(_mm_mul_ps(dy, r), sign),
                wz = _mm_xor_ps(_mm_mul_ps(dz, r), sign);
         __m128 facing =
@@ -652,22 +684,15 @@ static inline double area_weight4(const light *li, float area, double avg, const
         ok = _mm_and_ps(ok, _mm_cmpgt_ps(facing, zero));
     }
     __m128 nd = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, dx), _mm_mul_ps(ny, dy)), _mm_mul_ps(nz, dz));
-    __m128 cos_l = _mm_div_ps(_mm_andnot_ps(_mm_set1_ps(-0.0f), nd), len);
+    __m128 cos_l = _mm_div_ps(_mm_andnot_ps(sign, nd), len);
     __m128 pdf = _mm_div_ps(dist2, _mm_mul_ps(cos_l, _mm_set1_ps(area)));
     ok = _mm_and_ps(ok, _mm_cmpgt_ps(cos_l, zero));
     ok = _mm_and_ps(ok,
                     _mm_and_ps(_mm_cmpgt_ps(pdf, zero), _mm_cmplt_ps(pdf, _mm_set1_ps(INFINITY))));
-    int mask = _mm_movemask_ps(ok);
-    float q[4];
-    _mm_storeu_ps(q, pdf);
-    for (int k = 0; k < 4; k++) {
-        if (!(mask & (1 << k)))
-            continue;
-        double v = avg / (double)q[k];
-        if (isfinite(v) && v > 0)
-            sum += v;
-    }
-    return sum;
+    __m128d a = _mm_set1_pd(avg);
+    __m128d lo = _mm_div_pd(a, _mm_cvtps_pd(pdf)),
+            hi = _mm_div_pd(a, _mm_cvtps_pd(_mm_movehl_ps(pdf, pdf)));
+    return add_weights(sum, lo, hi, ok);
 }
 #endif
 
