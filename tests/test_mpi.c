@@ -136,15 +136,23 @@ static pid_t rank_pid(pid_t mpirun, int r)
 
 /* Starts mpirun -n ranks with the render's arguments (a shell line) in dir, with extra
  * mpirun options `mca` ("" for none). */
-static pid_t start_mpirun(int ranks, const char *mca, const char *args)
+/* With rank_files, each rank's stderr goes straight to rank<R>.txt in dir:
+ * what mpirun forwards from a rank can be lost when it tears the job down
+ * (seen on a loaded machine), a file cannot. */
+static pid_t start_mpirun(int ranks, const char *mca, const char *args, bool rank_files)
 {
     pid_t pid = fork();
     if (pid == 0) {
-        char line[8192];
+        char line[8192], prog[2048];
+        if (rank_files)
+            snprintf(prog, sizeof prog,
+                     "sh -c 'exec \"$0\" \"$@\" 2>rank$OMPI_COMM_WORLD_RANK.txt' %s", binary);
+        else
+            snprintf(prog, sizeof prog, "%s", binary);
         snprintf(line, sizeof line,
                  "cd %s && ASAN_OPTIONS=detect_leaks=0 exec " MPIRUN
                  "%s -n %d %s %s 2>%s/mpirun_stderr.txt >/dev/null",
-                 dir, mca, ranks, binary, args, dir);
+                 dir, mca, ranks, prog, args, dir);
         execl("/bin/sh", "sh", "-c", line, (char *)NULL);
         _exit(127);
     }
@@ -173,7 +181,7 @@ static void test_interrupt_resume(void)
     snprintf(args, sizeof args,
              "render %s --spp %s %s -o cut.exr --checkpoint ck.bin --checkpoint-every 0", scene,
              spp, LONG);
-    pid_t pid = start_mpirun(3, "", args);
+    pid_t pid = start_mpirun(3, "", args, false);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("ck.bin"); i++)
         sleep_ms(1);
@@ -235,7 +243,7 @@ static void test_signal_ranks(void)
     snprintf(args, sizeof args,
              "render %s %s -o scut.exr --stats scut.json --checkpoint sck.bin --checkpoint-every 0",
              scene, opts);
-    pid_t pid = start_mpirun(3, "", args);
+    pid_t pid = start_mpirun(3, "", args, false);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("sck.bin"); i++)
         sleep_ms(1);
@@ -277,7 +285,7 @@ static void test_dead_rank(void)
      * later; on a loaded machine rank 0 may need longer than that to notice the lost rank and
      * write, as README says of large frames. (Not for the tests above: the same setting also
      * delays the SIGTERM that mpirun forwards after SIGINT.) */
-    pid_t pid = start_mpirun(3, "--mca odls_base_sigkill_timeout 10", args);
+    pid_t pid = start_mpirun(3, "--mca odls_base_sigkill_timeout 10", args, true);
     CHECK(pid > 0);
     for (int i = 0; i < 60000 && !exists("ck2.bin"); i++)
         sleep_ms(1);
@@ -290,7 +298,7 @@ static void test_dead_rank(void)
     CHECK(rc != 0);
     CHECK(time(NULL) - t0 < 60); /* it did not hang */
     char p[512];
-    snprintf(p, sizeof p, "%s/mpirun_stderr.txt", dir);
+    snprintf(p, sizeof p, "%s/rank0.txt", dir);
     FILE *f = fopen(p, "rb");
     size_t len = f ? fread(err, 1, sizeof err - 1, f) : 0;
     err[len] = '\0';
