@@ -129,6 +129,80 @@ static void test_golden(void)
         }
 }
 
+/* Batched samplers (sampler_batch) must draw exactly the unbatched values
+ * whatever the lanes' pixels, indices, draw kinds, order and depths: lanes
+ * drawn in a random interleaving, 1D and 2D draws mixed at the same
+ * dimension across lanes, jumps across SAMPLER_BATCH_DIMS, sampler copies. */
+static bool same_bits(float a, float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+static int batch_mismatches(const sampler_desc *d, uint32_t n, uint32_t pixel_every,
+                            uint32_t first_index, uint64_t *lcg)
+{
+    sampler_batch b;
+    sampler ref[SAMPLER_BATCH_MAX], bat[SAMPLER_BATCH_MAX];
+    int left[SAMPLER_BATCH_MAX], bad = 0;
+    sampler_batch_init(&b, d);
+    for (uint32_t j = 0; j < n; j++) {
+        int px = 3 + (int)(j / pixel_every), py = -2 + (int)(j / pixel_every) * 7;
+        uint32_t lane = sampler_batch_add(&b, px, py, first_index + j);
+        bad += lane != j;
+    }
+    for (uint32_t j = 0; j < n; j++) {
+        sampler_start(&ref[j], d, b.px[j], b.py[j], b.index[j]);
+        sampler_start_batched(&bat[j], &b, j);
+        *lcg = *lcg * 6364136223846793005ull + 1442695040888963407ull;
+        left[j] = 1 + (int)((*lcg >> 33) % 40u);
+    }
+    for (uint32_t active = n; active > 0;) {
+        *lcg = *lcg * 6364136223846793005ull + 1442695040888963407ull;
+        uint32_t r = (uint32_t)(*lcg >> 32), j = r % n;
+        if (left[j] == 0)
+            continue;
+        if ((r >> 8) % 16u == 0) { /* a jump, sometimes to straddle the table's end */
+            uint32_t to = (r >> 12) % 2u ? SAMPLER_BATCH_DIMS - 1u : ref[j].dim + (r >> 13) % 9u;
+            ref[j].dim = bat[j].dim = to;
+        }
+        if ((r >> 16) % 2u) {
+            bad += !same_bits(sampler_1d(&ref[j]), sampler_1d(&bat[j]));
+        } else if ((r >> 17) % 8u == 0) { /* a copy goes on drawing, as a path branch */
+            sampler c = bat[j];
+            vec2 u = sampler_2d(&ref[j]), v = sampler_2d(&c);
+            bad += !same_bits(u.x, v.x) + !same_bits(u.y, v.y);
+            bat[j] = c;
+        } else {
+            vec2 u = sampler_2d(&ref[j]), v = sampler_2d(&bat[j]);
+            bad += !same_bits(u.x, v.x) + !same_bits(u.y, v.y);
+        }
+        bad += ref[j].dim != bat[j].dim;
+        if (--left[j] == 0)
+            active--;
+    }
+    return bad;
+}
+
+static void test_batch(void)
+{
+    static const uint32_t ns[6] = {1, 3, 4, 5, 13, SAMPLER_BATCH_MAX};
+    static const uint32_t every[4] = {1, 2, 3, 1000};
+    static const uint32_t first[3] = {0, 9, 0xfffffff0u};
+    uint64_t lcg = 12345;
+    for (int k = 0; k < 4; k++) {
+        sampler_desc d = make_desc(all_kinds[k], 16, 99);
+        int bad = 0;
+        for (int a = 0; a < 6; a++)
+            for (int e = 0; e < 4; e++)
+                for (int f = 0; f < 3; f++)
+                    for (int rep = 0; rep < 4; rep++)
+                        bad += batch_mismatches(&d, ns[a], every[e], first[f], &lcg);
+        CHECK(bad == 0);
+        if (bad)
+            fprintf(stderr, "  batch %s: %d mismatches\n", kind_names[k], bad);
+    }
+}
+
 static void test_range_determinism(void)
 {
     for (int k = 0; k < 4; k++) {
@@ -604,6 +678,7 @@ int main(void)
     test_desc();
     test_range_determinism();
     test_golden();
+    test_batch();
     test_uniformity();
     test_sobol_nets();
     test_stratified();

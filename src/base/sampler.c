@@ -3,7 +3,10 @@
 #include "base/sampler.h"
 
 #include <math.h>
-#if defined(__SSSE3__)
+#include <string.h>
+#if defined(__SSE4_1__)
+#include <smmintrin.h>
+#elif defined(__SSSE3__)
 #include <tmmintrin.h>
 #endif
 
@@ -227,18 +230,26 @@ static void halton_prepare(sampler *s, uint32_t spp, uint32_t index)
     digits_memo.from = d;
 }
 
+static inline const pixel_memo *pixel_hash(const sampler_desc *desc, int px, int py)
+{
+    pixel_memo *m = &last_pixel;
+    if (!m->valid || m->px != px || m->py != py || m->seed != desc->seed)
+        *m = (pixel_memo){true, px, py, desc->seed,
+                          rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
+    return m;
+}
+
 void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index)
 {
     s->desc = desc;
+    s->batch = NULL;
+    s->batch_dims = s->lane_bit = s->lane = s->group_mask = 0;
     s->px = px;
     s->py = py;
     s->index = index;
     s->index_rev = reverse_bits32_fast(index);
     s->dim = 0;
-    pixel_memo *m = &last_pixel;
-    if (!m->valid || m->px != px || m->py != py || m->seed != desc->seed)
-        *m = (pixel_memo){true, px, py, desc->seed,
-                          rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull)};
+    const pixel_memo *m = pixel_hash(desc, px, py);
     s->dim_key = m->hash + 2u * GOLDEN64;
     s->lattice_from = s->digit_bound = 0;
     if (desc->kind == SAMPLER_HALTON)
@@ -253,12 +264,17 @@ void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_
 
 /* The seed of dimension `dim` of this pixel (dimension-specific, so that
  * dimensions decorrelate). */
-static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
+static inline uint64_t key_hash(uint64_t dim_key, uint32_t dim)
 {
     /* rng_hash64(pixel hash + (dim + 1) GOLDEN64), from dim_key = pixel hash
      * + 2 GOLDEN64: the - GOLDEN64 cancels the one rng_hash64 adds, so this is
      * one multiply and one add. */
-    return rng_hash64(s->dim_key + (uint64_t)dim * GOLDEN64 - GOLDEN64);
+    return rng_hash64(dim_key + (uint64_t)dim * GOLDEN64 - GOLDEN64);
+}
+
+static inline uint64_t dim_hash(const sampler *s, uint32_t dim)
+{
+    return key_hash(s->dim_key, dim);
 }
 
 static inline float clamp_unit(float v)
@@ -534,23 +550,264 @@ __attribute__((noinline)) static vec2 stratified_2d(const sampler *s, uint32_t d
 /* Padded Sobol, 1D: the Owen scramble of the index (on its reversed bits,
  * reversed once per sample in sampler_start), then of the van der Corput
  * value x = owen(reverse(idx)) = reverse(owen_hash(idx)). */
+static inline float sobol_1d_of(uint32_t index_rev, uint64_t h)
+{
+    uint32_t idx = reverse_bits32_fast(owen_hash(index_rev, (uint32_t)h));
+    return unit_reversed(owen_hash(idx, (uint32_t)(h >> 32)));
+}
+
 static inline float sobol_1d(const sampler *s, uint32_t dim)
 {
-    uint64_t h = dim_hash(s, dim);
-    uint32_t idx = reverse_bits32_fast(owen_hash(s->index_rev, (uint32_t)h));
-    return unit_reversed(owen_hash(idx, (uint32_t)(h >> 32)));
+    return sobol_1d_of(s->index_rev, dim_hash(s, dim));
 }
 
 /* Padded Sobol, 2D. The index shuffle (a nested scramble from the top bit
  * down, Burley 2020) maps every aligned block of 2^k indices onto such a
  * block, and each block of a (0,2)-sequence is a (0,k,2)-net. */
-static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
+static inline vec2 sobol_2d_of(uint32_t index_rev, uint64_t h)
 {
-    uint64_t h = dim_hash(s, dim), h2 = rng_hash64(h);
-    uint32_t idx = reverse_bits32_fast(owen_hash(s->index_rev, (uint32_t)h));
+    uint64_t h2 = rng_hash64(h);
+    uint32_t idx = reverse_bits32_fast(owen_hash(index_rev, (uint32_t)h));
     uint32_t x = owen_hash(idx, (uint32_t)(h >> 32));
     uint32_t y = owen_hash(sobol_dim1_reversed(idx), (uint32_t)h2);
     return unit2_reversed(x, y);
+}
+
+static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
+{
+    return sobol_2d_of(s->index_rev, dim_hash(s, dim));
+}
+
+/* ---- batches: the same Sobol values, four samples at a time ---- */
+
+bool sampler_batches(const sampler_desc *desc)
+{
+    return desc->kind == SAMPLER_SOBOL;
+}
+
+void sampler_batch_init(sampler_batch *b, const sampler_desc *desc)
+{
+    b->desc = desc;
+    b->n = 0;
+    if (desc->kind != SAMPLER_SOBOL)
+        return;
+    b->mixed = 0;
+    memset(b->have_x, 0, sizeof b->have_x);
+    memset(b->have_y, 0, sizeof b->have_y);
+    /* lanes past n are computed with the rest of their group (never read) */
+    memset(b->index_rev, 0, sizeof b->index_rev);
+}
+
+uint32_t sampler_batch_add(sampler_batch *b, int px, int py, uint32_t index)
+{
+    uint32_t lane = b->n++;
+    b->px[lane] = px;
+    b->py[lane] = py;
+    b->index[lane] = index;
+    if (b->desc->kind != SAMPLER_SOBOL)
+        return lane;
+    b->index_rev[lane] = reverse_bits32_fast(index);
+    b->dim_key[lane] = pixel_hash(b->desc, px, py)->hash + 2u * GOLDEN64;
+    if ((lane & 3u) && b->dim_key[lane] != b->dim_key[lane & ~3u])
+        b->mixed |= 1u << (lane >> 2);
+    return lane;
+}
+
+void sampler_start_batched(sampler *s, sampler_batch *b, uint32_t lane)
+{
+    sampler_start(s, b->desc, b->px[lane], b->py[lane], b->index[lane]);
+    if (b->desc->kind != SAMPLER_SOBOL)
+        return;
+    uint32_t j0 = lane & ~3u;
+    s->batch = b;
+    s->batch_dims = SAMPLER_BATCH_DIMS;
+    s->lane = lane;
+    s->lane_bit = 1u << lane;
+    /* the group's lanes below n, which a fill makes valid */
+    s->group_mask = (b->n - j0 >= 4u ? 0xfu : (1u << (b->n - j0)) - 1u) << j0;
+}
+
+/* Four 32-bit lanes: SSE4.1 vectors where the build has them, else plain
+ * loops; the same values either way. */
+#if defined(__SSE4_1__)
+typedef __m128i u32x4;
+
+static inline u32x4 x4_set1(uint32_t v)
+{
+    return _mm_set1_epi32((int)v);
+}
+
+static inline u32x4 x4_load(const uint32_t *p)
+{
+    return _mm_load_si128((const __m128i *)p);
+}
+
+/* The low (or high) halves of four 64-bit values. */
+static inline u32x4 x4_halves(const uint64_t h[4], bool high)
+{
+    __m128 a = _mm_castsi128_ps(_mm_load_si128((const __m128i *)&h[0]));
+    __m128 b = _mm_castsi128_ps(_mm_load_si128((const __m128i *)&h[2]));
+    return _mm_castps_si128(high ? _mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1))
+                                 : _mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
+}
+
+static inline u32x4 owen_hash4(u32x4 x, u32x4 seed)
+{
+    x = _mm_xor_si128(x, _mm_mullo_epi32(x, _mm_set1_epi32(0x3d20adea)));
+    x = _mm_add_epi32(x, seed);
+    x = _mm_mullo_epi32(x, _mm_or_si128(_mm_srli_epi32(seed, 16), _mm_set1_epi32(1)));
+    x = _mm_xor_si128(x, _mm_mullo_epi32(x, _mm_set1_epi32(0x05526c56)));
+    return _mm_xor_si128(x, _mm_mullo_epi32(x, _mm_set1_epi32(0x53a22864)));
+}
+
+static inline u32x4 sobol_dim1_reversed4(u32x4 i)
+{
+    i = _mm_xor_si128(i, _mm_and_si128(_mm_srli_epi32(i, 1), _mm_set1_epi32(0x55555555)));
+    i = _mm_xor_si128(i, _mm_and_si128(_mm_srli_epi32(i, 2), _mm_set1_epi32(0x33333333)));
+    i = _mm_xor_si128(i, _mm_and_si128(_mm_srli_epi32(i, 4), _mm_set1_epi32(0x0f0f0f0f)));
+    i = _mm_xor_si128(i, _mm_and_si128(_mm_srli_epi32(i, 8), _mm_set1_epi32(0x00ff00ff)));
+    return _mm_xor_si128(i, _mm_srli_epi32(i, 16));
+}
+
+static inline u32x4 reverse_bits4(u32x4 v)
+{
+    const __m128i bytes = _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+    return _mm_shuffle_epi8(reverse_bits_in_bytes(v), bytes);
+}
+
+/* unit_reversed of each lane, stored at out (16-byte aligned). */
+static inline void x4_store_unit_reversed(float *out, u32x4 v)
+{
+    _mm_store_ps(out, _mm_mul_ps(_mm_cvtepi32_ps(reverse_bits_top24(v)), _mm_set1_ps(0x1p-24f)));
+}
+#else
+typedef struct u32x4 {
+    uint32_t v[4];
+} u32x4;
+
+static inline u32x4 x4_set1(uint32_t v)
+{
+    return (u32x4){{v, v, v, v}};
+}
+
+static inline u32x4 x4_load(const uint32_t *p)
+{
+    return (u32x4){{p[0], p[1], p[2], p[3]}};
+}
+
+static inline u32x4 x4_halves(const uint64_t h[4], bool high)
+{
+    u32x4 r;
+    for (int k = 0; k < 4; k++)
+        r.v[k] = (uint32_t)(high ? h[k] >> 32 : h[k]);
+    return r;
+}
+
+static inline u32x4 owen_hash4(u32x4 x, u32x4 seed)
+{
+    for (int k = 0; k < 4; k++)
+        x.v[k] = owen_hash(x.v[k], seed.v[k]);
+    return x;
+}
+
+static inline u32x4 sobol_dim1_reversed4(u32x4 i)
+{
+    for (int k = 0; k < 4; k++)
+        i.v[k] = sobol_dim1_reversed(i.v[k]);
+    return i;
+}
+
+static inline u32x4 reverse_bits4(u32x4 v)
+{
+    for (int k = 0; k < 4; k++)
+        v.v[k] = reverse_bits32(v.v[k]);
+    return v;
+}
+
+static inline void x4_store_unit_reversed(float *out, u32x4 v)
+{
+    for (int k = 0; k < 4; k++)
+        out[k] = u32_to_unit(reverse_bits32(v.v[k]));
+}
+#endif
+
+/* The dimension hashes of the four lanes from j0 of a group with several
+ * pixels (lanes past n take lane j0's). */
+static void mixed_hashes(const sampler_batch *b, uint32_t dim, uint32_t j0, uint64_t h[4])
+{
+    for (uint32_t k = 0; k < 4; k++)
+        h[k] = key_hash(j0 + k < b->n ? b->dim_key[j0 + k] : b->dim_key[j0], dim);
+}
+
+/* Misses: dimension dim of the sample's group of four lanes filled with
+ * sobol_1d's (or sobol_2d's) values, then read. Only the group: deeper
+ * dimensions are drawn by fewer paths, and sharing one fill with more lanes
+ * measured no fewer instructions. Out of line and reached by a jump, so
+ * that sampler_1d and sampler_2d stay leaf code. The index shuffle's seed is
+ * the low half of the dimension hash, the x scramble's its high half, y's
+ * the low half of the hash's hash; a group of one pixel has one hash. */
+__attribute__((noinline)) static float batch_1d_miss(sampler *s, uint32_t dim)
+{
+    sampler_batch *b = s->batch;
+    uint32_t j0 = s->lane & ~3u;
+    u32x4 lo, hi;
+    if (!(b->mixed & (1u << (j0 >> 2)))) {
+        uint64_t h = key_hash(b->dim_key[j0], dim);
+        lo = x4_set1((uint32_t)h);
+        hi = x4_set1((uint32_t)(h >> 32));
+    } else {
+        _Alignas(16) uint64_t h[4];
+        mixed_hashes(b, dim, j0, h);
+        lo = x4_halves(h, false);
+        hi = x4_halves(h, true);
+    }
+    u32x4 idx = reverse_bits4(owen_hash4(x4_load(&b->index_rev[j0]), lo));
+    x4_store_unit_reversed(&b->x[dim][j0], owen_hash4(idx, hi));
+    b->have_x[dim] |= (uint16_t)s->group_mask;
+    return b->x[dim][s->lane];
+}
+
+__attribute__((noinline)) static vec2 batch_2d_miss(sampler *s, uint32_t dim)
+{
+    sampler_batch *b = s->batch;
+    uint32_t j0 = s->lane & ~3u;
+    u32x4 lo, hi, lo2;
+    if (!(b->mixed & (1u << (j0 >> 2)))) {
+        uint64_t h = key_hash(b->dim_key[j0], dim);
+        lo = x4_set1((uint32_t)h);
+        hi = x4_set1((uint32_t)(h >> 32));
+        lo2 = x4_set1((uint32_t)rng_hash64(h));
+    } else {
+        _Alignas(16) uint64_t h[4], h2[4];
+        mixed_hashes(b, dim, j0, h);
+        for (int k = 0; k < 4; k++)
+            h2[k] = rng_hash64(h[k]);
+        lo = x4_halves(h, false);
+        hi = x4_halves(h, true);
+        lo2 = x4_halves(h2, false);
+    }
+    u32x4 idx = reverse_bits4(owen_hash4(x4_load(&b->index_rev[j0]), lo));
+    x4_store_unit_reversed(&b->x[dim][j0], owen_hash4(idx, hi));
+    x4_store_unit_reversed(&b->y[dim][j0], owen_hash4(sobol_dim1_reversed4(idx), lo2));
+    b->have_x[dim] |= (uint16_t)s->group_mask;
+    b->have_y[dim] |= (uint16_t)s->group_mask;
+    return v2(b->x[dim][s->lane], b->y[dim][s->lane]);
+}
+
+static inline float batch_1d(sampler *s, uint32_t dim)
+{
+    const sampler_batch *b = s->batch;
+    if (b->have_x[dim] & s->lane_bit)
+        return b->x[dim][s->lane];
+    return batch_1d_miss(s, dim);
+}
+
+static inline vec2 batch_2d(sampler *s, uint32_t dim)
+{
+    const sampler_batch *b = s->batch;
+    if (b->have_y[dim] & s->lane_bit)
+        return v2(b->x[dim][s->lane], b->y[dim][s->lane]);
+    return batch_2d_miss(s, dim);
 }
 
 /* The other kinds, out of line where inlining them would make sampler_1d or
@@ -591,7 +848,7 @@ float sampler_1d(sampler *s)
 {
     uint32_t dim = s->dim++;
     if (s->desc->kind == SAMPLER_SOBOL)
-        return sobol_1d(s, dim);
+        return dim < s->batch_dims ? batch_1d(s, dim) : sobol_1d(s, dim);
     if (s->desc->kind == SAMPLER_HALTON)
         return halton_1d(s, dim);
     return other_1d(s, dim);
@@ -602,7 +859,7 @@ vec2 sampler_2d(sampler *s)
     uint32_t dim = s->dim;
     s->dim += 2;
     if (s->desc->kind == SAMPLER_SOBOL)
-        return sobol_2d(s, dim);
+        return dim < s->batch_dims ? batch_2d(s, dim) : sobol_2d(s, dim);
     if (s->desc->kind == SAMPLER_HALTON)
         return halton_2d(s, dim);
     return other_2d(s, dim);

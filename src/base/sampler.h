@@ -52,8 +52,38 @@ typedef struct sampler_desc {
     uint64_t seed;
 } sampler_desc;
 
+/* Sobol draws of up to SAMPLER_BATCH_MAX pixel samples (a run of samples
+ * of one or several pixels), computed together with SIMD for the first
+ * SAMPLER_BATCH_DIMS dimensions: a dimension's values are filled for the
+ * four samples of a lane group when one of them first draws it, so
+ * dimensions that paths never reach cost nothing, and read from the table by
+ * the others. The values are those of unbatched samplers, bit for bit
+ * (other kinds do not use the table: sampler_batches). Lives on the caller's stack and must
+ * outlive its samplers. */
+#define SAMPLER_BATCH_MAX 16
+#define SAMPLER_BATCH_DIMS 64
+
+typedef struct sampler_batch {
+    const sampler_desc *desc;
+    uint32_t n;
+    uint32_t mixed;                      /* the groups of four lanes with several pixels */
+    uint16_t have_x[SAMPLER_BATCH_DIMS]; /* per dimension, the lanes whose x is filled */
+    uint16_t have_y[SAMPLER_BATCH_DIMS]; /* ... and whose 2D y (x too) */
+    _Alignas(16) uint32_t index_rev[SAMPLER_BATCH_MAX];
+    uint64_t dim_key[SAMPLER_BATCH_MAX];
+    int px[SAMPLER_BATCH_MAX], py[SAMPLER_BATCH_MAX];
+    uint32_t index[SAMPLER_BATCH_MAX];
+    _Alignas(16) float x[SAMPLER_BATCH_DIMS][SAMPLER_BATCH_MAX]; /* 1D values, 2D x */
+    _Alignas(16) float y[SAMPLER_BATCH_DIMS][SAMPLER_BATCH_MAX]; /* 2D y */
+} sampler_batch;
+
 typedef struct sampler {
     const sampler_desc *desc;
+    sampler_batch *batch; /* sobol only, NULL if unbatched */
+    uint32_t batch_dims;  /* draws below this dimension come from batch */
+    uint32_t lane;        /* the sample's lane in batch */
+    uint32_t lane_bit;    /* 1 << lane */
+    uint32_t group_mask;  /* the bits of lane's group of four, below batch->n */
     int px, py;
     uint32_t index;
     uint32_t index_rev;    /* index with its bits reversed (sobol, halton's base 2) */
@@ -80,6 +110,20 @@ void sampler_desc_set_spp(sampler_desc *d, uint32_t spp);
 /* Starts sample `index` of pixel (px, py), resetting the dimension to 0.
  * desc must outlive the sampler and must not change while it is in use. */
 void sampler_start(sampler *s, const sampler_desc *desc, int px, int py, uint32_t index);
+
+/* Whether samplers of desc draw from a batch (sobol); the others gain
+ * nothing from one but can still be started from it. */
+bool sampler_batches(const sampler_desc *desc);
+
+/* An empty batch for samplers of desc. */
+void sampler_batch_init(sampler_batch *b, const sampler_desc *desc);
+
+/* Adds sample `index` of pixel (px, py) to b (b->n < SAMPLER_BATCH_MAX) and
+ * returns its lane. Add all of a batch's samples before starting any. */
+uint32_t sampler_batch_add(sampler_batch *b, int px, int py, uint32_t index);
+
+/* sampler_start for the sample of lane `lane` of b, drawing from b. */
+void sampler_start_batched(sampler *s, sampler_batch *b, uint32_t lane);
 
 /* The next 1D value, in [0, 1); consumes one dimension. */
 float sampler_1d(sampler *s);

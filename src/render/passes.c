@@ -31,19 +31,26 @@ typedef struct camera_sample {
 } camera_sample;
 
 /* Camera rays traced as one packet: up to this many samples of a pixel. */
-#define RUN_MAX 16
+#define RUN_MAX SAMPLER_BATCH_MAX
 
-/* Sample i of film pixel (x, y): a pure function of the settings and (x, y, i). */
-static void start_sample(passes_job *jb, int x, int y, uint32_t i, camera_sample *cs)
+/* Sample i of image pixel (px, py) from its started sampler on: a pure
+ * function of the settings and (px, py, i). */
+static inline void start_camera(passes_job *jb, int px, int py, uint32_t i, camera_sample *cs)
 {
-    int px = x + jb->x0, py = y + jb->y0;
-    sampler_start(&cs->smp, &jb->sd, px, py, i);
     rng_seed(&cs->skip, rng_hash4(jb->sd.seed, (uint64_t)px, (uint64_t)py, i), 0x5eedu);
     vec2 uf = sampler_2d(&cs->smp);
     vec2 ul = sampler_2d(&cs->smp);
     float dx, dy;
     cs->fw = filter_sample(&jb->filter, uf, &dx, &dy);
     cs->cw = camera_ray(&jb->cam, (float)px + 0.5f + dx, (float)py + 0.5f + dy, ul, &cs->r);
+}
+
+/* Sample i of film pixel (x, y). */
+static void start_sample(passes_job *jb, int x, int y, uint32_t i, camera_sample *cs)
+{
+    int px = x + jb->x0, py = y + jb->y0;
+    sampler_start(&cs->smp, &jb->sd, px, py, i);
+    start_camera(jb, px, py, i, cs);
 }
 
 static bool traced(const camera_sample *cs)
@@ -71,12 +78,37 @@ static void render_sample(passes_job *jb, int x, int y, uint32_t i, film_sample 
     finish_sample(jb, x, y, &cs, NULL, fs, bs, st);
 }
 
-/* Camera samples whose rays are traced together, and their first hits. */
+/* Camera samples whose rays are traced together, their first hits, and
+ * their sampler values computed together. */
 typedef struct run {
     camera_sample cs[RUN_MAX];
     integrator_first first[RUN_MAX];
     uint32_t n;
+    sampler_batch sb;
 } run;
+
+/* Samples i .. i + n - 1 of film pixel (x, y) as the run's next ones: with
+ * a batching sampler only added to its batch (start_run starts them), else
+ * started. */
+static void add_samples(passes_job *jb, run *ru, int x, int y, uint32_t i, uint32_t n)
+{
+    for (uint32_t j = 0; j < n; j++) {
+        if (sampler_batches(&jb->sd))
+            sampler_batch_add(&ru->sb, x + jb->x0, y + jb->y0, i + j);
+        else
+            start_sample(jb, x, y, i + j, &ru->cs[ru->n + j]);
+    }
+}
+
+/* Starts the run's samples once all are in its batch. */
+static void start_run(passes_job *jb, run *ru)
+{
+    sampler_batch *sb = &ru->sb;
+    for (uint32_t j = 0; sampler_batches(&jb->sd) && j < ru->n; j++) {
+        sampler_start_batched(&ru->cs[j].smp, sb, j);
+        start_camera(jb, sb->px[j], sb->py[j], sb->index[j], &ru->cs[j]);
+    }
+}
 
 /* The camera rays of the run's samples as one packet (coherent rays:
  * Embree traces them faster together). */
@@ -113,9 +145,11 @@ static void render_run(passes_job *jb, int x, int y, uint32_t i, uint32_t n, fil
                        bdpt_scratch *bs, integrator_stats *st)
 {
     run ru;
+    ru.n = 0;
+    sampler_batch_init(&ru.sb, &jb->sd);
+    add_samples(jb, &ru, x, y, i, n);
     ru.n = n;
-    for (uint32_t j = 0; j < n; j++)
-        start_sample(jb, x, y, i + j, &ru.cs[j]);
+    start_run(jb, &ru);
     trace_run(jb, &ru);
     finish_run(jb, x, y, &ru, 0, n, fs, bs, st);
 }
@@ -197,6 +231,7 @@ static uint32_t render_pixel(passes_job *jb, int x, int y, uint32_t target, cons
 static int group_heads(passes_job *jb, int x, int x1, int y, uint32_t target, run *ru, head *heads)
 {
     ru->n = 0;
+    sampler_batch_init(&ru->sb, &jb->sd);
     int np = 0;
     for (int p = x; p < x1 && np < RUN_MAX; p++) {
         pixel_plan pp;
@@ -204,11 +239,11 @@ static int group_heads(passes_job *jb, int x, int x1, int y, uint32_t target, ru
         uint32_t n = active ? run_length(jb, pp.c, pp.limit, pp.decide) : 0;
         if (ru->n + n > RUN_MAX)
             break;
-        for (uint32_t j = 0; j < n; j++)
-            start_sample(jb, p, y, jb->sample_base + pp.c + j, &ru->cs[ru->n + j]);
+        add_samples(jb, ru, p, y, jb->sample_base + pp.c, n);
         heads[np++] = (head){ru, ru->n, n};
         ru->n += n;
     }
+    start_run(jb, ru);
     trace_run(jb, ru);
     return np;
 }
