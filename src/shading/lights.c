@@ -3,6 +3,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "io/image.h"
 #include "base/fileio.h"
@@ -492,14 +495,12 @@ static inline void sample_packed_point(const shape *sh, const light *li, vec2 u,
                       : surface_triangle_normal(sh, (size_t)t, b1, b2, NULL);
 }
 
-/* A point on an area light, uniform by area, with its outside normal. */
-static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
+/* sample_area_point for lights without packed triangles: large meshes,
+ * spheres and disks. */
+__attribute__((noinline)) static void sample_area_point_other(const scene *s, const light *li,
+                                                              vec2 u, vec3 *p, vec3 *n)
 {
     const shape *sh = &s->shapes[li->shape];
-    if (li->tri_pack) {
-        sample_packed_point(sh, li, u, p, n);
-        return;
-    }
     if (sh->kind == SHAPE_MESH) {
         float ur;
         int t = distrib1d_sample_discrete(&li->tris, u.x, NULL, &ur);
@@ -531,6 +532,17 @@ static void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, 
     *n = v3_norm(transform_normal(&sh->xf, no));
     if (sh->flip)
         *n = v3_neg(*n);
+}
+
+/* A point on an area light, uniform by area, with its outside normal. The
+ * packed case is inline (it is on every light sample's path of the usual
+ * scenes), the rest a call. */
+static inline void sample_area_point(const scene *s, const light *li, vec2 u, vec3 *p, vec3 *n)
+{
+    if (li->tri_pack)
+        sample_packed_point(&s->shapes[li->shape], li, u, p, n);
+    else
+        sample_area_point_other(s, li, u, p, n);
 }
 
 /* The solid-angle density of a point uniform on a light of this area, seen
@@ -609,11 +621,96 @@ static inline double area_weight(const scene *s, int l, vec3 at, vec3 p, vec3 n)
     return (double)v3_avg(li->L) / (double)pdf;
 }
 
+#if defined(__SSE2__)
+/* Four consecutive vec3 (12 floats) as their x, y and z lanes. */
+static inline void load_transposed(const vec3 *v, __m128 *x, __m128 *y, __m128 *z)
+{
+    _Static_assert(sizeof(vec3) == 3 * sizeof(float), "vec3 is three packed floats");
+    const float *f = &v[0].x;
+    __m128 a = _mm_loadu_ps(f), b = _mm_loadu_ps(f + 4), c = _mm_loadu_ps(f + 8);
+    /* a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3 */
+    __m128 xa = _mm_shuffle_ps(a, a, _MM_SHUFFLE(3, 3, 0, 0)),
+           xb = _mm_shuffle_ps(b, c, _MM_SHUFFLE(1, 1, 2, 2));
+    __m128 ya = _mm_shuffle_ps(a, b, _MM_SHUFFLE(0, 0, 1, 1)),
+           yb = _mm_shuffle_ps(b, c, _MM_SHUFFLE(2, 2, 3, 3));
+    __m128 za = _mm_shuffle_ps(a, b, _MM_SHUFFLE(1, 1, 2, 2)),
+           zb = _mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 3, 0, 0));
+    *x = _mm_shuffle_ps(xa, xb, _MM_SHUFFLE(2, 0, 2, 0));
+    *y = _mm_shuffle_ps(ya, yb, _MM_SHUFFLE(2, 0, 2, 0));
+    *z = _mm_shuffle_ps(za, zb, _MM_SHUFFLE(2, 0, 2, 0));
+}
+
+/* sum plus the weights of lanes lo (0, 1) then hi (2, 3) where ok; the others
+ * add +0, which leaves the sum (never -0) as it is. */
+static inline double add_weights(double sum, __m128d lo, __m128d hi, __m128 ok)
+{
+    __m128d inf = _mm_set1_pd(INFINITY), zero = _mm_setzero_pd();
+    __m128d ok_lo = _mm_castps_pd(_mm_unpacklo_ps(ok, ok)),
+            ok_hi = _mm_castps_pd(_mm_unpackhi_ps(ok, ok));
+    ok_lo = _mm_and_pd(ok_lo, _mm_and_pd(_mm_cmpgt_pd(lo, zero), _mm_cmplt_pd(lo, inf)));
+    ok_hi = _mm_and_pd(ok_hi, _mm_and_pd(_mm_cmpgt_pd(hi, zero), _mm_cmplt_pd(hi, inf)));
+    lo = _mm_and_pd(lo, ok_lo);
+    hi = _mm_and_pd(hi, ok_hi);
+    sum += _mm_cvtsd_f64(lo);
+    sum += _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo));
+    sum += _mm_cvtsd_f64(hi);
+    sum += _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
+    return sum;
+}
+
+/* area_weight for the four points i..i+3 added to sum in order of i: the
+ * same operations in the same order per lane (SSE's are correctly rounded
+ * like the scalar ones, under the same MXCSR), the weights in double. Lights
+ * whose radiance is black or area not positive never get here. */
+static inline double area_weight4(const light *li, float area, double avg, const vec3 *at,
+                                  const vec3 *p, const vec3 *n, double sum)
+{
+    __m128 ax, ay, az, px, py, pz, nx, ny, nz;
+    load_transposed(at, &ax, &ay, &az);
+    load_transposed(p, &px, &py, &pz);
+    load_transposed(n, &nx, &ny, &nz);
+    __m128 dx = _mm_sub_ps(px, ax), dy = _mm_sub_ps(py, ay), dz = _mm_sub_ps(pz, az);
+    __m128 zero = _mm_setzero_ps(), sign = _mm_set1_ps(-0.0f);
+    __m128 dist2 =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    __m128 ok = _mm_cmpgt_ps(dist2, zero);
+    __m128 len = _mm_sqrt_ps(dist2);
+    if (!li->twosided) {
+        __m128 r = _mm_div_ps(_mm_set1_ps(1.0f), len);
+        __m128 wx = _mm_xor_ps(_mm_mul_ps(dx, r), sign), wy = _mm_xor_ps(_mm_mul_ps(dy, r), sign),
+               wz = _mm_xor_ps(_mm_mul_ps(dz, r), sign);
+        __m128 facing =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, wx), _mm_mul_ps(ny, wy)), _mm_mul_ps(nz, wz));
+        ok = _mm_and_ps(ok, _mm_cmpgt_ps(facing, zero));
+    }
+    __m128 nd = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, dx), _mm_mul_ps(ny, dy)), _mm_mul_ps(nz, dz));
+    __m128 cos_l = _mm_div_ps(_mm_andnot_ps(sign, nd), len);
+    __m128 pdf = _mm_div_ps(dist2, _mm_mul_ps(cos_l, _mm_set1_ps(area)));
+    ok = _mm_and_ps(ok, _mm_cmpgt_ps(cos_l, zero));
+    ok = _mm_and_ps(ok,
+                    _mm_and_ps(_mm_cmpgt_ps(pdf, zero), _mm_cmplt_ps(pdf, _mm_set1_ps(INFINITY))));
+    __m128d a = _mm_set1_pd(avg);
+    __m128d lo = _mm_div_pd(a, _mm_cvtps_pd(pdf)),
+            hi = _mm_div_pd(a, _mm_cvtps_pd(_mm_movehl_ps(pdf, pdf)));
+    return add_weights(sum, lo, hi, ok);
+}
+#endif
+
 double lights_area_weight_sum(const scene *s, int l, const vec3 *at, const vec3 *p, const vec3 *n,
                               int count)
 {
     double sum = 0;
-    for (int i = 0; i < count; i++) {
+    int i = 0;
+#if defined(__SSE2__)
+    const light *li = &s->lights[l];
+    float area = s->shapes[li->shape].area;
+    if (v3_is_black(li->L) || !(area > 0))
+        return 0; /* area_weight is 0 for every point */
+    double avg = (double)v3_avg(li->L);
+    for (; i + 4 <= count; i += 4)
+        sum = area_weight4(li, area, avg, &at[i], &p[i], &n[i], sum);
+#endif
+    for (; i < count; i++) {
         double v = area_weight(s, l, at[i], p[i], n[i]);
         if (isfinite(v) && v > 0)
             sum += v;
