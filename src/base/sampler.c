@@ -582,14 +582,20 @@ static inline vec2 sobol_2d(const sampler *s, uint32_t dim)
 
 bool sampler_batches(const sampler_desc *desc)
 {
+#if defined(__SSE4_1__)
     return desc->kind == SAMPLER_SOBOL;
+#else
+    /* one value at a time is no slower without the SIMD lanes */
+    (void)desc;
+    return false;
+#endif
 }
 
 void sampler_batch_init(sampler_batch *b, const sampler_desc *desc)
 {
     b->desc = desc;
     b->n = 0;
-    if (desc->kind != SAMPLER_SOBOL)
+    if (!sampler_batches(desc))
         return;
     b->mixed = 0;
     memset(b->have_x, 0, sizeof b->have_x);
@@ -604,7 +610,7 @@ uint32_t sampler_batch_add(sampler_batch *b, int px, int py, uint32_t index)
     b->px[lane] = px;
     b->py[lane] = py;
     b->index[lane] = index;
-    if (b->desc->kind != SAMPLER_SOBOL)
+    if (!sampler_batches(b->desc))
         return lane;
     b->index_rev[lane] = reverse_bits32_fast(index);
     b->dim_key[lane] = pixel_hash(b->desc, px, py)->hash + 2u * GOLDEN64;
@@ -616,7 +622,7 @@ uint32_t sampler_batch_add(sampler_batch *b, int px, int py, uint32_t index)
 void sampler_start_batched(sampler *s, sampler_batch *b, uint32_t lane)
 {
     sampler_start(s, b->desc, b->px[lane], b->py[lane], b->index[lane]);
-    if (b->desc->kind != SAMPLER_SOBOL)
+    if (!sampler_batches(b->desc))
         return;
     uint32_t j0 = lane & ~3u;
     s->batch = b;
@@ -627,8 +633,7 @@ void sampler_start_batched(sampler *s, sampler_batch *b, uint32_t lane)
     s->group_mask = (b->n - j0 >= 4u ? 0xfu : (1u << (b->n - j0)) - 1u) << j0;
 }
 
-/* Four 32-bit lanes: SSE4.1 vectors where the build has them, else plain
- * loops; the same values either way. */
+/* Four 32-bit lanes of SSE4.1 (batches need them: sampler_batches). */
 #if defined(__SSE4_1__)
 typedef __m128i u32x4;
 
@@ -680,56 +685,6 @@ static inline void x4_store_unit_reversed(float *out, u32x4 v)
 {
     _mm_store_ps(out, _mm_mul_ps(_mm_cvtepi32_ps(reverse_bits_top24(v)), _mm_set1_ps(0x1p-24f)));
 }
-#else
-typedef struct u32x4 {
-    uint32_t v[4];
-} u32x4;
-
-static inline u32x4 x4_set1(uint32_t v)
-{
-    return (u32x4){{v, v, v, v}};
-}
-
-static inline u32x4 x4_load(const uint32_t *p)
-{
-    return (u32x4){{p[0], p[1], p[2], p[3]}};
-}
-
-static inline u32x4 x4_halves(const uint64_t h[4], bool high)
-{
-    u32x4 r;
-    for (int k = 0; k < 4; k++)
-        r.v[k] = (uint32_t)(high ? h[k] >> 32 : h[k]);
-    return r;
-}
-
-static inline u32x4 owen_hash4(u32x4 x, u32x4 seed)
-{
-    for (int k = 0; k < 4; k++)
-        x.v[k] = owen_hash(x.v[k], seed.v[k]);
-    return x;
-}
-
-static inline u32x4 sobol_dim1_reversed4(u32x4 i)
-{
-    for (int k = 0; k < 4; k++)
-        i.v[k] = sobol_dim1_reversed(i.v[k]);
-    return i;
-}
-
-static inline u32x4 reverse_bits4(u32x4 v)
-{
-    for (int k = 0; k < 4; k++)
-        v.v[k] = reverse_bits32(v.v[k]);
-    return v;
-}
-
-static inline void x4_store_unit_reversed(float *out, u32x4 v)
-{
-    for (int k = 0; k < 4; k++)
-        out[k] = u32_to_unit(reverse_bits32(v.v[k]));
-}
-#endif
 
 /* The dimension hashes of the four lanes from j0 of a group with several
  * pixels (lanes past n take lane j0's). */
@@ -793,6 +748,19 @@ __attribute__((noinline)) static vec2 batch_2d_miss(sampler *s, uint32_t dim)
     b->have_y[dim] |= (uint16_t)s->group_mask;
     return v2(b->x[dim][s->lane], b->y[dim][s->lane]);
 }
+
+#else
+/* Not reached: without SSE4.1 no sampler draws from a batch (batch_dims 0). */
+static float batch_1d_miss(sampler *s, uint32_t dim)
+{
+    return sobol_1d(s, dim);
+}
+
+static vec2 batch_2d_miss(sampler *s, uint32_t dim)
+{
+    return sobol_2d(s, dim);
+}
+#endif
 
 static inline float batch_1d(sampler *s, uint32_t dim)
 {

@@ -58,7 +58,8 @@ typedef struct sampler_desc {
  * four samples of a lane group when one of them first draws it, so
  * dimensions that paths never reach cost nothing, and read from the table by
  * the others. The values are those of unbatched samplers, bit for bit
- * (other kinds do not use the table: sampler_batches). Lives on the caller's stack and must
+ * (other kinds, and builds without SSE4.1, do not use the table:
+ * sampler_batches). Lives on the caller's stack and must
  * outlive its samplers. */
 #define SAMPLER_BATCH_MAX 16
 #define SAMPLER_BATCH_DIMS 64
