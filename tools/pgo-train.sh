@@ -24,4 +24,9 @@ run "$demo" --width 192 --height 108 --spp 32 --plain
 run "$demo" --width 96 --height 54 --spp 4 --integrator bdpt
 run "$demo" --width 96 --height 54 --target-noise 0.05 --min-spp 4 --max-spp 32 --plain
 run "$root/scenes/fog.pbrt" --width 96 --height 54 --spp 4
+# The demo with the Halton sampler (pbrt-v3's default, and the paper scene's),
+# so that its draws are laid out as common code too.
+sed 's/^Sampler "sobol"/Sampler "halton"/' "$demo" >"$out/halton.pbrt"
+grep -q '^Sampler "halton"' "$out/halton.pbrt"
+run "$out/halton.pbrt" --width 128 --height 72 --spp 16 --plain
 run "$root/tests/scenes/casters_splits.pbrt" --width 64 --height 64 --spp 4 --split-lights --split-direct

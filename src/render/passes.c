@@ -37,7 +37,12 @@ typedef struct camera_sample {
  * function of the settings and (px, py, i). */
 static inline void start_camera(passes_job *jb, int px, int py, uint32_t i, camera_sample *cs)
 {
-    rng_seed(&cs->skip, rng_hash4(jb->sd.seed, (uint64_t)px, (uint64_t)py, i), 0x5eedu);
+    /* Only caster skips, media and bdpt draw from this stream: a plain path
+     * tracing of a scene without media saves its four hash rounds. */
+    if (jb->bidirectional || jb->it.shadow || jb->it.s->nmedia > 0)
+        rng_seed(&cs->skip, rng_hash4(jb->sd.seed, (uint64_t)px, (uint64_t)py, i), 0x5eedu);
+    else
+        cs->skip = (rng){0, 1};
     vec2 uf = sampler_2d(&cs->smp);
     vec2 ul = sampler_2d(&cs->smp);
     float dx, dy;
