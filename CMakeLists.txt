@@ -25,6 +25,9 @@ if(SL_WERROR)
   add_compile_options(-Werror)
 endif()
 if(SL_SANITIZE)
+  # The release build's instruction set, so that the sanitizers check the code
+  # it runs (SSE4.1 paths such as the sampler's batches).
+  add_compile_options(-march=x86-64-v2)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -709,7 +709,17 @@ static void start(passes_job *jb, const render_options *o, const checkpoint_coun
     jb->film->splat_paths = out->samples;
     out->passes = prev->passes;
     const adaptive *pol = &jb->policy;
-    jb->target = o->resume && prev->pass_target ? prev->pass_target : pol->on ? pol->min_spp : 1u;
+    /* A time budget or checkpoints need the first passes short, to learn
+     * the speed and save early; adaptive sampling decides first at min_spp. Otherwise
+     * the first pass takes a full run per pixel: passes of 1 to 8 samples
+     * per pixel cost up to a fifth more per sample (the pixel's set-up and
+     * its sampler table shared by fewer samples; docs/BENCHMARKS.md), and the
+     * film does not depend on the pass sizes. */
+    bool clocked = o->time_budget > 0 || o->checkpoint;
+    jb->target = o->resume && prev->pass_target ? prev->pass_target
+                 : pol->on                      ? pol->min_spp
+                 : clocked                      ? 1u
+                                                : RUN_MAX;
     if (jb->target > pol->cap)
         jb->target = pol->cap;
 }
