@@ -11,7 +11,8 @@
  *
  * usage: bouncebench SCENE.pbrt [W H SPP REPEATS VERTICES]
  * prints per vertex "vertex K rays N bounce single_ns S packet_ns P speedup X
- * shadow single_ns S packet_ns P speedup X mismatches M" (medians). */
+ * shadow single_ns S packet_ns P speedup X mismatches M edge_ties T" (medians;
+ * a tie is the other triangle of a shared edge at the same t). */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>
@@ -134,17 +135,22 @@ static void time_wave(const accel *a, const wave *w, int vertex, int repeats)
         }
         t[3][rep] = now() - t0;
     }
-    size_t bad = 0;
-    for (size_t i = 0; i < n; i++)
-        bad += f1[i] != fp[i] || o1[i] != op[i] ||
-               (f1[i] && (memcmp(&h1[i].t, &hp[i].t, sizeof(float)) != 0 ||
-                          h1[i].shape != hp[i].shape || h1[i].prim != hp[i].prim));
+    /* A tie: the same t on the same mesh, the other triangle of a shared
+     * edge (both answers are right; the traversal order decides). */
+    size_t bad = 0, ties = 0;
+    for (size_t i = 0; i < n; i++) {
+        bool same = f1[i] == fp[i] && o1[i] == op[i] &&
+                    (!f1[i] || (memcmp(&h1[i].t, &hp[i].t, sizeof(float)) == 0 &&
+                                h1[i].shape == hp[i].shape));
+        bad += !same;
+        ties += same && f1[i] && h1[i].prim != hp[i].prim;
+    }
     double ns[4];
     for (int k = 0; k < 4; k++)
         ns[k] = median(t[k], repeats) / (double)n * 1e9;
     printf("vertex %d rays %zu bounce single_ns %.1f packet_ns %.1f speedup %.2f shadow single_ns "
-           "%.1f packet_ns %.1f speedup %.2f mismatches %zu\n",
-           vertex, n, ns[0], ns[1], ns[0] / ns[1], ns[2], ns[3], ns[2] / ns[3], bad);
+           "%.1f packet_ns %.1f speedup %.2f mismatches %zu edge_ties %zu\n",
+           vertex, n, ns[0], ns[1], ns[0] / ns[1], ns[2], ns[3], ns[2] / ns[3], bad, ties);
     fflush(stdout);
     for (int k = 0; k < 4; k++)
         free(t[k]);
