@@ -1,5 +1,6 @@
 #include "load/builder.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -491,6 +492,13 @@ static sl_status need_outside_world(builder *b, src_loc loc, const char *what)
     return SL_OK;
 }
 
+/* Where parameter `name` was given, else `fallback` (the directive). */
+static src_loc param_loc(param_list *params, const char *name, src_loc fallback)
+{
+    param *p = params_find(params, name);
+    return p ? p->loc : fallback;
+}
+
 static sl_status cb_camera(void *u, src_loc loc, const char *type, param_list *params)
 {
     builder *b = u;
@@ -505,13 +513,29 @@ static sl_status cb_camera(void *u, src_loc loc, const char *type, param_list *p
     c->lens_radius = params_get_float(params, "lensradius", 0.0f);
     c->focal_distance = params_get_float(params, "focaldistance", 1e6f);
     c->frame_aspect = params_get_float(params, "frameaspectratio", 0.0f);
+    /* Values that would give camera rays without a direction. */
+    if (!(c->fov > 0 && c->fov < 180))
+        return error_at(param_loc(params, "fov", loc), "fov %g is not in (0, 180) degrees",
+                        (double)c->fov);
+    if (!(c->lens_radius >= 0 && isfinite(c->lens_radius)))
+        return error_at(param_loc(params, "lensradius", loc), "lensradius %g is not >= 0",
+                        (double)c->lens_radius);
+    if (!(c->focal_distance > 0 && isfinite(c->focal_distance)))
+        return error_at(param_loc(params, "focaldistance", loc), "focaldistance %g is not > 0",
+                        (double)c->focal_distance);
+    if (!(c->frame_aspect >= 0 && isfinite(c->frame_aspect)))
+        return error_at(param_loc(params, "frameaspectratio", loc),
+                        "frameaspectratio %g is not >= 0", (double)c->frame_aspect);
     param *sw = params_find(params, "screenwindow");
     c->screen_given = false;
     if (sw) {
         if (sw->count != 4 || !sw->nums)
             return error_at(sw->loc, "screenwindow needs 4 numbers");
-        for (int i = 0; i < 4; i++)
+        for (int i = 0; i < 4; i++) {
             c->screen[i] = (float)sw->nums[i];
+            if (!isfinite(c->screen[i]))
+                return error_at(sw->loc, "screenwindow needs finite numbers");
+        }
         c->screen_given = true;
     }
     params_find(params, "shutteropen");
