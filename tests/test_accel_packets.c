@@ -2,8 +2,9 @@
  * size 1..16 and rays that are coherent (a pixel's camera rays) or not (any
  * origin and direction, misses, bounded segments), the hits are bitwise those
  * of accel_intersect and the answers those of accel_occluded, on meshes,
- * whole and partial spheres and disks; and accel_packets_ok
- * refuses the scenes the packet path does not handle. */
+ * whole and partial spheres and disks; rays Embree cannot trace (NaN or
+ * huge coordinates) hit nothing and are blocked, alone or among good lanes;
+ * and accel_packets_ok refuses the scenes the packet path does not handle. */
 #include <math.h>
 #include <string.h>
 
@@ -142,6 +143,38 @@ static void test_occluded(void)
     scene_free(&s);
 }
 
+/* Embree asserts on such rays: the accel must not pass them on. */
+static void test_untraceable(void)
+{
+    scene s;
+    accel *a = load_shapes(&s);
+    if (!a)
+        return;
+    vec3 o = v3(0.1f, 0.2f, 6.0f), d = v3(0, 0, -1);
+    ray bad[5] = {{v3(NAN, 0, 6), d, 0, INFINITY},
+                  {o, v3(0, NAN, -1), 0, INFINITY},
+                  {v3(0, 0, 1e19f), d, 0, INFINITY},
+                  {o, v3(0, 0, -INFINITY), 0, INFINITY},
+                  {o, d, 0, NAN}};
+    ray good = {o, d, 0, INFINITY}, miss = {o, v3(0, 1, 0), 0, INFINITY};
+    hit h, hg;
+    CHECK(accel_intersect(a, &good, &hg, NULL)); /* the sphere at the origin */
+    CHECK(!accel_occluded(a, &miss, NULL));
+    for (int i = 0; i < 5; i++) {
+        CHECK(!accel_intersect(a, &bad[i], &h, NULL));
+        CHECK(accel_occluded(a, &bad[i], NULL));
+        ray q[3] = {good, bad[i], miss};
+        hit hp[3];
+        bool fp[3], op[3];
+        accel_intersect_packet(a, q, 3, hp, fp);
+        CHECK(same_hit(true, &hg, fp[0], &hp[0]) && !fp[1] && !fp[2]);
+        accel_occluded_packet(a, q, 3, op);
+        CHECK(op[0] && op[1] && !op[2]);
+    }
+    accel_free(a);
+    scene_free(&s);
+}
+
 static bool packets_ok(const char *text)
 {
     scene s;
@@ -172,6 +205,7 @@ int main(void)
     error_set_quiet(true);
     test_identical();
     test_occluded();
+    test_untraceable();
     test_refused();
     return check_done("test_accel_packets");
 }

@@ -1,6 +1,7 @@
 #include "trace/accel.h"
 
 #include <embree3/rtcore.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -548,6 +549,19 @@ static void init_ctx(query_ctx *q, const accel *a, const accel_filter *filter)
         q->rtc.filter = context_filter;
 }
 
+/* Embree asserts on a ray whose origin or direction has a coordinate beyond
+ * about 1.8e18 (FLT_LARGE) or NaN, or whose range is NaN. Only a degenerate
+ * scene gives one; such a ray hits nothing and is blocked, instead of ending
+ * the process. The & keep the test free of branches. */
+#define RAY_COORD_MAX 1.8e18f
+static bool ray_traceable(const ray *r)
+{
+    return (fabsf(r->o.x) <= RAY_COORD_MAX) & (fabsf(r->o.y) <= RAY_COORD_MAX) &
+           (fabsf(r->o.z) <= RAY_COORD_MAX) & (fabsf(r->d.x) <= RAY_COORD_MAX) &
+           (fabsf(r->d.y) <= RAY_COORD_MAX) & (fabsf(r->d.z) <= RAY_COORD_MAX) &
+           (r->tmin >= 0) & !isnan(r->tmax);
+}
+
 static void to_rtc_ray(const ray *r, struct RTCRay *out)
 {
     out->org_x = r->o.x, out->org_y = r->o.y, out->org_z = r->o.z;
@@ -563,7 +577,7 @@ static void to_rtc_ray(const ray *r, struct RTCRay *out)
 /* The closest medium boundary in (r->tmin, tmax). */
 static bool intersect_boundary(const accel *a, const ray *r, float tmax, hit *h)
 {
-    if (!a->boundaries)
+    if (!a->boundaries || !ray_traceable(r) || isnan(tmax))
         return false;
     query_ctx q;
     init_ctx(&q, a, NULL);
@@ -605,6 +619,8 @@ bool accel_intersect(const accel *a, const ray *r, hit *h, const accel_filter *f
 
 bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter)
 {
+    if (!ray_traceable(r))
+        return false;
     query_ctx q;
     init_ctx(&q, a, filter);
     struct RTCRayHit rh;
@@ -630,6 +646,8 @@ bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_f
 
 bool accel_occluded(const accel *a, const ray *r, const accel_filter *filter)
 {
+    if (!ray_traceable(r))
+        return true;
     query_ctx q;
     init_ctx(&q, a, filter);
     struct RTCRay rr;
@@ -668,7 +686,7 @@ static int fill_packet(packet *p, int *valid, const ray *r, int n)
         p->u[(PK_MASK + 2) * k + i] = 0;
         p->u[(PK_PRIM + 1) * k + i] = RTC_INVALID_GEOMETRY_ID;
         p->u[(PK_PRIM + 2) * k + i] = RTC_INVALID_GEOMETRY_ID;
-        valid[i] = i < n ? -1 : 0;
+        valid[i] = i < n && ray_traceable(q) ? -1 : 0;
     }
     return k;
 }
@@ -711,5 +729,5 @@ void accel_occluded_packet(const accel *a, const ray *r, int n, bool *occluded)
     else
         rtcOccluded16(valid, a->world, &q.rtc, (struct RTCRay16 *)&p);
     for (int i = 0; i < n; i++)
-        occluded[i] = p.f[PK_TFAR * k + i] == -INFINITY;
+        occluded[i] = !valid[i] || p.f[PK_TFAR * k + i] == -INFINITY;
 }
