@@ -273,6 +273,9 @@ if [ -s "$TABLE" ]; then
             m = a < b ? a : b
             if (m >= 2) print "met"; else printf "**missed**: the lower, %.2f, is %.0f%% of 2", m, 50 * m }')
         md "| $label | ${ed:-?} of $((SIZE * SIZE)) | $(printf %.2f "${sp:-0}") | $(printf %.2f "${qa:-0}") / $(printf %.2f "${qn:-0}") | $(printf %.2f "${ra:-0}") | $(printf %.2f "${rn:-0}") | $(printf %.2f "${rc:-0}") | $verdict |"
+        # bench/run.sh's table of issue 17's goals, when it asks for it
+        [ -n "${BENCH_GOALS:-}" ] && printf '1%s | efficiency >= 2x Cycles, %s (all pixels / no light edges) | %.2f / %.2f (no edge by CPU time %.2f) | %s |\n' \
+            "$sc" "$label" "${ra:-0}" "${rn:-0}" "${rc:-0}" "${verdict%%:*}" >>"$BENCH_GOALS"
     done
     md ""
     md "The verdict takes wall-clock render time. CPU time (ours: the process's user + system"

@@ -124,6 +124,13 @@ absent() {
     return 1
 }
 
+# goal_row KEY GOAL MEASURED VERDICT: a row of the table of issue 17's goals at the top of
+# the report (rows sorted by KEY); bench/cycles.sh writes its rows there too.
+GOALS=$WORK/goals
+: >"$GOALS"
+export BENCH_GOALS=$GOALS
+goal_row() { printf '%s | %s | %s | %s |\n' "$1" "$2" "$3" "$4" >>"$GOALS"; }
+
 SHADOW=$SCENES/shadow-layers/shadow.pbrt
 COFFEE=$SCENES/coffee/scene.pbrt
 if [ "$QUICK" = 1 ]; then
@@ -450,11 +457,13 @@ section_rays_cornell() {
     md "|---|---:|---:|---:|---:|---:|---:|"
     local t
     for t in 1 2; do
-        local rr f mix rp
+        local rr f mix rp fr
         rr=$(med "cb$t" 5)
         f=$(awk -v a="$(med "cb$t" 7)" -v b="$(med "cb$t" 6)" 'BEGIN { if (b > 0) print a / b }')
         mix=$(rmix "$f" $t "$WORK/raw_cb")
         rp=$(rep cb $t)
+        fr=$(awk -v a="$rr" -v m="$rp" 'BEGIN { if (m > 0) print a / 1e6 / m }')
+        eval "RF_cb$t=\$fr"
         md "| $t | $(fmt "$rr" %.0f | awk '{ printf "%.2f", $1 / 1e6 }') | $(fmt "$f" %.2f) | $(fmt "$mix" %.2f) | $(awk -v a="$rr" -v m="$mix" 'BEGIN { if (m > 0) printf "%.2f", a / 1e6 / m; else print "n/a" }') | $(fmt "$rp" %.2f) | $(awk -v a="$rr" -v m="$rp" 'BEGIN { if (m > 0) printf "%.2f", a / 1e6 / m; else print "n/a" }') |"
     done
     md ""
@@ -555,12 +564,29 @@ section_rays() {
     md "(1 thread: $(fmt "${RF_rp1:-}" %.2f) and $(fmt "${RF_r31:-}" %.2f))."
     md ""
     section_rays_cornell
+    local both
+    both=$(awk -v a="${RF_rp1:-}" -v b="${RF_rp2:-}" 'BEGIN { if (a != "" && b != "") print (a < b ? a : b) }')
+    goal_row 2rays "render rays >= 0.6 of Embree's raw rate for the same ray mix, 1 / 2 threads" \
+        "shadow.pbrt: replay of its own rays $(fmt "${RF_rp1:-}" %.2f) / $(fmt "${RF_rp2:-}" %.2f) (random mix $(fmt "${FR_rp1:-}" %.2f) / $(fmt "${FR_rp2:-}" %.2f)); Cornell box $(fmt "${RF_cb1:-}" %.2f) / $(fmt "${RF_cb2:-}" %.2f) of its replay" \
+        "$(goal "$both" 0.6 ">=")"
     section_noise
+}
+
+# The commit before issue 17's first change: its plain path tracer is the one the issue
+# measured 1.17x noisier per sample than pbrt-v3 on the paper's scene.
+ISSUE17_BASE=4351040
+# build_issue_base: that commit's renderer in $WORK/base17 (from the repository's history).
+build_issue_base() {
+    local d=$WORK/base17
+    git cat-file -e "$ISSUE17_BASE^{commit}" 2>/dev/null || return 1
+    mkdir -p "$d/src" && git archive "$ISSUE17_BASE" | tar -x -C "$d/src" || return 1
+    cmake -S "$d/src" -B "$d/b" -DCMAKE_BUILD_TYPE=Release -DSL_WERROR=OFF >"$d/log" 2>&1 &&
+        make -C "$d/b" -j"$(nproc)" shadowlayers >>"$d/log" 2>&1 && [ -x "$d/b/shadowlayers" ]
 }
 
 # Per-sample noise on the paper's scene (issue 17): the median pixel error at
 # 64 spp against a long reference of our own, light selection by power against
-# the spatial grid (the same binary, --light-sampler).
+# the spatial grid (the same binary, --light-sampler), and the issue's own build.
 section_noise() {
     md "### 3b. Per-sample noise on the paper's scene"
     md ""
@@ -576,6 +602,14 @@ section_noise() {
             "$BIN" render "$SHADOW" $C --spp 64 --seed "$i" --light-sampler $ls -o "$dir/${ls}_$i.exr"
         done
     done
+    local old=""
+    say "bench 3b: the build of $ISSUE17_BASE"
+    if build_issue_base; then
+        old=$WORK/base17/b/shadowlayers
+        for i in $seeds; do
+            "$old" render "$SHADOW" $C --spp 64 --seed "$i" -o "$dir/issue_$i.exr"
+        done
+    fi
     md "shadow.pbrt \`--plain\`, ${W}x${H}: renders at 64 spp with $(echo $seeds | wc -w) seeds against a"
     md "reference of $RSPP spp (another seed, light selection by power). A pixel's error: the root"
     md "of its squared error over R, G, B and the seeds; relative: over the reference's value."
@@ -590,10 +624,27 @@ section_noise() {
         md "| \`--light-sampler $ls\` | $(echo "$e" | awk '{print $2}') | $(echo "$e" | awk '{print $4}') | $(echo "$e" | awk '{print $6}') |"
     done
     md ""
-    md "Median error, power over spatial: $(awk -v a="$p_med" -v b="$s_med" 'BEGIN { if (b > 0) printf "%.3f", a / b; else print "n/a" }')."
-    md "(The issue measured the power-selection path tracer 1.17x noisier per sample than pbrt-v3"
-    md "here; pbrt-v3 itself is not run by this section.)"
+    local o_med="" ratio="" inferred=""
+    if [ -n "$old" ]; then
+        e=$("$WORK/medianerr" "$dir/ref.exr" "$dir"/issue_*.exr)
+        o_med=$(echo "$e" | awk '{print $2}')
+        md "| issue 17's starting point ($ISSUE17_BASE, selection by power) | $o_med | $(echo "$e" | awk '{print $4}') | $(echo "$e" | awk '{print $6}') |"
+        ratio=$(awk -v a="$o_med" -v b="$s_med" 'BEGIN { if (a > 0 && b > 0) print a / b }')
+        inferred=$(awk -v r="$ratio" 'BEGIN { if (r > 0) print 1.17 / r }')
+    fi
     md ""
+    md "Median error, power over spatial: $(awk -v a="$p_med" -v b="$s_med" 'BEGIN { if (b > 0) printf "%.3f", a / b; else print "n/a" }');"
+    md "issue 17's starting point over now (spatial, the default): $(fmt "$ratio" %.3f)."
+    md "pbrt-v3 is not in Debian and this machine has no network, so pbrt-v3 is not run here. The"
+    md "issue measured its starting point's path tracer 1.17x noisier per sample than pbrt-v3 on"
+    md "this scene; with the ratio above, ours is about $(fmt "$inferred" %.2f)x pbrt-v3's median error"
+    md "(an inference through the issue's figure, not a measurement)."
+    md ""
+    local v="not measurable here"
+    [ -n "$inferred" ] && v="$(goal "$inferred" 1.0001 "<") by inference; pbrt-v3 not on this machine"
+    goal_row 3noise "per-sample noise <= pbrt-v3's on the paper's scene (median pixel error, 64 spp)" \
+        "ours $s_med; issue 17's start $(fmt "$o_med" %s) ($(fmt "$ratio" %.3f)x ours); with the issue's 1.17, ours about $(fmt "$inferred" %.2f)x pbrt-v3's" \
+        "$v"
 }
 
 # ======================= 4. memory =======================
@@ -706,9 +757,11 @@ section_memory() {
     md "sampling) and a resolved float copy of every layer (12 B) for the EXR writer. Now the EXR is"
     md "written 16 scanlines at a time from the film (\`exr_write_rows\`), checkpoints stream the"
     md "sums, and squares are kept only for the layers the stopping rule judges (the image and each"
-    md "\`Shadow.<caster>\`). bdpt adds the light-tracing splat sums, 3 x int64 per pixel and layer"
-    md "(24 B: atomic fixed point, so that images do not depend on the thread count): 36 B per"
-    md "layer and pixel, over the goal. n/a: the render failed (its message is on the bench's stderr)."
+    md "\`Shadow.<caster>\`). bdpt adds light-tracing splat sums, 3 x int64 per pixel (24 B: atomic"
+    md "fixed point, so that images do not depend on the thread count), but only for the layers"
+    md "light tracing can reach: at 100 layers 10 keep them (the main layer and each"
+    md "\`Scattered.<caster>\`), at 25 only the main layer (docs/NOTES.md, \"bdpt's light-tracing"
+    md "splats\"). n/a: the render failed (its message is on the bench's stderr)."
     md ""
     if command -v gnuplot >/dev/null; then
         : >"$WORK/plot_m.dat"
@@ -724,7 +777,19 @@ set xlabel 'layers in the EXR'; set ylabel 'MiB'; set grid; set key top left
 plot '$WORK/plot_m.dat' u 1:2 w lp pt 7 t 'path', '' u 1:3 w lp pt 5 t 'path, adaptive', '' u 1:4 w lp pt 9 t 'bdpt', $px * 16 / 1048576.0 * x w l dt 2 t '16 B/px/layer'
 EOF
     fi
+    BIG_CELLS="" BIG_WORST=""
     section_memory_big "$SC" "$L100"
+    local w0 w3 v
+    w0=$(awk -v b="$(mem_kb m0_100)" -v px=$px 'BEGIN { if (b != "") printf "%.1f", b * 1024 / px / 100 }')
+    w3=$(awk -v b="$(mem_kb m3_100)" -v px=$px 'BEGIN { if (b != "") printf "%.1f", b * 1024 / px / 100 }')
+    v=$(awk -v a="${w0:-99}" -v b="${w3:-99}" 'BEGIN { print (a > b ? a : b) }')
+    v=$(goal "$v" 16.0001 "<")
+    if [ -n "$BIG_WORST" ]; then
+        [ "$BIG_WORST" -gt 0 ] && [ "$BIG_WORST" -lt 15625000 ] || v="**missed**"
+    fi
+    goal_row 4mem "<= 16 B per pixel per layer at peak; 3840x2160 x 100 layers within 16 GB" \
+        "${W}x${H}, 100 layers, whole process: path $(fmt "$w0" %s) B, bdpt $(fmt "$w3" %s) B; 3840x2160: ${BIG_CELLS:-not rendered}" \
+        "$v"
 }
 
 # The production frame of issue 17: 3840x2160 with 100 layers at 1 spp, once, under
@@ -749,21 +814,29 @@ section_memory_big() {
         md ""
         return 0
     fi
-    say "bench 4: the 3840x2160 frame with 100 layers"
-    local out=$WORK/big.exr tv=$WORK/big-time.txt
-    /usr/bin/time -v -o "$tv" "$BIN" render "$SC" $L100 --integrator path --width $W --height $H \
-        --spp 1 --threads 2 --no-preview --quiet -o "$out" >/dev/null 2>"$WORK/big.log"
-    local rc=$? rss wall size
-    rss=$(awk -F': ' '/Maximum resident set size/ { print $2 }' "$tv")
-    wall=$(awk -F': ' '/Elapsed \(wall clock\)/ { print $2 }' "$tv")
-    size=$(stat -c %s "$out" 2>/dev/null || echo 0)
-    rm -f "$out"
-    md "\`render $L100 --width $W --height $H --spp 1 --threads 2\` on the scene above: exit"
-    md "status $rc, peak RSS **$(awk -v k="${rss:-0}" 'BEGIN { printf "%.2f GiB", k / 1048576 }')**"
-    md "($(awk -v k="${rss:-0}" -v px=$((W * H)) 'BEGIN { printf "%.1f", k * 1024 / px / 100 }') bytes per pixel per layer, whole process), wall time $wall,"
-    md "EXR $(awk -v b="$size" 'BEGIN { printf "%.2f GiB", b / 1073741824 }'). Goal, within 16 GB:"
-    md "$(goal "$(awk -v k="${rss:-0}" 'BEGIN { print k * 1024 / 1e9 }')" 16.0001 "<")."
-    md ""
+    local integ out=$WORK/big.exr tv=$WORK/big-time.txt worst=0 failed=0 cells=""
+    for integ in path bdpt; do
+        say "bench 4: the 3840x2160 frame with 100 layers ($integ)"
+        /usr/bin/time -v -o "$tv" "$BIN" render "$SC" $L100 --integrator $integ --width $W \
+            --height $H --spp 1 --threads 2 --no-preview --quiet -o "$out" >/dev/null 2>"$WORK/big.log"
+        local rc=$? rss wall size
+        rss=$(awk -F': ' '/Maximum resident set size/ { print $2 }' "$tv")
+        wall=$(awk -F': ' '/Elapsed \(wall clock\)/ { print $2 }' "$tv")
+        size=$(stat -c %s "$out" 2>/dev/null || echo 0)
+        rm -f "$out"
+        [ "$rc" = 0 ] || rss=0
+        md "\`render $L100 --integrator $integ --width $W --height $H --spp 1 --threads 2\` on the"
+        md "scene above: exit status $rc, peak RSS **$(awk -v k="${rss:-0}" 'BEGIN { printf "%.2f GiB", k / 1048576 }')**"
+        md "($(awk -v k="${rss:-0}" -v px=$((W * H)) 'BEGIN { printf "%.1f", k * 1024 / px / 100 }') bytes per pixel per layer, whole process), wall time $wall,"
+        md "EXR $(awk -v b="$size" 'BEGIN { printf "%.2f GiB", b / 1073741824 }'). Goal, within 16 GB:"
+        md "$(goal "$(awk -v k="${rss:-0}" 'BEGIN { print k * 1024 / 1e9 }')" 16.0001 "<")."
+        md ""
+        if [ "${rss:-0}" -le 0 ]; then failed=1; elif [ "$rss" -gt "$worst" ]; then worst=$rss; fi
+        cells="$cells${cells:+; }$integ $(awk -v k="${rss:-0}" 'BEGIN { printf "%.2f GiB", k / 1048576 }')"
+    done
+    [ "$failed" = 1 ] && worst=-1
+    BIG_CELLS=$cells
+    BIG_WORST=$worst
 }
 
 # ======================= 5. adaptive sampling =======================
@@ -1147,6 +1220,14 @@ cores=$(nproc 2>/dev/null)
     echo "| load average at start / end | $LOAD0 / $(cut -d' ' -f1-3 /proc/loadavg) |"
     echo "| repeats | $REPEATS; total $(($(date +%s) - T0)) s |"
     echo ""
+    if [ -s "$GOALS" ]; then
+        echo "**Issue 17's goals in this run** (sections 8, 3, 3b and 4 below):"
+        echo ""
+        echo "| goal | measured | verdict |"
+        echo "|---|---|---|"
+        sort "$GOALS" | sed 's/^[^|]*//'
+        echo ""
+    fi
     cat "$MD"
     [ -f bench/NOTES.md ] && cat bench/NOTES.md
 } >"$WORK/final.md"
