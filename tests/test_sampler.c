@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "base/rng.h"
 #include "base/sampler.h"
 
 static const sampler_kind all_kinds[4] = {SAMPLER_RANDOM, SAMPLER_STRATIFIED, SAMPLER_HALTON,
@@ -534,6 +535,116 @@ static void test_halton_nested(void)
     }
 }
 
+/* ---- Halton's values from their definition, digit by digit ---- */
+
+/* The d-th prime (from 0), by trial division, kept after the first call. */
+static uint32_t nth_prime(uint32_t d)
+{
+    static uint32_t primes[SAMPLER_HALTON_MAX_DIM];
+    if (!primes[0]) {
+        uint32_t p = 1;
+        for (uint32_t found = 0; found < SAMPLER_HALTON_MAX_DIM;) {
+            p++;
+            bool prime = true;
+            for (uint32_t q = 2; q * q <= p && prime; q++)
+                prime = p % q != 0;
+            if (prime)
+                primes[found++] = p;
+        }
+    }
+    return primes[d];
+}
+
+static uint64_t hi64(uint64_t a, uint64_t b)
+{
+    return (uint64_t)(((unsigned __int128)a * b) >> 64);
+}
+
+/* The float of the 64-bit fraction v in cell r of `cells` equal cells:
+ * its top 24 bits, one step up if that falls below the cell (cells < 2^24). */
+static float ref_in_cell(uint64_t v, uint64_t r, uint64_t cells)
+{
+    uint64_t q = v >> 40;
+    if (cells < (1u << 24) && q * cells < (r << 24))
+        q++;
+    return (float)q * 0x1p-24f;
+}
+
+/* Dimension d (1 <= d < SAMPLER_HALTON_MAX_DIM) of sample i of pixel
+ * (px, py) as sampler.h defines it: the dimension's hash h; with bound =
+ * max(spp, i + 1), the base b >= bound takes one digit (a random affine map
+ * of it, frac(h 2^-64 + i a / b) in fixed point), a smaller base the K
+ * digits of x = a i + c mod b^K reversed (b^K the least power >= bound)
+ * plus the tail u + i s. */
+static float ref_halton(const sampler_desc *desc, int px, int py, uint32_t i, uint32_t d)
+{
+    const uint64_t golden = 0x9e3779b97f4a7c15ull, lcg_add = 1442695040888963407ull;
+    uint64_t pix = rng_hash4(desc->seed, (uint32_t)px, (uint32_t)py, 0x736c706978ull);
+    uint64_t h = rng_hash64(pix + (uint64_t)(d + 1u) * golden);
+    uint64_t b = nth_prime(d), magic = UINT64_MAX / b + 1u;
+    uint32_t spp = desc->spp ? desc->spp : 1u;
+    uint64_t bound = spp > i ? spp : (uint64_t)i + 1u;
+    if (bound > UINT32_MAX)
+        bound = UINT32_MAX;
+    uint64_t a0 = 1u + ((((h >> 16) & 0xffffffffu) * (b - 1u)) >> 32);
+    if (b >= bound) {
+        uint64_t v = h + (uint64_t)i * (magic * a0);
+        return ref_in_cell(v, hi64(v, b), b);
+    }
+    uint64_t bk = b, prev = 1, w = magic - 1u;
+    while (bk < bound) {
+        prev = bk;
+        bk *= b;
+        w = hi64(w, magic - 1u);
+    }
+    uint64_t k1 = h * SL_RNG_MULT + lcg_add, k2 = k1 * SL_RNG_MULT + lcg_add;
+    uint64_t k3 = k2 * SL_RNG_MULT + lcg_add;
+    uint64_t a = hi64(k1, prev) * b + a0, c = hi64(h, bk);
+    uint64_t x = (uint64_t)(((unsigned __int128)a * i + c) % bk), r = 0;
+    for (uint64_t p = 1; p < bk; p *= b) {
+        r = r * b + x % b;
+        x /= b;
+    }
+    return ref_in_cell(r * w + hi64(k2 + (uint64_t)i * k3, w), r, bk);
+}
+
+/* Every Halton dimension above base 2, drawn by sampler_1d and sampler_2d,
+ * equals ref_halton bit for bit: spp from 1 to 4096 (digit counts), indices
+ * below and far beyond spp (to 2^32 - 1, where x needs reducing), several
+ * seeds and pixels, with draws of two pixels and indices interleaved (as
+ * a run's samples are), so that no per-pixel memo can serve stale values. */
+static void test_halton_reference(void)
+{
+    static const uint32_t spps[] = {1, 2, 7, 16, 27, 64, 100, 1024, 4096};
+    static const uint32_t far[] = {5000, 65537, 1u << 27, 2000000011u, UINT32_MAX - 1u, UINT32_MAX};
+    int bad = 0, checked = 0;
+    for (int t = 0; t < 9; t++) {
+        sampler_desc d = make_desc(SAMPLER_HALTON, spps[t], 3u + (uint64_t)t * 1000003u);
+        uint32_t n = spps[t] < 70 ? spps[t] + 3u : 70u;
+        for (uint32_t k = 0; k < n + 6u; k++) {
+            uint32_t i = k < n ? k * (spps[t] < 70 ? 1u : spps[t] / 70u) : far[k - n];
+            int px = (int)(k % 3u) - 1, py = t * 7;
+            sampler sa, sb;
+            sampler_start(&sa, &d, px, py, i);
+            sampler_start(&sb, &d, px + 5, py, i ^ 1u);
+            for (uint32_t dim = 1; dim + 1u < SAMPLER_HALTON_MAX_DIM; dim++) {
+                bool two = (dim + k) % 3u == 0;
+                sa.dim = sb.dim = dim;
+                float va = two ? sampler_2d(&sa).x : sampler_1d(&sa);
+                float vb = two ? sampler_2d(&sb).y : sampler_1d(&sb);
+                bool ok = same_bits(va, ref_halton(&d, px, py, i, dim)) &&
+                          same_bits(vb, ref_halton(&d, px + 5, py, i ^ 1u, dim + two));
+                if (!ok && bad++ < 5)
+                    fprintf(stderr, "  halton reference: spp %u index %u dim %u differs\n", spps[t],
+                            i, dim);
+                checked += 2;
+            }
+        }
+    }
+    CHECK(bad == 0);
+    CHECK(checked > 50000);
+}
+
 static double integrand(vec2 u)
 {
     return (double)u.x * (double)u.y * exp((double)u.x); /* integral 1/2 */
@@ -685,6 +796,7 @@ int main(void)
     test_halton();
     test_halton_any_spp();
     test_halton_nested();
+    test_halton_reference();
     test_integration();
     test_decorrelation();
     return check_done("test_sampler");

@@ -432,11 +432,48 @@ static inline float fixed_in_cell(uint64_t v, uint64_t r, uint64_t cells)
  * variance). Digit j of x is digit j + 1 after the point. Below the K
  * digits each point gets the tail u + i s (u, s uniform), so two points'
  * tails differ by a uniform amount. */
-__attribute__((noinline)) static float halton_digits(const sampler *s, uint32_t dim, uint64_t h)
+/* A several-digit dimension's scramble for one pixel and digit bound: all
+ * of halton_digits but the index's part (the dimension hash does not depend
+ * on the index, so a pixel's samples share it). */
+typedef struct halton_scramble {
+    uint64_t a, c;  /* x = a i + c mod bk */
+    uint64_t u, st; /* the tail's u and s */
+    uint64_t bk, w; /* the layout's */
+    uint32_t n;
+} halton_scramble;
+
+/* The per-dimension set-up of the last pixel and bound drawn on this thread
+ * (exact: each entry is a function of (dim_key, bound, dim), filled on its
+ * first draw): a one-digit dimension's hash and digit step, a several-digit
+ * one's scramble (which of the two a dimension takes is fixed by the bound). */
+static _Thread_local struct {
+    uint64_t key;
+    uint32_t bound;
+    uint8_t have[SAMPLER_HALTON_MAX_DIM];
+    uint64_t h[SAMPLER_HALTON_MAX_DIM], step[SAMPLER_HALTON_MAX_DIM];
+    halton_scramble d[SAMPLER_HALTON_MAX_DIM];
+} halton_memo;
+
+static inline bool halton_memo_for(const sampler *s)
+{
+    return halton_memo.key == s->dim_key && halton_memo.bound == s->digit_bound;
+}
+
+/* Restarts the memo for s's pixel and bound if it holds others. */
+static void halton_memo_sync(const sampler *s)
+{
+    if (halton_memo_for(s))
+        return;
+    halton_memo.key = s->dim_key;
+    halton_memo.bound = s->digit_bound;
+    memset(halton_memo.have, 0, sizeof halton_memo.have);
+}
+
+static void halton_scramble_of(const sampler *s, uint32_t dim, halton_scramble *e)
 {
     const halton_base *hb = &halton_bases[dim];
-    const uint32_t base = hb->base, i = s->index;
-    const uint64_t magic = hb->magic;
+    const uint32_t base = hb->base;
+    const uint64_t h = dim_hash(s, dim);
     halton_digits_layout l = digits_memo.bound == s->digit_bound
                                  ? digits_memo.d[dim]
                                  : halton_layout_of(hb, s->digit_bound);
@@ -444,21 +481,58 @@ __attribute__((noinline)) static float halton_digits(const sampler *s, uint32_t 
     uint64_t k2 = k1 * SL_RNG_MULT + 1442695040888963407ull;
     uint64_t k3 = k2 * SL_RNG_MULT + 1442695040888963407ull;
     uint64_t a0 = 1u + ((((h >> 16) & 0xffffffffu) * (base - 1u)) >> 32);
-    uint64_t a = mulhi64_full(k1, l.prev) * base + a0, c = mulhi64_full(h, l.bk);
+    *e = (halton_scramble){.a = mulhi64_full(k1, l.prev) * base + a0,
+                           .c = mulhi64_full(h, l.bk),
+                           .u = k2,
+                           .st = k3,
+                           .bk = l.bk,
+                           .w = l.w,
+                           .n = l.n};
+}
+
+/* The memo's scramble for dim, filled. */
+static const halton_scramble *halton_scramble_fill(const sampler *s, uint32_t dim)
+{
+    halton_memo_sync(s);
+    halton_scramble_of(s, dim, &halton_memo.d[dim]);
+    halton_memo.have[dim] = 1;
+    return &halton_memo.d[dim];
+}
+
+/* The value from dim's scramble e for index i. */
+static inline float halton_digits_of(const halton_scramble *e, uint32_t dim, uint32_t i)
+{
+    const uint32_t base = halton_bases[dim].base;
+    const uint64_t magic = halton_bases[dim].magic;
     /* The digit loop divides exactly by multiplication for x < 2^64 / base:
      * true while base^K < 2^27 (x < base^2K); beyond, reduce first. */
-    uint64_t x = a * i + c;
-    if (l.bk >= (1u << 27))
-        x = (uint64_t)(((unsigned __int128)a * i + c) % l.bk);
+    uint64_t x = e->a * i + e->c;
+    if (e->bk >= (1u << 27))
+        x = (uint64_t)(((unsigned __int128)e->a * i + e->c) % e->bk);
     uint64_t r = 0;
-    uint32_t n = l.n;
+    uint32_t n = e->n;
     do {
         uint64_t q = mulhi64_full(magic, x);
         r = r * base + (x - q * base);
         x = q;
     } while (--n);
-    /* The tail u + i s (u = k2, s = k3), in units of the last digit. */
-    return fixed_in_cell(r * l.w + mulhi64_full(k2 + i * k3, l.w), r, l.bk);
+    /* The tail u + i s, in units of the last digit. */
+    return fixed_in_cell(r * e->w + mulhi64_full(e->u + i * e->st, e->w), r, e->bk);
+}
+
+/* halton_digits on a memo miss: fills the entry first. */
+__attribute__((noinline)) static float halton_digits_miss(const sampler *s, uint32_t dim)
+{
+    return halton_digits_of(halton_scramble_fill(s, dim), dim, s->index);
+}
+
+/* A several-digit dimension's value from the memo (a jump to the miss path
+ * otherwise keeps this leaf code). */
+static inline float halton_digits(const sampler *s, uint32_t dim)
+{
+    if (!halton_memo_for(s) || !halton_memo.have[dim])
+        return halton_digits_miss(s, dim);
+    return halton_digits_of(&halton_memo.d[dim], dim, s->index);
 }
 
 /* The one-digit case (base >= spp, i < base): frac(U + i a / base) for the
@@ -467,35 +541,48 @@ __attribute__((noinline)) static float halton_digits(const sampler *s, uint32_t 
  * is a ceil(2^64 / base) mod 2^64, which errs by under base units of 2^-64,
  * so i a / base errs by under base^2: a point changes cell only if the tail
  * is that close to its cell's upper edge (probability under 2^-35). */
-static inline float halton_lattice(uint32_t i, const halton_base *hb, uint64_t h)
+static inline float halton_lattice(uint32_t i, uint32_t base, uint64_t h, uint64_t step)
 {
-    uint64_t v = h + (uint64_t)i * digit_step(h, hb);
+    uint64_t v = h + (uint64_t)i * step;
     uint32_t q = (uint32_t)(v >> 40);
     /* fixed_in_cell (base < 2^24). */
-    uint32_t cell = mulhi64(v, hb->base);
-    q += (uint64_t)q * hb->base < ((uint64_t)cell << 24);
+    uint32_t cell = mulhi64(v, base);
+    q += (uint64_t)q * base < ((uint64_t)cell << 24);
     return (float)q * 0x1p-24f;
 }
 
-/* Halton dimension dim, whose dim_hash is h: every case. */
-static inline float halton_value(const sampler *s, uint32_t dim, uint64_t h)
+/* A one-digit dimension's value through the memo (filled if need be). */
+static float halton_lattice_memo(const sampler *s, uint32_t dim)
 {
+    const halton_base *hb = &halton_bases[dim];
+    if (!halton_memo_for(s) || !halton_memo.have[dim]) {
+        halton_memo_sync(s);
+        uint64_t h = dim_hash(s, dim);
+        halton_memo.h[dim] = h;
+        halton_memo.step[dim] = digit_step(h, hb);
+        halton_memo.have[dim] = 1;
+    }
+    return halton_lattice(s->index, hb->base, halton_memo.h[dim], halton_memo.step[dim]);
+}
+
+/* Halton dimension dim: every case. */
+static inline float halton_value(const sampler *s, uint32_t dim)
+{
+    if (dim - 1u < SAMPLER_HALTON_MAX_DIM - 1u)
+        return dim < s->lattice_from ? halton_digits(s, dim) : halton_lattice_memo(s, dim);
+    uint64_t h = dim_hash(s, dim);
     if (dim >= SAMPLER_HALTON_MAX_DIM)
         return rng_hash_to_float(rng_hash64(h ^ s->index));
     /* Base 2: the bit-reversal and a hash-based Owen scramble of it; the
      * scramble works on reversed bits, so the two reversals cancel. */
-    if (dim == 0)
-        return unit_reversed(owen_hash(s->index, (uint32_t)h));
-    if (dim >= s->lattice_from)
-        return halton_lattice(s->index, &halton_bases[dim], h);
-    return halton_digits(s, dim, h);
+    return unit_reversed(owen_hash(s->index, (uint32_t)h));
 }
 
 /* halton_value out of line, for the draws that are not one digit (so that
  * sampler_1d stays leaf code and reaches this by a jump). */
 __attribute__((noinline)) static float halton_1d_other(const sampler *s, uint32_t dim)
 {
-    return halton_value(s, dim, dim_hash(s, dim));
+    return halton_value(s, dim);
 }
 
 static inline bool halton_one_digit(const sampler *s, uint32_t dim)
@@ -506,9 +593,10 @@ static inline bool halton_one_digit(const sampler *s, uint32_t dim)
 
 static inline float halton_1d(const sampler *s, uint32_t dim)
 {
-    if (!halton_one_digit(s, dim))
+    if (!halton_one_digit(s, dim) || !halton_memo_for(s) || !halton_memo.have[dim])
         return halton_1d_other(s, dim);
-    return halton_lattice(s->index, &halton_bases[dim], dim_hash(s, dim));
+    return halton_lattice(s->index, halton_bases[dim].base, halton_memo.h[dim],
+                          halton_memo.step[dim]);
 }
 
 static inline uint32_t strat_count(int n)
@@ -782,17 +870,18 @@ static inline vec2 batch_2d(sampler *s, uint32_t dim)
  * sampler_2d save registers on every Sobol draw (which stay leaf code). */
 __attribute__((noinline)) static vec2 halton_2d_other(const sampler *s, uint32_t dim)
 {
-    uint64_t h0 = dim_hash(s, dim), h1 = dim_hash(s, dim + 1u);
-    return v2(halton_value(s, dim, h0), halton_value(s, dim + 1u, h1));
+    return v2(halton_value(s, dim), halton_value(s, dim + 1u));
 }
 
 static inline vec2 halton_2d(const sampler *s, uint32_t dim)
 {
-    if (!halton_one_digit(s, dim) || dim + 1u >= SAMPLER_HALTON_MAX_DIM)
+    if (!halton_one_digit(s, dim) || dim + 1u >= SAMPLER_HALTON_MAX_DIM || !halton_memo_for(s) ||
+        !(halton_memo.have[dim] & halton_memo.have[dim + 1u]))
         return halton_2d_other(s, dim);
-    uint64_t h0 = dim_hash(s, dim), h1 = dim_hash(s, dim + 1u);
-    return v2(halton_lattice(s->index, &halton_bases[dim], h0),
-              halton_lattice(s->index, &halton_bases[dim + 1u], h1));
+    return v2(
+        halton_lattice(s->index, halton_bases[dim].base, halton_memo.h[dim], halton_memo.step[dim]),
+        halton_lattice(s->index, halton_bases[dim + 1u].base, halton_memo.h[dim + 1u],
+                       halton_memo.step[dim + 1u]));
 }
 
 /* Stratified or random. */

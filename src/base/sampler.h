@@ -2,8 +2,9 @@
  *
  * Every value is a pure function of (desc->seed, px, py, sample index,
  * dimension): no allocation, nothing shared between threads (the caches, of
- * the last pixel's hash and of Halton's digit counts for the last spp, are
- * per thread and exact), so a pixel renders identically whatever the tile
+ * the last pixel's hash, of Halton's digit counts for the last spp and of
+ * its per-dimension set-up for the last pixel, are per thread and exact), so
+ * a pixel renders identically whatever the tile
  * order or thread count. A `sampler` lives on the caller's stack for one
  * pixel sample.
  *
