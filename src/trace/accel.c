@@ -2,9 +2,11 @@
 
 #include <embree3/rtcore.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <xmmintrin.h>
 
 #include "shading/surface.h"
 #include "shading/textures.h"
@@ -552,14 +554,23 @@ static void init_ctx(query_ctx *q, const accel *a, const accel_filter *filter)
 /* Embree asserts on a ray whose origin or direction has a coordinate beyond
  * about 1.8e18 (FLT_LARGE) or NaN, or whose range is NaN. Only a degenerate
  * scene gives one; such a ray hits nothing and is blocked, instead of ending
- * the process. The & keep the test free of branches. */
+ * the process. The ray's eight floats are tested as two SSE vectors against
+ * per-lane bounds (NaN fails every compare): about ten instructions. */
 #define RAY_COORD_MAX 1.8e18f
+_Static_assert(offsetof(ray, d) == 3 * sizeof(float) && offsetof(ray, tmin) == 6 * sizeof(float) &&
+                   offsetof(ray, tmax) == 7 * sizeof(float),
+               "ray_traceable reads a ray as eight consecutive floats");
 static bool ray_traceable(const ray *r)
 {
-    return (fabsf(r->o.x) <= RAY_COORD_MAX) & (fabsf(r->o.y) <= RAY_COORD_MAX) &
-           (fabsf(r->o.z) <= RAY_COORD_MAX) & (fabsf(r->d.x) <= RAY_COORD_MAX) &
-           (fabsf(r->d.y) <= RAY_COORD_MAX) & (fabsf(r->d.z) <= RAY_COORD_MAX) &
-           (r->tmin >= 0) & !isnan(r->tmax);
+    const float *f = &r->o.x;
+    __m128 a = _mm_loadu_ps(f), b = _mm_loadu_ps(f + 4); /* o, d.x | d.y, d.z, tmin, tmax */
+    const __m128 alo = _mm_set1_ps(-RAY_COORD_MAX), ahi = _mm_set1_ps(RAY_COORD_MAX);
+    const __m128 blo = _mm_setr_ps(-RAY_COORD_MAX, -RAY_COORD_MAX, 0.0f, -INFINITY);
+    const __m128 bhi = _mm_setr_ps(RAY_COORD_MAX, RAY_COORD_MAX, INFINITY, INFINITY);
+    __m128 in_a = _mm_and_ps(_mm_cmpge_ps(a, alo), _mm_cmple_ps(a, ahi));
+    __m128 in_b = _mm_and_ps(_mm_cmpge_ps(b, blo), _mm_cmple_ps(b, bhi));
+    __m128 ok = _mm_and_ps(in_a, in_b);
+    return _mm_movemask_ps(ok) == 0xf;
 }
 
 static void to_rtc_ray(const ray *r, struct RTCRay *out)
