@@ -623,7 +623,6 @@ section_noise() {
         [ $ls = spatial ] && s_med=$(echo "$e" | awk '{print $2}')
         md "| \`--light-sampler $ls\` | $(echo "$e" | awk '{print $2}') | $(echo "$e" | awk '{print $4}') | $(echo "$e" | awk '{print $6}') |"
     done
-    md ""
     local o_med="" ratio="" inferred=""
     if [ -n "$old" ]; then
         e=$("$WORK/medianerr" "$dir/ref.exr" "$dir"/issue_*.exr)
@@ -635,7 +634,8 @@ section_noise() {
     md ""
     md "Median error, power over spatial: $(awk -v a="$p_med" -v b="$s_med" 'BEGIN { if (b > 0) printf "%.3f", a / b; else print "n/a" }');"
     md "issue 17's starting point over now (spatial, the default): $(fmt "$ratio" %.3f)."
-    md "pbrt-v3 is not in Debian and this machine has no network, so pbrt-v3 is not run here. The"
+    md "pbrt-v3 is in neither Debian nor the npm registry, the only sources this machine reaches, so"
+    md "pbrt-v3 is not run here. The"
     md "issue measured its starting point's path tracer 1.17x noisier per sample than pbrt-v3 on"
     md "this scene; with the ratio above, ours is about $(fmt "$inferred" %.2f)x pbrt-v3's median error"
     md "(an inference through the issue's figure, not a measurement)."
