@@ -555,7 +555,8 @@ static void init_ctx(query_ctx *q, const accel *a, const accel_filter *filter)
  * about 1.8e18 (FLT_LARGE) or NaN, or whose range is NaN. Only a degenerate
  * scene gives one; such a ray hits nothing and is blocked, instead of ending
  * the process. The ray's eight floats are tested as two SSE vectors against
- * per-lane bounds (NaN fails every compare): about ten instructions. */
+ * per-lane bounds (NaN fails every compare): about 19 instructions, checked
+ * once per query by the public functions. */
 #define RAY_COORD_MAX 1.8e18f
 _Static_assert(offsetof(ray, d) == 3 * sizeof(float) && offsetof(ray, tmin) == 6 * sizeof(float) &&
                    offsetof(ray, tmax) == 7 * sizeof(float),
@@ -588,7 +589,7 @@ static void to_rtc_ray(const ray *r, struct RTCRay *out)
 /* The closest medium boundary in (r->tmin, tmax). */
 static bool intersect_boundary(const accel *a, const ray *r, float tmax, hit *h)
 {
-    if (!a->boundaries || !ray_traceable(r) || isnan(tmax))
+    if (!a->boundaries)
         return false;
     query_ctx q;
     init_ctx(&q, a, NULL);
@@ -604,34 +605,9 @@ static bool intersect_boundary(const accel *a, const ray *r, float tmax, hit *h)
     return true;
 }
 
-bool accel_has_boundaries(const accel *a)
+/* The closest surface hit, without the traceability check. */
+static bool intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter)
 {
-    return a->boundaries != NULL;
-}
-
-bool accel_intersect_boundary(const accel *a, const ray *r, hit *h)
-{
-    return intersect_boundary(a, r, r->tmax, h);
-}
-
-bool accel_intersect(const accel *a, const ray *r, hit *h, const accel_filter *filter)
-{
-    if (a->boundaries) {
-        bool found = accel_intersect_surface(a, r, h, filter);
-        hit b;
-        if (intersect_boundary(a, r, found ? h->t : r->tmax, &b)) {
-            *h = b;
-            return true;
-        }
-        return found;
-    }
-    return accel_intersect_surface(a, r, h, filter);
-}
-
-bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter)
-{
-    if (!ray_traceable(r))
-        return false;
     query_ctx q;
     init_ctx(&q, a, filter);
     struct RTCRayHit rh;
@@ -653,6 +629,37 @@ bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_f
         h->shape = a->world_geom[rh.hit.geomID];
     }
     return true;
+}
+
+bool accel_has_boundaries(const accel *a)
+{
+    return a->boundaries != NULL;
+}
+
+bool accel_intersect_boundary(const accel *a, const ray *r, hit *h)
+{
+    return ray_traceable(r) && intersect_boundary(a, r, r->tmax, h);
+}
+
+bool accel_intersect(const accel *a, const ray *r, hit *h, const accel_filter *filter)
+{
+    if (!ray_traceable(r))
+        return false;
+    if (a->boundaries) {
+        bool found = intersect_surface(a, r, h, filter);
+        hit b;
+        if (intersect_boundary(a, r, found ? h->t : r->tmax, &b)) {
+            *h = b;
+            return true;
+        }
+        return found;
+    }
+    return intersect_surface(a, r, h, filter);
+}
+
+bool accel_intersect_surface(const accel *a, const ray *r, hit *h, const accel_filter *filter)
+{
+    return ray_traceable(r) && intersect_surface(a, r, h, filter);
 }
 
 bool accel_occluded(const accel *a, const ray *r, const accel_filter *filter)
